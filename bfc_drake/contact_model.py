@@ -1,0 +1,269 @@
+"""Kelvin–Voigt contact numbers (paper Table I) <-> Drake hydroelastic parameters.
+
+Each contact is a set of open rigid surface patches on the sole or palm pressing into
+its own compliant hydroelastic half space (design.md, "Compliant contacts in Drake").
+For a half space the pressure is E·depth/slab at every point of the patch, so
+
+    k_z = E·A_patch/slab                      (normal stiffness, N/m)
+    k_rot = Σ_polygons k_poly·r²              (rotational stiffness, N·m/rad)
+
+where the sum runs over the contact polygons Drake builds (one per patch triangle
+with the `polygon` representation, whose force acts at the triangle centroid; the
+exact area integral with `triangle`). SAP damps linearly, c = (τ_patch + τ_half +
+δt)·k: the relaxation times of both geometries add, and the implicit step adds
+about k·δt (drake_idioms.md §1). We put the whole relaxation time on the half space.
+
+Tangential directions and yaw have no spring in Drake: friction holds them (SAP
+stiction is near rigid). `ContactStiffness` reports them as `inf`; the controller's
+model uses the normal values there, as the paper's isotropic Table I does.
+
+Pure numpy: no Drake systems here.
+"""
+
+import dataclasses as dc
+from pathlib import Path
+
+import numpy as np
+
+MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
+MESH_DIR = MODELS_DIR / "meshes"
+
+# Contact faces (x, y sizes in the contact frame), from the robot model.
+SOLE_SIZE = (0.23, 0.13)
+PALM_SIZE = (0.105, 0.135)
+CORNER_PATCH_MESH = "patch_2cm_2x2.obj"
+FLAT_MESH = {"sole": "sole_flat_8x4.obj", "palm": "palm_flat_4x4.obj"}
+DEFAULT_SLAB_THICKNESS = 0.05
+
+
+@dc.dataclass(frozen=True)
+class Patch:
+    """One rigid patch: an OBJ mesh placed at `offset` (x, y) in the contact frame."""
+
+    mesh: Path
+    offset: tuple[float, float]
+
+
+def patch_layout(kind: str, layout: str) -> list[Patch]:
+    """The patches of a `sole` or `palm` face for the `corners` or `flat` layout."""
+    size = SOLE_SIZE if kind == "sole" else PALM_SIZE
+    if layout == "corners":
+        hx, hy = size[0] / 2, size[1] / 2
+        return [
+            Patch(MESH_DIR / CORNER_PATCH_MESH, (sx * hx, sy * hy))
+            for sx in (1, -1)
+            for sy in (1, -1)
+        ]
+    if layout == "flat":
+        return [Patch(MESH_DIR / FLAT_MESH[kind], (0.0, 0.0))]
+    raise ValueError(f"unknown contact layout '{layout}'")
+
+
+def read_obj_triangles(path: Path) -> np.ndarray:
+    """Triangles of an OBJ file as an (n, 3, 3) array of vertex positions."""
+    verts, tris = [], []
+    for line in Path(path).read_text().splitlines():
+        parts = line.split()
+        if not parts:
+            continue
+        if parts[0] == "v":
+            verts.append([float(v) for v in parts[1:4]])
+        elif parts[0] == "f":
+            idx = [int(p.split("/")[0]) - 1 for p in parts[1:]]
+            for k in range(1, len(idx) - 1):  # fan-triangulate polygons
+                tris.append([idx[0], idx[k], idx[k + 1]])
+    v = np.asarray(verts)
+    return v[np.asarray(tris)]
+
+
+def _patch_triangles(patches: list[Patch]) -> np.ndarray:
+    out = []
+    for p in patches:
+        tri = read_obj_triangles(p.mesh).copy()
+        tri[:, :, 0] += p.offset[0]
+        tri[:, :, 1] += p.offset[1]
+        out.append(tri)
+    return np.concatenate(out)
+
+
+def _triangle_areas_centroids(tri: np.ndarray):
+    e1, e2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
+    areas = 0.5 * np.abs(np.cross(e1, e2)[:, 2])
+    return areas, tri.mean(axis=1)
+
+
+def patch_area(patches: list[Patch]) -> float:
+    areas, _ = _triangle_areas_centroids(_patch_triangles(patches))
+    return float(areas.sum())
+
+
+@dc.dataclass(frozen=True)
+class HydroelasticParameters:
+    """What Drake is given for one contact."""
+
+    hydroelastic_modulus: float  # Pa, of the compliant half space
+    slab_thickness: float  # m
+    relaxation_time_half_space: float  # s
+    relaxation_time_patch: float  # s
+    friction: float
+
+
+@dc.dataclass(frozen=True)
+class ContactStiffness:
+    """The 6-D stiffness and damping a contact actually gets, in its contact frame.
+
+    Order (x, y, z) for forces and (roll, pitch, yaw) for torques. `inf` marks the
+    directions held by friction (no spring in Drake).
+    """
+
+    linear_stiffness: np.ndarray  # N/m
+    linear_damping: np.ndarray  # N·s/m
+    angular_stiffness: np.ndarray  # N·m/rad
+    angular_damping: np.ndarray  # N·m·s/rad
+    patch_area: float  # m²
+
+    def as_dict(self) -> dict:
+        def clean(a):
+            return [None if not np.isfinite(x) else float(x) for x in a]
+
+        return {
+            "linear_stiffness": clean(self.linear_stiffness),
+            "linear_damping": clean(self.linear_damping),
+            "angular_stiffness": clean(self.angular_stiffness),
+            "angular_damping": clean(self.angular_damping),
+            "patch_area": self.patch_area,
+        }
+
+
+def hydroelastic_parameters(
+    stiffness: float,
+    damping: float,
+    patches: list[Patch],
+    time_step: float,
+    friction: float = 1.0,
+    slab_thickness: float = DEFAULT_SLAB_THICKNESS,
+    modulus_calibration: float = 1.0,
+) -> HydroelasticParameters:
+    """Map a normal stiffness (N/m) and damping (N·s/m) to hydroelastic numbers.
+
+    `modulus_calibration` multiplies E if a plant measurement shows the formula off.
+    """
+    if stiffness <= 0 or damping <= 0:
+        raise ValueError("stiffness and damping must be positive")
+    area = patch_area(patches)
+    tau = damping / stiffness - time_step  # SAP adds k·δt by itself
+    if tau <= 0:
+        raise ValueError(
+            f"damping {damping} N·s/m is below what SAP adds by itself at δt = {time_step} s "
+            f"({stiffness * time_step} N·s/m)"
+        )
+    return HydroelasticParameters(
+        hydroelastic_modulus=modulus_calibration * stiffness * slab_thickness / area,
+        slab_thickness=slab_thickness,
+        relaxation_time_half_space=tau,
+        relaxation_time_patch=0.0,
+        friction=friction,
+    )
+
+
+def effective_stiffness(
+    params: HydroelasticParameters,
+    patches: list[Patch],
+    time_step: float,
+    representation: str = "polygon",
+) -> ContactStiffness:
+    """The stiffness and damping Drake gives this contact (predicted, contact frame).
+
+    The rotational stiffness is taken about the contact-frame origin, at the contact
+    plane; with `polygon`, each triangle's force acts at its centroid.
+    """
+    tri = _patch_triangles(patches)
+    areas, cent = _triangle_areas_centroids(tri)
+    pressure_per_depth = params.hydroelastic_modulus / params.slab_thickness  # Pa/m
+    kz = pressure_per_depth * areas.sum()
+    if representation == "polygon":
+        k_roll = pressure_per_depth * np.sum(areas * cent[:, 1] ** 2)
+        k_pitch = pressure_per_depth * np.sum(areas * cent[:, 0] ** 2)
+    elif representation == "triangle":
+        # Exact second moments of area of each triangle (about the contact origin).
+        k_roll = pressure_per_depth * sum(_second_moment(t, 1) for t in tri)
+        k_pitch = pressure_per_depth * sum(_second_moment(t, 0) for t in tri)
+    else:
+        raise ValueError(f"unknown representation '{representation}'")
+    tau = params.relaxation_time_half_space + params.relaxation_time_patch + time_step
+    inf = np.inf
+    return ContactStiffness(
+        linear_stiffness=np.array([inf, inf, kz]),
+        linear_damping=np.array([inf, inf, tau * kz]),
+        angular_stiffness=np.array([k_roll, k_pitch, inf]),
+        angular_damping=np.array([tau * k_roll, tau * k_pitch, inf]),
+        patch_area=float(areas.sum()),
+    )
+
+
+def _second_moment(t: np.ndarray, axis: int) -> float:
+    """∫ coord_axis² dA over a triangle (exact, quadratic quadrature)."""
+    area = 0.5 * abs(np.cross(t[1] - t[0], t[2] - t[0])[2])
+    a, b, c = t[0, axis], t[1, axis], t[2, axis]
+    return area / 6.0 * (a * a + b * b + c * c + a * b + b * c + c * a)
+
+
+def controller_stiffness_matrices(
+    actual: ContactStiffness,
+    stiffness_error: float = 0.0,
+    damping_error: float = 0.0,
+    rotational_stiffness_error: float | None = None,
+    rotational_damping_error: float | None = None,
+) -> dict[str, np.ndarray]:
+    """The 3×3 matrices K_f,p, K_f,d, K_t,p, K_t,d the controller believes (eqs. 4–5).
+
+    Directions held by friction take the normal value (linear) or the mean of roll
+    and pitch (yaw), as Table I's isotropic numbers do. Then each is scaled by
+    (1 − error), paper §V.
+    """
+    rse = stiffness_error if rotational_stiffness_error is None else rotational_stiffness_error
+    rde = damping_error if rotational_damping_error is None else rotational_damping_error
+
+    def fill(v, fallback):
+        v = np.array(v, dtype=float)
+        v[~np.isfinite(v)] = fallback
+        return v
+
+    kf = fill(actual.linear_stiffness, actual.linear_stiffness[2])
+    cf = fill(actual.linear_damping, actual.linear_damping[2])
+    kt = fill(actual.angular_stiffness, actual.angular_stiffness[:2].mean())
+    ct = fill(actual.angular_damping, actual.angular_damping[:2].mean())
+    return {
+        "K_fp": np.diag(kf * (1 - stiffness_error)),
+        "K_fd": np.diag(cf * (1 - damping_error)),
+        "K_tp": np.diag(kt * (1 - rse)),
+        "K_td": np.diag(ct * (1 - rde)),
+    }
+
+
+def static_rotational_margin(
+    contact_positions: np.ndarray,
+    normals: np.ndarray,
+    k_normal: np.ndarray,
+    k_roll: np.ndarray,
+    k_pitch: np.ndarray,
+    com: np.ndarray,
+    mass: float,
+    g: float = 9.81,
+) -> dict[str, float]:
+    """Σ k_rot about the point below the CoM, against m·g·h, for roll and pitch.
+
+    A rigid robot on springs is statically stable about an axis if the stance's
+    rotational stiffness exceeds m·g·h_com (the inverted-pendulum destabilizing
+    stiffness). Contacts with horizontal normals add nothing here (friction).
+    Returns the stiffness about x and y, m·g·h, and the ratios.
+    """
+    ground = np.array([com[0], com[1], 0.0])
+    kx = ky = 0.0
+    for p, n, kn, kr, kp in zip(contact_positions, normals, k_normal, k_roll, k_pitch, strict=True):
+        vertical = abs(n[2])
+        r = np.asarray(p) - ground
+        kx += vertical * (kr + kn * r[1] ** 2)
+        ky += vertical * (kp + kn * r[0] ** 2)
+    mgh = mass * g * (com[2] - ground[2])
+    return {"k_roll": kx, "k_pitch": ky, "mgh": mgh, "roll_ratio": kx / mgh, "pitch_ratio": ky / mgh}

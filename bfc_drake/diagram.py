@@ -1,0 +1,218 @@
+"""`build_diagram(scenario, meshcat=None)`: the closed loop of design.md, as one Diagram.
+
+    MultibodyPlant (hydroelastic, discrete SAP) <-> SceneGraph -> Meshcat (optional)
+      state -> StateEstimator -> stabilizer -> WholeBodyQP -> PassivityTorqueController
+      reaction forces -> ForceTorqueSensors (seeded noise) ----^              |
+      PushGenerator -> applied spatial forces           actuation <-----------+
+"""
+
+import dataclasses as dc
+
+import numpy as np
+from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams
+from pydrake.multibody.meshcat import ContactVisualizer, ContactVisualizerParams
+from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import LogVectorOutput
+
+from bfc_drake.environment import add_contacts, add_supports, apply_collision_filters
+from bfc_drake.robot import (
+    CONTACTS,
+    add_robot,
+    contact_pose_target,
+    make_controller_plant,
+    solve_initial_posture,
+)
+from bfc_drake.scenario import HoldConfig, Scenario
+from bfc_drake.systems.hold import HoldStabilizer
+from bfc_drake.systems.passivity import PassivityTorqueController
+from bfc_drake.systems.push import PushGenerator
+from bfc_drake.systems.sensors import ForceTorqueSensors, StateEstimator
+from bfc_drake.systems.whole_body_qp import WholeBodyQP
+
+
+@dc.dataclass
+class DiagramHandles:
+    """Named parts of the built diagram."""
+
+    diagram: object
+    plant: object
+    scene_graph: object
+    controller_plant: object
+    robot: object
+    contact_names: list
+    contacts: dict  # name -> environment.ContactGeometry
+    q0: np.ndarray
+    estimator: object
+    sensors: object
+    stabilizer: object
+    qp: object
+    torque: object
+    push: object
+    loggers: dict
+    meshcat: object = None
+    info: dict = dc.field(default_factory=dict)
+
+
+def make_plant_config(scenario: Scenario) -> MultibodyPlantConfig:
+    return MultibodyPlantConfig(
+        time_step=scenario.time_step,
+        contact_model="hydroelastic_with_fallback",
+        discrete_contact_approximation="sap",
+        contact_surface_representation=scenario.contact_surface_representation,
+    )
+
+
+def static_normal_forces(mass, com, positions, normals, g=9.81) -> np.ndarray:
+    """Least-norm contact wrenches that hold the robot still: their normal parts.
+
+    Used only to preload each contact by its static deflection at t = 0.
+    """
+    n = len(positions)
+    A = np.zeros((6, 6 * n))
+    for k, p in enumerate(positions):
+        r = np.asarray(p) - com
+        A[:3, 6 * k:6 * k + 3] = np.eye(3)
+        A[3:, 6 * k:6 * k + 3] = np.array([[0, -r[2], r[1]], [r[2], 0, -r[0]], [-r[1], r[0], 0]])
+        A[3:, 6 * k + 3:6 * k + 6] = np.eye(3)
+    b = np.concatenate([[0, 0, mass * g], np.zeros(3)])
+    w = np.linalg.lstsq(A, b, rcond=None)[0]
+    return np.array([w[6 * k:6 * k + 3] @ normals[k] for k in range(n)])
+
+
+def initial_posture(scenario: Scenario, controller_plant):
+    """IK from the contact placements, each pressed by its static deflection."""
+    mass = controller_plant.CalcTotalMass(controller_plant.CreateDefaultContext())
+    targets = {c.name: contact_pose_target(c.position, c.rpy_deg) for c in scenario.contacts}
+    if scenario.initial.preload:
+        positions = [t.translation() for t in targets.values()]
+        normals = [t.rotation().col(2) for t in targets.values()]
+        fn = static_normal_forces(mass, np.asarray(scenario.initial.com), positions, normals)
+        for c, f in zip(scenario.contacts, fn, strict=True):
+            X = targets[c.name]
+            depth = max(f, 0.0) / c.stiffness
+            targets[c.name] = type(X)(X.rotation(), X.translation() - depth * X.rotation().col(2))
+    return solve_initial_posture(
+        controller_plant, targets, scenario.initial.com, scenario.initial.base_rpy_deg
+    )
+
+
+def make_stabilizer(scenario: Scenario, handles_partial: dict):
+    st = scenario.stabilizer
+    n = len(scenario.contacts)
+    if isinstance(st, HoldConfig):
+        return HoldStabilizer(n, st.kp, st.kd, st.kp_rot, st.kd_rot)
+    raise TypeError(f"unsupported stabilizer {type(st).__name__}")
+
+
+def build_diagram(scenario: Scenario, meshcat: Meshcat | None = None) -> DiagramHandles:
+    """Build the plant, environment, sensors and controller stack of `scenario`."""
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlant(make_plant_config(scenario), builder)
+    plant.set_name("plant")
+    robot = add_robot(plant)
+    add_supports(plant, scenario)
+    contacts = add_contacts(plant, scenario)
+    plant.Finalize()
+    apply_collision_filters(plant, scene_graph, robot, contacts)
+
+    names = [c.name for c in scenario.contacts]
+    controller_plant = make_controller_plant()
+    posture = initial_posture(scenario, controller_plant)
+
+    estimator = builder.AddNamedSystem(
+        "state_estimator",
+        StateEstimator(controller_plant, names, scenario.estimation.base_rpy_bias_deg),
+    )
+    noise = scenario.sensor_noise
+    sensors = builder.AddNamedSystem(
+        "ft_sensors",
+        ForceTorqueSensors(plant, names, scenario.control_period, noise.force_std,
+                           noise.torque_std, noise.seed),
+    )
+    stabilizer = builder.AddNamedSystem(
+        "stabilizer", make_stabilizer(scenario, {"controller_plant": controller_plant})
+    )
+    qp = builder.AddNamedSystem(
+        "whole_body_qp", WholeBodyQP(controller_plant, names, posture.q, scenario.qp)
+    )
+    torque = builder.AddNamedSystem(
+        "passivity_torque",
+        PassivityTorqueController(
+            controller_plant, names, scenario.control_period, scenario.torque.passivity_lambda,
+            scenario.torque.use_measured_wrenches,
+        ),
+    )
+    push = builder.AddNamedSystem("push", PushGenerator(plant, scenario.pushes))
+
+    builder.Connect(plant.get_state_output_port(robot), estimator.get_input_port(0))
+    builder.Connect(plant.get_reaction_forces_output_port(), sensors.GetInputPort("reaction_forces"))
+    builder.Connect(plant.get_body_poses_output_port(), sensors.GetInputPort("body_poses"))
+    builder.Connect(estimator.GetOutputPort("contact_states"), stabilizer.GetInputPort("contact_states"))
+    for sys in (qp, torque):
+        builder.Connect(estimator.GetOutputPort("estimated_state"), sys.GetInputPort("estimated_state"))
+        builder.Connect(sensors.GetOutputPort("measured_wrenches"), sys.GetInputPort("measured_wrenches"))
+    builder.Connect(stabilizer.GetOutputPort("desired_contact_accelerations"),
+                    qp.GetInputPort("desired_contact_accelerations"))
+    builder.Connect(qp.GetOutputPort("reference_acceleration"),
+                    torque.GetInputPort("reference_acceleration"))
+    builder.Connect(torque.GetOutputPort("actuation"), plant.get_actuation_input_port(robot))
+    builder.Connect(push.GetOutputPort("spatial_forces"), plant.get_applied_spatial_force_input_port())
+
+    period = scenario.control_period
+    loggers = {
+        "plant_state": LogVectorOutput(plant.get_state_output_port(robot), builder, period),
+        "com_state": LogVectorOutput(estimator.GetOutputPort("com_state"), builder, period),
+        "contact_states": LogVectorOutput(estimator.GetOutputPort("contact_states"), builder, period),
+        "true_wrenches": LogVectorOutput(sensors.GetOutputPort("true_wrenches"), builder, period),
+        "measured_wrenches": LogVectorOutput(sensors.GetOutputPort("measured_wrenches"), builder,
+                                             period),
+        "desired_contact_accelerations": LogVectorOutput(
+            stabilizer.GetOutputPort("desired_contact_accelerations"), builder, period),
+        "actuation": LogVectorOutput(torque.GetOutputPort("actuation"), builder, period),
+        "push_force": LogVectorOutput(push.GetOutputPort("total_force"), builder, period),
+    }
+    for name in _extra_log_ports(stabilizer):
+        loggers[f"stabilizer_{name}"] = LogVectorOutput(stabilizer.GetOutputPort(name), builder, period)
+
+    if meshcat is not None:
+        MeshcatVisualizer.AddToBuilder(
+            builder, scene_graph, meshcat, MeshcatVisualizerParams(publish_period=1 / 32)
+        )
+        ContactVisualizer.AddToBuilder(
+            builder, plant, meshcat,
+            ContactVisualizerParams(publish_period=1 / 32, newtons_per_meter=1000.0),
+        )
+    diagram = builder.Build()
+    diagram.set_name("bfc_drake_closed_loop")
+    info = {
+        "initial_com": posture.com.tolist(),
+        "ik_contact_errors": posture.contact_errors,
+        "contact_stiffness": {n: g.stiffness.as_dict() for n, g in contacts.items()},
+        "hydroelastic": {n: dc.asdict(g.params) for n, g in contacts.items()},
+    }
+    return DiagramHandles(
+        diagram=diagram, plant=plant, scene_graph=scene_graph, controller_plant=controller_plant,
+        robot=robot, contact_names=names, contacts=contacts, q0=posture.q, estimator=estimator,
+        sensors=sensors, stabilizer=stabilizer, qp=qp, torque=torque, push=push, loggers=loggers,
+        meshcat=meshcat, info=info,
+    )
+
+
+def _extra_log_ports(system) -> list[str]:
+    """Vector outputs a stabilizer offers for logging (e.g. the BFC's y^Δ)."""
+    return [
+        system.get_output_port(i).get_name()
+        for i in range(system.num_output_ports())
+        if system.get_output_port(i).get_name().startswith("log_")
+    ]
+
+
+def set_initial_state(handles: DiagramHandles, diagram_context) -> None:
+    """The plant starts at the IK posture, at rest."""
+    plant_context = handles.plant.GetMyMutableContextFromRoot(diagram_context)
+    handles.plant.SetPositions(plant_context, handles.robot, handles.q0)
+    handles.plant.SetVelocities(plant_context, handles.robot, np.zeros(handles.plant.num_velocities()))
+
+
+__all__ = ["build_diagram", "set_initial_state", "DiagramHandles", "CONTACTS"]

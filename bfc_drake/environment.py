@@ -1,0 +1,159 @@
+"""The environment: visible supports and one compliant half space per contact.
+
+Follows design.md "Compliant contacts in Drake": each contact is a set of open rigid
+patches on the sole or palm (OBJ meshes from `models/meshes/`) pressing into its own
+compliant hydroelastic half space, posed at the contact's support surface. Collision
+filters restrict each half space to its own contact's patches, so each contact gets
+its own Table I stiffness and damping; the visible floor, table and panel use
+ordinary collision geometry and never touch the patches, so any other robot body
+touching them is a fall.
+"""
+
+import dataclasses as dc
+
+import numpy as np
+from pydrake.geometry import (
+    AddCompliantHydroelasticPropertiesForHalfSpace,
+    AddRigidHydroelasticProperties,
+    CollisionFilterDeclaration,
+    GeometrySet,
+    HalfSpace,
+    Mesh,
+    ProximityProperties,
+    SceneGraph,
+)
+from pydrake.math import RigidTransform
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import CoulombFriction, MultibodyPlant
+
+from bfc_drake.contact_model import (
+    ContactStiffness,
+    HydroelasticParameters,
+    effective_stiffness,
+    hydroelastic_parameters,
+    patch_layout,
+)
+from bfc_drake.robot import CONTACTS, PACKAGE_XML, contact_pose_target
+from bfc_drake.scenario import Scenario
+
+
+@dc.dataclass
+class ContactGeometry:
+    """What the environment registered for one contact."""
+
+    name: str
+    X_WC: RigidTransform  # undeformed support surface pose, z = outward normal
+    params: HydroelasticParameters
+    stiffness: ContactStiffness  # predicted 6-D stiffness and damping
+    half_space_id: object
+    patch_ids: list
+
+
+def add_supports(plant: MultibodyPlant, scenario: Scenario) -> None:
+    """Add the visible floor, table and panels (static, ordinary collision geometry).
+
+    Static SDFormat models are welded when parsed, so each is placed by an
+    `<include>` that carries its pose.
+    """
+    includes = []
+    for sup in scenario.supports:
+        xyz = " ".join(f"{v:.9g}" for v in sup.position)
+        rpy = " ".join(f"{v:.12g}" for v in np.radians(sup.rpy_deg))
+        includes.append(
+            f"<include><uri>package://bfc_models/environment/{sup.kind}.sdf</uri>"
+            f"<name>{sup.name}</name><pose>{xyz} {rpy}</pose></include>"
+        )
+    sdf = (
+        '<?xml version="1.0"?><sdf version="1.9"><model name="supports">'
+        + "".join(includes)
+        + "</model></sdf>"
+    )
+    parser = Parser(plant)
+    parser.package_map().AddPackageXml(str(PACKAGE_XML))
+    parser.AddModelsFromString(sdf, "sdf")
+
+
+def add_contacts(
+    plant: MultibodyPlant, scenario: Scenario, modulus_calibration: float = 1.0
+) -> dict[str, ContactGeometry]:
+    """Register each contact's rigid patches and its own compliant half space."""
+    out = {}
+    for c in scenario.contacts:
+        spec = CONTACTS[c.name]
+        patches = patch_layout(spec.kind, scenario.contact_layout)
+        params = hydroelastic_parameters(
+            c.stiffness,
+            c.damping,
+            patches,
+            scenario.time_step,
+            friction=c.friction,
+            modulus_calibration=modulus_calibration,
+        )
+        body = plant.GetBodyByName(spec.body)
+        patch_ids = []
+        for k, patch in enumerate(patches):
+            props = ProximityProperties()
+            AddRigidHydroelasticProperties(properties=props)
+            props.AddProperty("material", "coulomb_friction", CoulombFriction(c.friction, c.friction))
+            props.AddProperty("material", "relaxation_time", params.relaxation_time_patch)
+            X_BP = RigidTransform([patch.offset[0], patch.offset[1], 0.0])
+            patch_ids.append(
+                plant.RegisterCollisionGeometry(
+                    body, X_BP, Mesh(str(patch.mesh)), f"{c.name}_patch_{k}", props
+                )
+            )
+        X_WC = contact_pose_target(c.position, c.rpy_deg)
+        props = ProximityProperties()
+        AddCompliantHydroelasticPropertiesForHalfSpace(
+            params.slab_thickness, params.hydroelastic_modulus, props
+        )
+        props.AddProperty("material", "coulomb_friction", CoulombFriction(c.friction, c.friction))
+        props.AddProperty("material", "relaxation_time", params.relaxation_time_half_space)
+        normal = X_WC.rotation().col(2)
+        X_WH = HalfSpace.MakePose(normal, X_WC.translation())
+        hs_id = plant.RegisterCollisionGeometry(
+            plant.world_body(), X_WH, HalfSpace(), f"{c.name}_half_space", props
+        )
+        stiffness = effective_stiffness(
+            params, patches, scenario.time_step, scenario.contact_surface_representation
+        )
+        out[c.name] = ContactGeometry(c.name, X_WC, params, stiffness, hs_id, patch_ids)
+    return out
+
+
+def apply_collision_filters(
+    plant: MultibodyPlant,
+    scene_graph: SceneGraph,
+    robot_instance,
+    contacts: dict[str, ContactGeometry],
+) -> None:
+    """Each half space sees only its own patches; patches see nothing else.
+
+    Also filters the robot's self-collisions. Call after `plant.Finalize()`.
+    """
+    inspector = scene_graph.model_inspector()
+    all_ids = set(inspector.GetAllGeometryIds())
+    half_spaces = {g.half_space_id for g in contacts.values()}
+    patches = {pid for g in contacts.values() for pid in g.patch_ids}
+    robot_ids = set()
+    for body_index in plant.GetBodyIndices(robot_instance):
+        robot_ids.update(plant.GetCollisionGeometriesForBody(plant.get_body(body_index)))
+    manager = scene_graph.collision_filter_manager()
+    decl = CollisionFilterDeclaration()
+    for g in contacts.values():
+        others = all_ids - set(g.patch_ids) - {g.half_space_id}
+        decl.ExcludeBetween(_set(g.half_space_id), _set(*others))
+    decl.ExcludeBetween(_set(*patches), _set(*(all_ids - patches - half_spaces)))
+    decl.ExcludeWithin(_set(*robot_ids))
+    manager.Apply(decl)
+
+
+def _set(*ids) -> GeometrySet:
+    s = GeometrySet()
+    for i in ids:
+        s.Add(i)
+    return s
+
+
+def contact_normal(X_WC: RigidTransform) -> np.ndarray:
+    return X_WC.rotation().col(2)

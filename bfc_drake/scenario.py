@@ -1,0 +1,479 @@
+"""Scenario: the typed configuration of one closed-loop run.
+
+A scenario is a diagram configuration: which contacts are active and where, how
+stiff the environment is and what the controller believes, the pushes, the sensor
+noise, the stabilizer and its gains. It is loaded with Drake's `yaml_load_typed`
+(the pattern of Drake's `hardware_sim.py` and the manipulation course's
+`station.py`), after a schema check of our own that names the file and the field of
+any bad input (`ScenarioError`).
+"""
+
+
+import dataclasses as dc
+import math
+import types
+import typing
+from pathlib import Path
+
+import yaml
+from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
+
+CONTACT_NAMES = ("RF", "LF", "RH", "LH")
+SUPPORT_KINDS = ("floor", "table", "panel")
+LAYOUTS = ("corners", "flat")
+
+
+class ScenarioError(ValueError):
+    """Bad scenario input. The message names the file and the field."""
+
+
+@dc.dataclass
+class ContactConfig:
+    """One active contact (paper §V, Table I).
+
+    Args:
+        name: RF, LF, RH or LH.
+        support: name of the visible support it rests on (see `SupportConfig`).
+        position: world position of the contact frame origin on the undeformed
+            support surface (m).
+        rpy_deg: orientation of the contact frame; its z axis is the support's
+            outward normal (from the environment into the limb).
+        stiffness: normal stiffness K_f,p of the environment (N/m), Table I.
+        damping: normal damping K_f,d of the environment (N·s/m), Table I.
+        friction: Coulomb friction coefficient.
+    """
+
+    name: str = "RF"
+    support: str = "floor"
+    position: list[float] = dc.field(default_factory=lambda: [0.0, 0.0, 0.0])
+    rpy_deg: list[float] = dc.field(default_factory=lambda: [0.0, 0.0, 0.0])
+    stiffness: float = 3.0e4
+    damping: float = 1.0e3
+    friction: float = 1.0
+
+
+@dc.dataclass
+class SupportConfig:
+    """A visible support with ordinary collision geometry (floor, table, panel).
+
+    Its frame is the centre of the support surface, z the outward normal.
+    """
+
+    name: str = "floor"
+    kind: str = "floor"
+    position: list[float] = dc.field(default_factory=lambda: [0.0, 0.0, 0.0])
+    rpy_deg: list[float] = dc.field(default_factory=lambda: [0.0, 0.0, 0.0])
+
+
+@dc.dataclass
+class ModelErrorConfig:
+    """What the controller believes: the identified value × (1 − error) (paper §V).
+
+    Args:
+        stiffness: relative error on the linear stiffness (0.2 = 20 % low).
+        damping: relative error on the linear damping.
+        rotational_stiffness: relative error on the angular stiffness; None = same
+            as `stiffness` (Fig. 5 lowers both together).
+        rotational_damping: None = same as `damping`.
+    """
+
+    stiffness: float = 0.0
+    damping: float = 0.0
+    rotational_stiffness: float | None = None
+    rotational_damping: float | None = None
+
+
+@dc.dataclass
+class PushConfig:
+    """An external force on a body, in world coordinates, applied at its origin."""
+
+    body: str = "pelvis"
+    force: list[float] = dc.field(default_factory=lambda: [0.0, 0.0, 0.0])
+    start: float = 0.5
+    duration: float = 0.1
+
+
+@dc.dataclass
+class SensorNoiseConfig:
+    """White noise on the F/T readings (seeded)."""
+
+    force_std: float = 0.0
+    torque_std: float = 0.0
+    seed: int = 0
+
+
+@dc.dataclass
+class EstimationConfig:
+    """State-estimation errors: a constant bias on the base orientation."""
+
+    base_rpy_bias_deg: list[float] = dc.field(default_factory=lambda: [0.0, 0.0, 0.0])
+
+
+@dc.dataclass
+class InitialConfig:
+    """Initial posture, found by inverse kinematics from the contact placements.
+
+    Args:
+        com: target CoM position in world (m).
+        base_rpy_deg: target base orientation.
+        preload: start with each contact pressed by its static deflection, so the
+            run starts close to static equilibrium (paper §V).
+    """
+
+    com: list[float] = dc.field(default_factory=lambda: [0.02, 0.0, 0.78])
+    base_rpy_deg: list[float] = dc.field(default_factory=lambda: [0.0, 0.0, 0.0])
+    preload: bool = True
+
+
+@dc.dataclass
+class HoldConfig:
+    """`HoldStabilizer`: PD of each contact's pose in the CoM frame to its initial value."""
+
+    kp: float = 400.0
+    kd: float = 40.0
+    kp_rot: float = 400.0
+    kd_rot: float = 40.0
+
+
+@dc.dataclass
+class WholeBodyQpConfig:
+    """Weights and gains of the whole-body QP (eq. 23)."""
+
+    contact_weight: float = 1.0e3
+    posture_weight: float = 1.0
+    posture_kp: float = 100.0
+    posture_kd: float = 20.0
+    regularization: float = 1.0e-6
+    max_joint_acceleration: float = 500.0
+
+
+@dc.dataclass
+class TorqueConfig:
+    """Passivity torque layer (eq. 2 with eq. 24)."""
+
+    passivity_lambda: float = 50.0
+    use_measured_wrenches: bool = True
+
+
+@dc.dataclass
+class MonitorConfig:
+    """Fall detection."""
+
+    com_height_min: float = 0.45
+    com_error_max: float = 0.25
+
+
+StabilizerConfig = typing.Union[HoldConfig]
+
+
+@dc.dataclass
+class Scenario:
+    """One closed-loop run, as a diagram configuration.
+
+    Args:
+        name: short name, used for the run folder.
+        description: free text.
+        duration: simulated time (s).
+        time_step: plant time step (s); discrete SAP.
+        control_period: controller period (s); a multiple of `time_step`.
+        contact_layout: `corners` (four small patches at the corners, like the
+            paper's corner spheres) or `flat` (the whole face, tessellated).
+        contact_surface_representation: `polygon` or `triangle`.
+        static_stability_note: must be non-empty if the stance is not statically
+            stable for a rigid robot about each axis.
+        record: record to Meshcat and write recording.html.
+    """
+
+    name: str = "stand_two_feet"
+    description: str = ""
+    duration: float = 5.0
+    time_step: float = 1.0e-3
+    control_period: float = 1.0e-3
+    contact_layout: str = "corners"
+    contact_surface_representation: str = "polygon"
+    supports: list[SupportConfig] = dc.field(default_factory=lambda: [SupportConfig()])
+    contacts: list[ContactConfig] = dc.field(
+        default_factory=lambda: [
+            ContactConfig(name="RF", position=[0.02, -0.1, 0.0]),
+            ContactConfig(name="LF", position=[0.02, 0.1, 0.0]),
+        ]
+    )
+    initial: InitialConfig = dc.field(default_factory=InitialConfig)
+    model_error: ModelErrorConfig = dc.field(default_factory=ModelErrorConfig)
+    pushes: list[PushConfig] = dc.field(default_factory=list)
+    sensor_noise: SensorNoiseConfig = dc.field(default_factory=SensorNoiseConfig)
+    estimation: EstimationConfig = dc.field(default_factory=EstimationConfig)
+    stabilizer: StabilizerConfig = dc.field(default_factory=HoldConfig)
+    qp: WholeBodyQpConfig = dc.field(default_factory=WholeBodyQpConfig)
+    torque: TorqueConfig = dc.field(default_factory=TorqueConfig)
+    monitor: MonitorConfig = dc.field(default_factory=MonitorConfig)
+    static_stability_note: str = ""
+    record: bool = True
+
+
+# ---------------------------------------------------------------------------
+# Schema check: names the file and the field before Drake's loader sees the data.
+
+
+class _TaggedMap(dict):
+    """A YAML mapping that carried a `!Tag` (a Union member)."""
+
+    def __init__(self, tag, value):
+        super().__init__(value or {})
+        self.tag = tag
+
+
+def _tagged_constructor(loader, tag_suffix, node):
+    if isinstance(node, yaml.MappingNode):
+        return _TaggedMap(tag_suffix, loader.construct_mapping(node, deep=True))
+    if isinstance(node, yaml.ScalarNode) and loader.construct_scalar(node) in ("", None):
+        return _TaggedMap(tag_suffix, {})
+    raise yaml.constructor.ConstructorError(None, None, f"tag !{tag_suffix} needs a mapping")
+
+
+class _Loader(yaml.SafeLoader):
+    pass
+
+
+_Loader.add_multi_constructor("!", _tagged_constructor)
+
+
+def _type_name(t) -> str:
+    return getattr(t, "__name__", str(t))
+
+
+def _check(value, annotation, path: str, err):
+    """Check raw YAML `value` against a type annotation; `err(path, msg)` raises."""
+    origin = typing.get_origin(annotation)
+    args = typing.get_args(annotation)
+    if origin in (typing.Union, types.UnionType):
+        members = [a for a in args if a is not type(None)]
+        if value is None and type(None) in args:
+            return
+        if all(dc.is_dataclass(m) for m in members):
+            if len(members) == 1 and not isinstance(value, _TaggedMap):
+                return _check(value, members[0], path, err)
+            if not isinstance(value, _TaggedMap):
+                err(path, f"needs a type tag, one of {[ '!' + m.__name__ for m in members]}")
+            for m in members:
+                if m.__name__ == value.tag:
+                    return _check(dict(value), m, path, err)
+            err(path, f"unknown type tag !{value.tag}; allowed: {[m.__name__ for m in members]}")
+        return _check(value, members[0], path, err)
+    if dc.is_dataclass(annotation):
+        if not isinstance(value, dict):
+            err(path, f"expected a mapping for {annotation.__name__}, got {value!r}")
+        hints = typing.get_type_hints(annotation)
+        for key, sub in value.items():
+            if key not in hints:
+                err(f"{path}.{key}" if path else str(key), f"unknown field (allowed: {sorted(hints)})")
+            _check(sub, hints[key], f"{path}.{key}" if path else key, err)
+        return
+    if origin is list:
+        if not isinstance(value, list):
+            err(path, f"expected a list, got {value!r}")
+        for i, item in enumerate(value):
+            _check(item, args[0], f"{path}[{i}]", err)
+        return
+    if annotation is float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            err(path, f"expected a number, got {value!r}")
+        if not math.isfinite(float(value)):
+            err(path, f"must be finite, got {value!r}")
+        return
+    if annotation is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            err(path, f"expected an integer, got {value!r}")
+        return
+    if annotation is bool:
+        if not isinstance(value, bool):
+            err(path, f"expected true or false, got {value!r}")
+        return
+    if annotation is str:
+        if not isinstance(value, str):
+            err(path, f"expected a string, got {value!r}")
+        return
+    err(path, f"unsupported type {_type_name(annotation)}")
+
+
+def _set_path(tree: dict, dotted: str, value):
+    """Set `a.b[1].c` in a nested raw YAML tree."""
+    node = tree
+    parts = dotted.replace("]", "").replace("[", ".").split(".")
+    for i, part in enumerate(parts):
+        last = i == len(parts) - 1
+        key: typing.Any = int(part) if part.isdigit() else part
+        if isinstance(node, list):
+            if not isinstance(key, int) or key >= len(node):
+                raise KeyError(dotted)
+        if last:
+            node[key] = value
+        else:
+            if isinstance(node, dict) and key not in node:
+                node[key] = {}
+            node = node[key]
+
+
+def _raw_from_defaults(scenario: Scenario) -> dict:
+    return yaml.load(yaml_dump_typed(scenario), Loader=_Loader) or {}
+
+
+def load_scenario(path=None, overrides=None) -> Scenario:
+    """Load, override (`key.path=value`) and validate a scenario.
+
+    Raises:
+        ScenarioError: naming the file and the field, for a missing file, bad YAML,
+            an unknown field, a wrong type, a non-finite number, a negative
+            stiffness, an unknown contact name and other inconsistent values.
+    """
+    label = str(path) if path is not None else "<default scenario>"
+
+    def err(field, msg):
+        raise ScenarioError(f"{label}: field '{field}': {msg}")
+
+    if path is None:
+        raw = _raw_from_defaults(Scenario())
+    else:
+        p = Path(path)
+        if not p.is_file():
+            raise ScenarioError(f"{label}: file not found")
+        try:
+            raw = yaml.load(p.read_text(), Loader=_Loader)
+        except yaml.YAMLError as e:
+            raise ScenarioError(f"{label}: invalid YAML: {str(e).splitlines()[0]}") from None
+        if raw is None:
+            raw = {}
+        if not isinstance(raw, dict):
+            raise ScenarioError(f"{label}: the top level must be a mapping of Scenario fields")
+    for item in overrides or []:
+        if "=" not in item:
+            raise ScenarioError(f"{label}: override '{item}' is not of the form key.path=value")
+        key, text = item.split("=", 1)
+        try:
+            value = yaml.load(text, Loader=_Loader)
+        except yaml.YAMLError:
+            raise ScenarioError(f"{label}: field '{key}': cannot parse value {text!r}") from None
+        try:
+            _set_path(raw, key.strip(), value)
+        except (KeyError, IndexError, TypeError):
+            err(key, "no such field to override")
+    _check(raw, Scenario, "", err)
+    text = yaml.dump(_untag(raw), sort_keys=False)
+    try:
+        scenario = yaml_load_typed(schema=Scenario, data=text, defaults=Scenario())
+    except Exception as e:  # noqa: BLE001 - Drake raises plain RuntimeError/ValueError
+        raise ScenarioError(f"{label}: {str(e).splitlines()[0]}") from None
+    if "contacts" not in raw and path is not None:
+        pass  # defaults apply
+    validate(scenario, label)
+    return scenario
+
+
+def _untag(node):
+    """Turn the checked tree back into YAML text that Drake's loader reads (tags kept)."""
+    if isinstance(node, _TaggedMap):
+        return _Tagged(node.tag, {k: _untag(v) for k, v in node.items()})
+    if isinstance(node, dict):
+        return {k: _untag(v) for k, v in node.items()}
+    if isinstance(node, list):
+        return [_untag(v) for v in node]
+    return node
+
+
+class _Tagged:
+    def __init__(self, tag, value):
+        self.tag, self.value = tag, value
+
+
+def _represent_tagged(dumper, data):
+    return dumper.represent_mapping("!" + data.tag, data.value)
+
+
+yaml.add_representer(_Tagged, _represent_tagged)
+
+
+def validate(s: Scenario, label: str = "<scenario>") -> None:
+    """Value checks that types alone cannot express."""
+
+    def err(field, msg):
+        raise ScenarioError(f"{label}: field '{field}': {msg}")
+
+    def positive(field, v, strict=True):
+        if not math.isfinite(v) or (v <= 0 if strict else v < 0):
+            err(field, f"must be {'positive' if strict else 'non-negative'}, got {v}")
+
+    positive("duration", s.duration)
+    positive("time_step", s.time_step)
+    positive("control_period", s.control_period)
+    ratio = s.control_period / s.time_step
+    if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+        err("control_period", f"must be a multiple of time_step ({s.time_step})")
+    if s.contact_layout not in LAYOUTS:
+        err("contact_layout", f"unknown layout '{s.contact_layout}', allowed: {list(LAYOUTS)}")
+    if s.contact_surface_representation not in ("polygon", "triangle"):
+        err("contact_surface_representation", "must be 'polygon' or 'triangle'")
+    names = [c.name for c in s.contacts]
+    if not s.contacts:
+        err("contacts", "at least one contact is needed")
+    supports = {}
+    for i, sup in enumerate(s.supports):
+        if sup.kind not in SUPPORT_KINDS:
+            err(f"supports[{i}].kind", f"unknown kind '{sup.kind}', allowed: {list(SUPPORT_KINDS)}")
+        if sup.name in supports:
+            err(f"supports[{i}].name", f"duplicate support name '{sup.name}'")
+        _vec(err, f"supports[{i}].position", sup.position)
+        _vec(err, f"supports[{i}].rpy_deg", sup.rpy_deg)
+        supports[sup.name] = sup
+    for i, c in enumerate(s.contacts):
+        f = f"contacts[{i}]"
+        if c.name not in CONTACT_NAMES:
+            err(f"{f}.name", f"unknown contact '{c.name}', allowed: {list(CONTACT_NAMES)}")
+        if names.count(c.name) > 1:
+            err(f"{f}.name", f"contact '{c.name}' appears twice")
+        if c.support not in supports:
+            err(f"{f}.support", f"no support named '{c.support}' (have {sorted(supports)})")
+        _vec(err, f"{f}.position", c.position)
+        _vec(err, f"{f}.rpy_deg", c.rpy_deg)
+        positive(f"{f}.stiffness", c.stiffness)
+        positive(f"{f}.damping", c.damping)
+        positive(f"{f}.friction", c.friction)
+        if c.damping / c.stiffness <= s.time_step:
+            err(f"{f}.damping", f"needs damping/stiffness > time_step ({s.time_step} s): SAP adds "
+                "k·time_step of damping by itself")
+    me = s.model_error
+    for field in ("stiffness", "damping", "rotational_stiffness", "rotational_damping"):
+        v = getattr(me, field)
+        if v is not None and not (-1.0 < v < 1.0):
+            err(f"model_error.{field}", f"must lie in (-1, 1), got {v}")
+    for i, push in enumerate(s.pushes):
+        _vec(err, f"pushes[{i}].force", push.force)
+        positive(f"pushes[{i}].start", push.start, strict=False)
+        positive(f"pushes[{i}].duration", push.duration)
+    positive("sensor_noise.force_std", s.sensor_noise.force_std, strict=False)
+    positive("sensor_noise.torque_std", s.sensor_noise.torque_std, strict=False)
+    if s.sensor_noise.seed < 0:
+        err("sensor_noise.seed", "must be non-negative")
+    _vec(err, "estimation.base_rpy_bias_deg", s.estimation.base_rpy_bias_deg)
+    _vec(err, "initial.com", s.initial.com)
+    _vec(err, "initial.base_rpy_deg", s.initial.base_rpy_deg)
+    positive("torque.passivity_lambda", s.torque.passivity_lambda, strict=False)
+    positive("monitor.com_height_min", s.monitor.com_height_min, strict=False)
+    _validate_stabilizer(s, err)
+
+
+def _validate_stabilizer(s: Scenario, err) -> None:
+    st = s.stabilizer
+    for field in dc.fields(st):
+        v = getattr(st, field.name)
+        if isinstance(v, float) and v < 0 and field.name.startswith(("k", "q", "w")):
+            err(f"stabilizer.{field.name}", f"must be non-negative, got {v}")
+
+
+def _vec(err, field, v):
+    if len(v) != 3:
+        err(field, f"expected 3 numbers, got {len(v)}")
+
+
+def dump_scenario(s: Scenario) -> str:
+    """The resolved scenario as YAML (written into every run folder)."""
+    return yaml_dump_typed(s)

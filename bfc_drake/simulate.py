@@ -1,0 +1,180 @@
+"""`run(scenario)`: simulate a scenario's diagram, monitor it, and write its files.
+
+The run folder gets `scenario.yaml` (resolved), `metrics.json`, `log.npz` and, when
+recording, `recording.html` (self-contained, `Meshcat.StaticHtml()`). A fall (CoM
+too low or too far, a non-contact body touching the environment), a NaN or an
+exception ends the run early; every file is still written.
+"""
+
+import dataclasses as dc
+import json
+import sys
+import time
+import traceback
+from pathlib import Path
+
+import numpy as np
+from pydrake.geometry import Meshcat, MeshcatParams
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import EventStatus
+
+from bfc_drake import metrics as metrics_mod
+from bfc_drake.diagram import DiagramHandles, build_diagram, set_initial_state
+from bfc_drake.scenario import Scenario, dump_scenario
+
+
+@dc.dataclass
+class Run:
+    """The outcome of one run."""
+
+    scenario: Scenario
+    out_dir: Path | None
+    metrics: dict
+    log: dict
+    handles: DiagramHandles | None = None
+
+    @property
+    def fell(self) -> bool:
+        return bool(self.metrics.get("fell"))
+
+
+class FallMonitor:
+    """Simulator monitor: stops the run on a fall or a non-finite state."""
+
+    def __init__(self, handles: DiagramHandles, scenario: Scenario):
+        self.h = handles
+        self.cfg = scenario.monitor
+        self.com0 = np.asarray(handles.info["initial_com"])
+        self.reason = None
+        self.time = None
+        plant, sg = handles.plant, handles.scene_graph
+        inspector = sg.model_inspector()
+        self._allowed = set()
+        for g in handles.contacts.values():
+            self._allowed.update(g.patch_ids)
+        self._robot_bodies = {int(i) for i in plant.GetBodyIndices(handles.robot)}
+        self._inspector = inspector
+
+    def __call__(self, root_context):
+        h = self.h
+        plant_ctx = h.plant.GetMyContextFromRoot(root_context)
+        x = h.plant.GetPositionsAndVelocities(plant_ctx, h.robot)
+        t = root_context.get_time()
+        if not np.all(np.isfinite(x)):
+            return self._stop(t, "non-finite plant state")
+        est = h.estimator.GetOutputPort("com_state").Eval(
+            h.estimator.GetMyContextFromRoot(root_context))
+        com = est[:3]
+        if com[2] < self.cfg.com_height_min:
+            return self._stop(t, f"CoM height {com[2]:.3f} m below {self.cfg.com_height_min} m")
+        err = np.linalg.norm(com - self.com0)
+        if err > self.cfg.com_error_max:
+            return self._stop(t, f"CoM error {err:.3f} m above {self.cfg.com_error_max} m")
+        touching = self._touching_body(plant_ctx)
+        if touching:
+            return self._stop(t, f"body '{touching}' touched the environment")
+        return EventStatus.Succeeded()
+
+    def _touching_body(self, plant_ctx):
+        results = self.h.plant.get_contact_results_output_port().Eval(plant_ctx)
+        plant = self.h.plant
+        for i in range(results.num_point_pair_contacts()):
+            info = results.point_pair_contact_info(i)
+            for b in (info.bodyA_index(), info.bodyB_index()):
+                if int(b) in self._robot_bodies:
+                    return plant.get_body(b).name()
+        for i in range(results.num_hydroelastic_contacts()):
+            s = results.hydroelastic_contact_info(i).contact_surface()
+            for gid in (s.id_M(), s.id_N()):
+                if gid in self._allowed:
+                    continue
+                body = plant.GetBodyFromFrameId(self._inspector.GetFrameId(gid))
+                if body is not None and int(body.index()) in self._robot_bodies:
+                    return body.name()
+        return None
+
+    def _stop(self, t, reason):
+        self.reason, self.time = reason, t
+        return EventStatus.ReachedTermination(None, reason)
+
+
+def run(
+    scenario: Scenario,
+    out_dir: Path | str | None = None,
+    record: bool | None = None,
+    progress: bool = True,
+    controller_label: str | None = None,
+) -> Run:
+    """Simulate `scenario`; write its files into `out_dir` (if given)."""
+    record = scenario.record if record is None else record
+    out = Path(out_dir) if out_dir is not None else None
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "scenario.yaml").write_text(dump_scenario(scenario))
+    events: list[dict] = []
+    meshcat = Meshcat(MeshcatParams(host="localhost", port=0, show_stats_plot=False)) if record else None
+    handles = None
+    sim = None
+    monitor = None
+    error = None
+    wall0 = time.perf_counter()
+    build_s = None
+    try:
+        handles = build_diagram(scenario, meshcat)
+        build_s = time.perf_counter() - wall0
+        sim = Simulator(handles.diagram)
+        ctx = sim.get_mutable_context()
+        set_initial_state(handles, ctx)
+        monitor = FallMonitor(handles, scenario)
+        sim.set_monitor(monitor)
+        if meshcat is not None:
+            meshcat.StartRecording(frames_per_second=32.0, set_visualizations_while_recording=False)
+        sim.Initialize()
+        wall0 = time.perf_counter()
+        step = max(scenario.duration / 10, 0.1)
+        t = 0.0
+        while t < scenario.duration - 1e-9 and monitor.reason is None:
+            t = min(t + step, scenario.duration)
+            sim.AdvanceTo(t)
+            if progress:
+                com = handles.estimator.GetOutputPort("com_state").Eval(
+                    handles.estimator.GetMyContextFromRoot(ctx))[:3]
+                err = np.linalg.norm(com - np.asarray(handles.info["initial_com"]))
+                print(
+                    f"  t = {ctx.get_time():5.2f} s  CoM error {1000 * err:6.1f} mm  "
+                    f"wall {time.perf_counter() - wall0:6.1f} s",
+                    file=sys.stderr, flush=True,
+                )
+    except Exception as e:  # noqa: BLE001 - a run fault is reported, never lost
+        error = f"{type(e).__name__}: {e}"
+        events.append({"time": sim.get_context().get_time() if sim else 0.0, "system": "simulator",
+                       "kind": "exception", "detail": error,
+                       "traceback": traceback.format_exc(limit=5)})
+    wall = time.perf_counter() - wall0
+    if handles is None:
+        metrics = {"scenario": scenario.name, "completed": False, "error": error, "events": events}
+        if out is not None:
+            (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
+        return Run(scenario, out, metrics, {}, None)
+    ctx = sim.get_context()
+    log = metrics_mod.collect_log(handles, ctx)
+    for sys_ in (handles.qp, handles.torque, handles.stabilizer):
+        events.extend(getattr(sys_, "events", []))
+    metrics = metrics_mod.compute_metrics(
+        scenario, handles, log,
+        fell=monitor is not None and monitor.reason is not None,
+        fall_time=monitor.time if monitor else None,
+        fall_reason=monitor.reason if monitor else None,
+        completed=error is None,
+        wall_time=wall, build_time=build_s, events=events,
+        controller=controller_label or type(scenario.stabilizer).__name__,
+    )
+    if error is not None:
+        metrics["error"] = error
+    if out is not None:
+        metrics_mod.write_outputs(out, metrics, log)
+        if meshcat is not None:
+            meshcat.StopRecording()
+            meshcat.PublishRecording()
+            (out / "recording.html").write_text(meshcat.StaticHtml())
+    return Run(scenario, out, metrics, log, handles)

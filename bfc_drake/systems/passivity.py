@@ -1,0 +1,85 @@
+"""`PassivityTorqueController` (paper eq. 2 with eq. 24, ref. [21]).
+
+    τ = [M α̇_r + C α + G − Jᵀ F_measured]_joints + [(C + λ M)(α_r − α)]_joints,
+
+where α_r integrates α̇_r (started at the measured α) and C is a Coriolis matrix with
+C α = bias and Ṁ − 2C skew (`RobotKinematics.coriolis_matrix`), as the passivity
+argument for δτ needs. Drake writes eq. (2) as M v̇ + C v = τ_g + Bu + Jᵀ F, so G = −τ_g.
+"""
+
+import numpy as np
+from pydrake.systems.framework import LeafSystem
+
+from bfc_drake.kinematics import RobotKinematics
+from bfc_drake.systems.whole_body_qp import generalized_contact_forces
+
+
+class PassivityTorqueController(LeafSystem):
+    """Joint torques from reference accelerations and measured wrenches."""
+
+    def __init__(self, controller_plant, contact_names, period, passivity_lambda,
+                 use_measured_wrenches=True):
+        super().__init__()
+        self._kin = RobotKinematics(controller_plant, contact_names)
+        self._B = controller_plant.MakeActuationMatrix()  # nv × nu, a selection
+        self._lambda = passivity_lambda
+        self._use_wrenches = use_measured_wrenches
+        self._period = period
+        self._n = len(contact_names)
+        nx = controller_plant.num_multibody_states()
+        self._nq = controller_plant.num_positions()
+        nv = controller_plant.num_velocities()
+        self._u_max = np.array([
+            controller_plant.get_joint_actuator(i).effort_limit()
+            for i in controller_plant.GetJointActuatorIndices()
+        ])
+        self.events = []
+        self._state_in = self.DeclareVectorInputPort("estimated_state", nx)
+        self._accel_in = self.DeclareVectorInputPort("reference_acceleration", nv)
+        self._wrench_in = self.DeclareVectorInputPort("measured_wrenches", 6 * self._n)
+        self._alpha_r = self.DeclareDiscreteState(nv)
+        self.DeclareInitializationDiscreteUpdateEvent(self._init_reference)
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._integrate)
+        self.DeclareVectorOutputPort(
+            "actuation", self._B.shape[1], self._calc,
+            prerequisites_of_calc={self.all_input_ports_ticket(), self.xd_ticket()},
+        )
+
+    def _init_reference(self, context, discrete_state):
+        x = self._state_in.Eval(context)
+        discrete_state.set_value(self._alpha_r, x[self._nq:])
+
+    def _integrate(self, context, discrete_state):
+        a_r = context.get_discrete_state(self._alpha_r).value()
+        a_dot = self._accel_in.Eval(context)
+        if np.all(np.isfinite(a_dot)):
+            discrete_state.set_value(self._alpha_r, a_r + self._period * a_dot)
+        else:
+            x = self._state_in.Eval(context)
+            discrete_state.set_value(self._alpha_r, x[self._nq:])
+
+    def torques(self, x, a_dot_r, alpha_r, wrenches):
+        kin = self._kin
+        kin.set_state(x)
+        v = x[self._nq:]
+        M, Cv, tau_g = kin.dynamics()
+        C = kin.coriolis_matrix(M, Cv)
+        tau = M @ a_dot_r + Cv - tau_g
+        if self._use_wrenches:
+            contacts = kin.contacts()
+            tau = tau - generalized_contact_forces(contacts, wrenches)
+        tau = tau + (C + self._lambda * M) @ (alpha_r - v)
+        return self._B.T @ tau
+
+    def _calc(self, context, output):
+        x = self._state_in.Eval(context)
+        a_dot = self._accel_in.Eval(context)
+        wr = self._wrench_in.Eval(context)
+        a_r = context.get_discrete_state(self._alpha_r).value()
+        u = self.torques(x, a_dot, a_r, wr)
+        if not np.all(np.isfinite(u)):
+            if len(self.events) < 1000:
+                self.events.append({"time": context.get_time(), "system": "PassivityTorque",
+                                    "kind": "nan_guard", "detail": "non-finite torque; output 0"})
+            u = np.zeros_like(u)
+        output.SetFromVector(np.clip(u, -self._u_max, self._u_max))

@@ -1,0 +1,45 @@
+"""Push generator: external forces on named bodies (paper §V: 250 N at the base)."""
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.multibody.math import SpatialForce
+from pydrake.multibody.plant import ExternallyAppliedSpatialForce
+from pydrake.systems.framework import LeafSystem
+
+
+class PushGenerator(LeafSystem):
+    """Applies each push's world force at its body's origin during [start, start + duration)."""
+
+    def __init__(self, plant, pushes):
+        super().__init__()
+        self._pushes = [
+            (plant.GetBodyByName(p.body).index(), np.asarray(p.force, float), p.start, p.duration)
+            for p in pushes
+        ]
+        self.DeclareAbstractOutputPort(
+            "spatial_forces",
+            lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
+            self._calc,
+        )
+        self.DeclareVectorOutputPort("total_force", 3, self._calc_total)
+
+    def active_force(self, t: float) -> dict:
+        out = {}
+        for body, f, t0, dur in self._pushes:
+            if t0 <= t < t0 + dur:
+                out[body] = out.get(body, np.zeros(3)) + f
+        return out
+
+    def _calc(self, context, output):
+        forces = []
+        for body, f in self.active_force(context.get_time()).items():
+            F = ExternallyAppliedSpatialForce()
+            F.body_index = body
+            F.p_BoBq_B = np.zeros(3)
+            F.F_Bq_W = SpatialForce(np.zeros(3), f)
+            forces.append(F)
+        output.set_value(forces)
+
+    def _calc_total(self, context, output):
+        total = sum(self.active_force(context.get_time()).values(), np.zeros(3))
+        output.SetFromVector(total)

@@ -1,0 +1,183 @@
+"""State estimation and F/T sensing (design.md data flow).
+
+`StateEstimator` turns the plant state into what the controllers read: the state
+with a base-orientation bias (paper §V.B, scenario (b)), the CoM state and each
+contact's pose and velocity in the CoM frame (the reduced model's x, eq. 6).
+
+`ForceTorqueSensors` reads the reaction wrench at each sensor weld (the sole or palm
+link is the weld's child, the weld frame is the contact frame) and reports the wrench
+the environment applies to the robot at the contact frame, in the contact frame,
+with seeded white noise.
+"""
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
+from pydrake.multibody.math import SpatialForce
+from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
+
+from bfc_drake.kinematics import RobotKinematics
+from bfc_drake.robot import BASE_BODY, CONTACTS
+
+COM_STATE_SIZE = 18  # p_com, v_com, R_base (row-major), ω_base (world)
+CONTACT_STATE_SIZE = 18  # p_rel, R_rel (row-major), v_rel, ω_rel (CoM frame)
+
+
+def biased_state(plant, x: np.ndarray, R_bias: np.ndarray) -> np.ndarray:
+    """The state as seen through an orientation bias: the world rotated about the base.
+
+    The base orientation becomes R_bias·R and its world-frame velocities are
+    rotated alike; the base position is kept.
+    """
+    base = plant.GetBodyByName(BASE_BODY)
+    nq = plant.num_positions()
+    x = x.copy()
+    iq = base.floating_positions_start()
+    iv = nq + base.floating_velocities_start_in_v()
+    quat = x[iq:iq + 4]
+    R = RotationMatrix(_quat(quat)).matrix()
+    q_new = RotationMatrix(R_bias @ R).ToQuaternion()
+    x[iq:iq + 4] = [q_new.w(), q_new.x(), q_new.y(), q_new.z()]
+    x[iv:iv + 3] = R_bias @ x[iv:iv + 3]
+    x[iv + 3:iv + 6] = R_bias @ x[iv + 3:iv + 6]
+    return x
+
+
+def _quat(q):
+    from pydrake.common.eigen_geometry import Quaternion
+
+    q = np.asarray(q, float)
+    return Quaternion(q / np.linalg.norm(q))
+
+
+class StateEstimator(LeafSystem):
+    """Estimated state, CoM state and contact states in the CoM frame."""
+
+    def __init__(self, controller_plant, contact_names, base_rpy_bias_deg=(0.0, 0.0, 0.0)):
+        super().__init__()
+        self._plant = controller_plant
+        self._kin = RobotKinematics(controller_plant, contact_names)
+        self._R_bias = RollPitchYaw(np.radians(base_rpy_bias_deg)).ToRotationMatrix().matrix()
+        nx = controller_plant.num_multibody_states()
+        self._state_in = self.DeclareVectorInputPort("plant_state", nx)
+        est = self.DeclareCacheEntry(
+            "estimate",
+            ValueProducer(allocate=lambda: AbstractValue.Make(np.zeros(nx)),
+                          calc=self._calc_estimate),
+            prerequisites_of_calc={self.input_port_ticket(self._state_in.get_index())},
+        )
+        self._est = est
+        self.DeclareVectorOutputPort(
+            "estimated_state", nx, lambda c, o: o.SetFromVector(est.Eval(c)),
+            prerequisites_of_calc={est.ticket()},
+        )
+        self.DeclareVectorOutputPort(
+            "com_state", COM_STATE_SIZE, self._calc_com_state, prerequisites_of_calc={est.ticket()}
+        )
+        self.DeclareVectorOutputPort(
+            "contact_states", CONTACT_STATE_SIZE * len(contact_names), self._calc_contact_states,
+            prerequisites_of_calc={est.ticket()},
+        )
+
+    def _calc_estimate(self, context, value):
+        x = self._state_in.Eval(context)
+        value.set_value(biased_state(self._plant, x, self._R_bias))
+
+    def _calc_com_state(self, context, output: BasicVector):
+        self._kin.set_state(self._est.Eval(context))
+        p, v = self._kin.com()
+        c = self._kin.context
+        X_WB = self._kin.base.EvalPoseInWorld(c)
+        w = self._kin.base.EvalSpatialVelocityInWorld(c).rotational()
+        output.SetFromVector(np.concatenate([p, v, X_WB.rotation().matrix().ravel(), w]))
+
+    def _calc_contact_states(self, context, output: BasicVector):
+        self._kin.set_state(self._est.Eval(context))
+        out = []
+        for k in self._kin.contacts(with_jacobians=False):
+            out += [k.p_rel, k.R_rel.ravel(), k.v_rel, k.w_rel]
+        output.SetFromVector(np.concatenate(out))
+
+
+def unpack_com_state(x: np.ndarray):
+    return x[0:3], x[3:6], x[6:15].reshape(3, 3), x[15:18]
+
+
+def unpack_contact_states(x: np.ndarray):
+    """[(p_rel, R_rel, v_rel, w_rel), ...] from a `contact_states` vector."""
+    out = []
+    for k in range(len(x) // CONTACT_STATE_SIZE):
+        s = x[k * CONTACT_STATE_SIZE:(k + 1) * CONTACT_STATE_SIZE]
+        out.append((s[0:3], s[3:12].reshape(3, 3), s[12:15], s[15:18]))
+    return out
+
+
+class ForceTorqueSensors(LeafSystem):
+    """6-axis F/T sensors at the ankle and wrist welds, with seeded white noise.
+
+    Output wrenches are (f, τ) per contact, applied by the environment on the robot,
+    at the contact frame origin, in the contact frame. The weld's reaction wrench is
+    the one on its child (sole/palm) at the weld frame; the child's weight is
+    removed statically, so the reading is the contact wrench itself.
+    """
+
+    def __init__(self, plant, contact_names, period, force_std=0.0, torque_std=0.0, seed=0):
+        super().__init__()
+        self._names = list(contact_names)
+        n = len(self._names)
+        self._joint_index = [int(plant.GetJointByName(CONTACTS[c].weld).index()) for c in self._names]
+        self._body_index = [int(plant.GetBodyByName(CONTACTS[c].body).index()) for c in self._names]
+        g = plant.gravity_field().gravity_vector()
+        self._weight = []
+        for c in self._names:
+            body = plant.GetBodyByName(CONTACTS[c].body)
+            M = body.default_spatial_inertia()
+            self._weight.append((body.default_mass() * g, M.get_com()))
+        self._std = np.concatenate([np.full(3, force_std), np.full(3, torque_std)] * n)
+        self._rng = np.random.default_rng(seed)
+        self._reaction_in = self.DeclareAbstractInputPort(
+            "reaction_forces", AbstractValue.Make([SpatialForce()])
+        )
+        self._poses_in = self.DeclareAbstractInputPort(
+            "body_poses", AbstractValue.Make([RigidTransform()])
+        )
+        self._noise = self.DeclareDiscreteState(6 * n)
+        if np.any(self._std > 0):
+            self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._draw_noise)
+        self.DeclareVectorOutputPort("true_wrenches", 6 * n, self._calc_true)
+        self.DeclareVectorOutputPort(
+            "measured_wrenches", 6 * n, self._calc_measured,
+            prerequisites_of_calc={self.all_input_ports_ticket(), self.xd_ticket()},
+        )
+
+    def _draw_noise(self, context, discrete_state):
+        discrete_state.set_value(self._noise, self._rng.standard_normal(len(self._std)) * self._std)
+
+    def true_wrenches(self, context) -> np.ndarray:
+        reactions = self._reaction_in.Eval(context)
+        poses = self._poses_in.Eval(context)
+        out = np.zeros(6 * len(self._names))
+        if not reactions:
+            return out
+        for k, (ji, bi) in enumerate(zip(self._joint_index, self._body_index, strict=True)):
+            F = reactions[ji]  # on the child, at the weld (contact) frame, in that frame
+            R_WC = poses[bi].rotation().matrix()
+            mg_W, p_CScm = self._weight[k]
+            mg_C = R_WC.T @ mg_W
+            # Child statics: F_contact + F_weld + weight = 0.
+            f = -F.translational() - mg_C
+            tau = -F.rotational() - np.cross(p_CScm, mg_C)
+            out[6 * k:6 * k + 6] = np.concatenate([f, tau])
+        return out
+
+    def _calc_true(self, context, output):
+        output.SetFromVector(self.true_wrenches(context))
+
+    def _calc_measured(self, context, output):
+        noise = context.get_discrete_state(self._noise).value()
+        output.SetFromVector(self.true_wrenches(context) + noise)
+
+
+def unpack_wrenches(w: np.ndarray):
+    """[(f, τ), ...] from a wrench vector."""
+    return [(w[6 * k:6 * k + 3], w[6 * k + 3:6 * k + 6]) for k in range(len(w) // 6)]
