@@ -92,8 +92,10 @@ def initial_posture(scenario: Scenario, controller_plant):
             X = targets[c.name]
             depth = max(f, 0.0) / c.stiffness
             targets[c.name] = type(X)(X.rotation(), X.translation() - depth * X.rotation().col(2))
+    free_yaw = [c.name for c in scenario.contacts if c.free_yaw]
     return solve_initial_posture(
-        controller_plant, targets, scenario.initial.com, scenario.initial.base_rpy_deg
+        controller_plant, targets, scenario.initial.com, scenario.initial.base_rpy_deg,
+        free_yaw=free_yaw,
     )
 
 
@@ -140,7 +142,7 @@ def build_diagram(scenario: Scenario, meshcat: Meshcat | None = None) -> Diagram
         "passivity_torque",
         PassivityTorqueController(
             controller_plant, names, scenario.control_period, scenario.torque.passivity_lambda,
-            scenario.torque.use_measured_wrenches,
+            scenario.torque.use_measured_wrenches, scenario.torque.reset_base_reference,
         ),
     )
     push = builder.AddNamedSystem("push", PushGenerator(plant, scenario.pushes))

@@ -25,6 +25,11 @@ from pydrake.multibody.tree import JacobianWrtVariable
 from bfc_drake.robot import BASE_BODY, CONTACTS
 
 
+def cross(a, b) -> np.ndarray:
+    """a × b for 3-vectors (np.cross costs ~50 µs a call here: too slow per tick)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
 def skew(w: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
 
@@ -68,10 +73,18 @@ class RobotKinematics:
         p, c = self.plant, self.context
         return p.CalcCenterOfMassPositionInWorld(c), p.CalcCenterOfMassTranslationalVelocityInWorld(c)
 
+    def world_jacobians(self) -> list:
+        """(X_WC, J_W) per contact: enough for Jᵀ F (eq. 3)."""
+        p, c, W = self.plant, self.context, self.world
+        out = []
+        for frame in self.frames:
+            J = p.CalcJacobianSpatialVelocity(c, JacobianWrtVariable.kV, frame, np.zeros(3), W, W)
+            out.append(ContactKinematics(frame.CalcPoseInWorld(c), *([None] * 6), J))
+        return out
+
     def contacts(self, with_jacobians: bool = True) -> list[ContactKinematics]:
         p, c, W = self.plant, self.context, self.world
         kV = JacobianWrtVariable.kV
-        v = p.GetVelocities(c)
         X_WB = self.base.EvalPoseInWorld(c)
         R = X_WB.rotation().matrix()
         V_WB = self.base.EvalSpatialVelocityInWorld(c)
@@ -93,7 +106,7 @@ class RobotKinematics:
             r = X_WC.translation() - p_com
             rdot = v_c - v_com
             p_rel = R.T @ r
-            v_rel = R.T @ (rdot - np.cross(w, r))
+            v_rel = R.T @ (rdot - cross(w, r))
             R_rel = R.T @ X_WC.rotation().matrix()
             w_rel = R.T @ (w_c - w)
             J_rel = bias = J_W = None
@@ -104,13 +117,12 @@ class RobotKinematics:
                 J_ang = R.T @ (J_W[:3] - J_wB)
                 J_rel = np.vstack([J_lin, J_ang])
                 b_lin = R.T @ (
-                    A_C.translational() - a_com - np.cross(alpha_B, r)
-                    - 2 * np.cross(w, rdot) + np.cross(w, np.cross(w, r))
+                    A_C.translational() - a_com - cross(alpha_B, r)
+                    - 2 * cross(w, rdot) + cross(w, cross(w, r))
                 )
-                b_ang = R.T @ (A_C.rotational() - alpha_B - np.cross(w, w_c - w))
+                b_ang = R.T @ (A_C.rotational() - alpha_B - cross(w, w_c - w))
                 bias = np.concatenate([b_lin, b_ang])
             out.append(ContactKinematics(X_WC, p_rel, R_rel, v_rel, w_rel, J_rel, bias, J_W))
-        del v
         return out
 
     def dynamics(self):

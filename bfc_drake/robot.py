@@ -55,6 +55,8 @@ HALF_SITTING = {
     "shoulder_roll": 0.15,
     "elbow": -0.4,
 }
+# Arms reaching forward to a support (scenarios b and c): the IK seed for hands.
+REACHING_ARM = {"shoulder_pitch": -0.7, "shoulder_roll": 0.1, "elbow": -0.9, "wrist_pitch": 1.0}
 
 
 def add_robot(plant: MultibodyPlant):
@@ -77,12 +79,18 @@ def contact_pose_target(position, rpy_deg) -> RigidTransform:
     return RigidTransform(RollPitchYaw(np.radians(rpy_deg)), np.asarray(position, float))
 
 
-def nominal_positions(plant: MultibodyPlant, base_height: float = 0.78) -> np.ndarray:
-    """q of the half-sitting seed (base upright at `base_height`)."""
+def nominal_positions(
+    plant: MultibodyPlant, base_height: float = 0.78, reaching=()
+) -> np.ndarray:
+    """q of the half-sitting seed (base upright at `base_height`).
+
+    `reaching` lists the sides ("r", "l") whose arm reaches forward to a support.
+    """
     ctx = plant.CreateDefaultContext()
     for side in ("r", "l"):
         sign = 1.0 if side == "l" else -1.0
-        for joint, value in HALF_SITTING.items():
+        posture = dict(HALF_SITTING, **(REACHING_ARM if side in reaching else {}))
+        for joint, value in posture.items():
             name = f"{side}_{joint}"
             if plant.HasJointNamed(name):
                 v = value * sign if "roll" in joint else value
@@ -104,13 +112,16 @@ def solve_initial_posture(
     contact_targets: dict[str, RigidTransform],
     com_target: np.ndarray,
     base_rpy_deg=(0.0, 0.0, 0.0),
-    tol_position: float = 1e-4,
-    tol_angle: float = 1e-3,
+    tol_position: float = 1e-5,
+    tol_angle: float = 1e-4,
+    free_yaw=(),
 ) -> InitialPosture:
     """Drake's `InverseKinematics`: contacts at their targets, CoM at its target.
 
     The base orientation is held near `base_rpy_deg` and the joints near the
     half-sitting seed, which selects a natural posture among the redundant ones.
+    Contacts named in `free_yaw` only align their normal (z axis): their rotation
+    about it is left to the IK.
     """
     ik = InverseKinematics(plant, with_joint_limits=True)
     q = ik.q()
@@ -119,7 +130,11 @@ def solve_initial_posture(
         frame = plant.GetFrameByName(CONTACTS[name].frame)
         p = X_WC.translation()
         ik.AddPositionConstraint(frame, [0, 0, 0], world, p - tol_position, p + tol_position)
-        ik.AddOrientationConstraint(frame, RotationMatrix(), world, X_WC.rotation(), tol_angle)
+        if name in free_yaw:
+            normal = X_WC.rotation().col(2)
+            ik.AddAngleBetweenVectorsConstraint(frame, [0, 0, 1], world, normal, 0.0, tol_angle)
+        else:
+            ik.AddOrientationConstraint(frame, RotationMatrix(), world, X_WC.rotation(), tol_angle)
     ik.AddOrientationConstraint(
         plant.GetFrameByName(BASE_BODY),
         RotationMatrix(),
@@ -133,16 +148,23 @@ def solve_initial_posture(
     prog.AddBoundingBoxConstraint(com_target - 1e-4, com_target + 1e-4, p_com)
     com_constraint = ComPositionConstraint(plant, None, world, ik.context())
     prog.AddConstraint(com_constraint, np.concatenate([q, p_com]))
-    seed = nominal_positions(plant, base_height=com_target[2])
+    reaching = [CONTACTS[n].body[0] for n in contact_targets if CONTACTS[n].kind == "palm"]
+    seed = nominal_positions(plant, base_height=com_target[2], reaching=reaching)
     # Joints near the half-sitting seed; the base is free (weight 0 on its 7 q's).
     weights = np.ones(len(seed))
     base = plant.GetBodyByName(BASE_BODY)
     start = base.floating_positions_start()
     weights[start : start + 7] = 0.0
     prog.AddQuadraticErrorCost(np.diag(weights), seed, q)
-    prog.SetInitialGuess(q, seed)
     prog.SetInitialGuess(p_com, com_target)
-    result = Solve(prog)
+    # Retry from perturbed seeds (deterministic) if SNOPT stops in a local minimum.
+    rng = np.random.default_rng(0)
+    for attempt in range(8):
+        guess = seed if attempt == 0 else _perturb(plant, seed, rng, 0.3)
+        prog.SetInitialGuess(q, guess)
+        result = Solve(prog)
+        if result.is_success():
+            break
     if not result.is_success():
         raise RuntimeError(
             f"inverse kinematics found no initial posture ({result.get_solver_id().name()}): "
@@ -155,7 +177,22 @@ def solve_initial_posture(
     for name, X_WC in contact_targets.items():
         X = plant.GetFrameByName(CONTACTS[name].frame).CalcPoseInWorld(ctx)
         dp = np.linalg.norm(X.translation() - X_WC.translation())
-        dR = X.rotation().inverse().multiply(X_WC.rotation()).ToAngleAxis().angle()
+        if name in free_yaw:
+            dR = np.arccos(np.clip(X.rotation().col(2) @ X_WC.rotation().col(2), -1, 1))
+        else:
+            dR = X.rotation().inverse().multiply(X_WC.rotation()).ToAngleAxis().angle()
         errors[name] = (float(dp), float(dR))
     com = plant.CalcCenterOfMassPositionInWorld(ctx)
     return InitialPosture(q=q_sol, com=com, contact_errors=errors)
+
+
+def _perturb(plant: MultibodyPlant, q: np.ndarray, rng, scale: float) -> np.ndarray:
+    """The seed with its joint angles perturbed (the base untouched)."""
+    out = q.copy()
+    for i in plant.GetJointIndices():
+        j = plant.get_joint(i)
+        if j.num_positions() == 1:
+            k = j.position_start()
+            out[k] = np.clip(out[k] + scale * rng.standard_normal(),
+                             j.position_lower_limits()[0], j.position_upper_limits()[0])
+    return out

@@ -41,6 +41,8 @@ class ContactConfig:
         stiffness: normal stiffness K_f,p of the environment (N/m), Table I.
         damping: normal damping K_f,d of the environment (N·s/m), Table I.
         friction: Coulomb friction coefficient.
+        free_yaw: only the normal of the limb is set by `rpy_deg`; its rotation
+            about the normal is left to the inverse kinematics (for hands).
     """
 
     name: str = "RF"
@@ -50,6 +52,7 @@ class ContactConfig:
     stiffness: float = 3.0e4
     damping: float = 1.0e3
     friction: float = 1.0
+    free_yaw: bool = False
 
 
 @dc.dataclass
@@ -153,6 +156,7 @@ class TorqueConfig:
 
     passivity_lambda: float = 50.0
     use_measured_wrenches: bool = True
+    reset_base_reference: bool = True
 
 
 @dc.dataclass
@@ -163,7 +167,25 @@ class MonitorConfig:
     com_error_max: float = 0.25
 
 
-StabilizerConfig = typing.Union[HoldConfig]
+@dc.dataclass
+class BalanceForceConfig:
+    """`BalanceForceController` (paper §IV): LQR weights (eq. 22) and blending (eqs. 16–18).
+
+    Args:
+        q_com: diagonal weights of Q_com on (p_com, ṗ_com, Ω, ω), each times I3.
+        q_contact: diagonal weights of Q_c on (p_c, Ω_c, ṗ_c, ω_c), each times I3.
+        p_contact: P = p_contact·I6 per contact.
+        w_f, w_t: force and torque blending weights of W (eq. 18).
+    """
+
+    q_com: list[float] = dc.field(default_factory=lambda: [1.0e4, 1.0, 3.0e4, 1.0])
+    q_contact: list[float] = dc.field(default_factory=lambda: [3.0e4, 1.0, 3.0e4, 1.0])
+    p_contact: float = 1.0
+    w_f: list[float] = dc.field(default_factory=lambda: [0.0, 0.0, 0.5])
+    w_t: list[float] = dc.field(default_factory=lambda: [0.5, 0.5, 0.0])
+
+
+StabilizerConfig = typing.Union[HoldConfig, BalanceForceConfig]
 
 
 @dc.dataclass

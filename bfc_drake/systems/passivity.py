@@ -2,7 +2,9 @@
 
     τ = [M α̇_r + C α + G − Jᵀ F_measured]_joints + [(C + λ M)(α_r − α)]_joints,
 
-where α_r integrates α̇_r (started at the measured α) and C is a Coriolis matrix with
+where α_r integrates α̇_r (started at the measured α; with `reset_base_reference` its
+unactuated base part follows the measured base velocity, since it cannot be tracked
+and its integral drifts) and C is a Coriolis matrix with
 C α = bias and Ṁ − 2C skew (`RobotKinematics.coriolis_matrix`), as the passivity
 argument for δτ needs. Drake writes eq. (2) as M v̇ + C v = τ_g + Bu + Jᵀ F, so G = −τ_g.
 """
@@ -18,13 +20,14 @@ class PassivityTorqueController(LeafSystem):
     """Joint torques from reference accelerations and measured wrenches."""
 
     def __init__(self, controller_plant, contact_names, period, passivity_lambda,
-                 use_measured_wrenches=True):
+                 use_measured_wrenches=True, reset_base_reference=True):
         super().__init__()
         self._kin = RobotKinematics(controller_plant, contact_names)
         self._B = controller_plant.MakeActuationMatrix()  # nv × nu, a selection
         self._lambda = passivity_lambda
         self._use_wrenches = use_measured_wrenches
         self._period = period
+        self._reset_base = reset_base_reference
         self._n = len(contact_names)
         nx = controller_plant.num_multibody_states()
         self._nq = controller_plant.num_positions()
@@ -53,7 +56,12 @@ class PassivityTorqueController(LeafSystem):
         a_r = context.get_discrete_state(self._alpha_r).value()
         a_dot = self._accel_in.Eval(context)
         if np.all(np.isfinite(a_dot)):
-            discrete_state.set_value(self._alpha_r, a_r + self._period * a_dot)
+            a_new = a_r + self._period * a_dot
+            if self._reset_base:
+                # The base is unactuated: its reference velocity follows the measurement.
+                x = self._state_in.Eval(context)
+                a_new[self._kin.base_v] = x[self._nq:][self._kin.base_v]
+            discrete_state.set_value(self._alpha_r, a_new)
         else:
             x = self._state_in.Eval(context)
             discrete_state.set_value(self._alpha_r, x[self._nq:])
@@ -66,7 +74,7 @@ class PassivityTorqueController(LeafSystem):
         C = kin.coriolis_matrix(M, Cv)
         tau = M @ a_dot_r + Cv - tau_g
         if self._use_wrenches:
-            contacts = kin.contacts()
+            contacts = kin.world_jacobians()
             tau = tau - generalized_contact_forces(contacts, wrenches)
         tau = tau + (C + self._lambda * M) @ (alpha_r - v)
         return self._B.T @ tau

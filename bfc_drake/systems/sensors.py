@@ -16,7 +16,7 @@ from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.math import SpatialForce
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
-from bfc_drake.kinematics import RobotKinematics
+from bfc_drake.kinematics import RobotKinematics, cross
 from bfc_drake.robot import BASE_BODY, CONTACTS
 
 COM_STATE_SIZE = 18  # p_com, v_com, R_base (row-major), ω_base (world)
@@ -58,6 +58,7 @@ class StateEstimator(LeafSystem):
         self._plant = controller_plant
         self._kin = RobotKinematics(controller_plant, contact_names)
         self._R_bias = RollPitchYaw(np.radians(base_rpy_bias_deg)).ToRotationMatrix().matrix()
+        self._biased = bool(np.any(np.asarray(base_rpy_bias_deg) != 0.0))
         nx = controller_plant.num_multibody_states()
         self._state_in = self.DeclareVectorInputPort("plant_state", nx)
         est = self.DeclareCacheEntry(
@@ -81,7 +82,7 @@ class StateEstimator(LeafSystem):
 
     def _calc_estimate(self, context, value):
         x = self._state_in.Eval(context)
-        value.set_value(biased_state(self._plant, x, self._R_bias))
+        value.set_value(biased_state(self._plant, x, self._R_bias) if self._biased else x.copy())
 
     def _calc_com_state(self, context, output: BasicVector):
         self._kin.set_state(self._est.Eval(context))
@@ -144,10 +145,19 @@ class ForceTorqueSensors(LeafSystem):
         self._noise = self.DeclareDiscreteState(6 * n)
         if np.any(self._std > 0):
             self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._draw_noise)
-        self.DeclareVectorOutputPort("true_wrenches", 6 * n, self._calc_true)
+        self._true = self.DeclareCacheEntry(
+            "true_wrenches",
+            ValueProducer(allocate=lambda: AbstractValue.Make(np.zeros(6 * n)),
+                          calc=lambda c, v: v.set_value(self.true_wrenches(c))),
+            prerequisites_of_calc={self.all_input_ports_ticket()},
+        )
+        self.DeclareVectorOutputPort(
+            "true_wrenches", 6 * n, lambda c, o: o.SetFromVector(self._true.Eval(c)),
+            prerequisites_of_calc={self._true.ticket()},
+        )
         self.DeclareVectorOutputPort(
             "measured_wrenches", 6 * n, self._calc_measured,
-            prerequisites_of_calc={self.all_input_ports_ticket(), self.xd_ticket()},
+            prerequisites_of_calc={self._true.ticket(), self.xd_ticket()},
         )
 
     def _draw_noise(self, context, discrete_state):
@@ -166,16 +176,13 @@ class ForceTorqueSensors(LeafSystem):
             mg_C = R_WC.T @ mg_W
             # Child statics: F_contact + F_weld + weight = 0.
             f = -F.translational() - mg_C
-            tau = -F.rotational() - np.cross(p_CScm, mg_C)
+            tau = -F.rotational() - cross(p_CScm, mg_C)
             out[6 * k:6 * k + 6] = np.concatenate([f, tau])
         return out
 
-    def _calc_true(self, context, output):
-        output.SetFromVector(self.true_wrenches(context))
-
     def _calc_measured(self, context, output):
         noise = context.get_discrete_state(self._noise).value()
-        output.SetFromVector(self.true_wrenches(context) + noise)
+        output.SetFromVector(self._true.Eval(context) + noise)
 
 
 def unpack_wrenches(w: np.ndarray):

@@ -65,7 +65,10 @@ class WholeBodyQP(LeafSystem):
         self._state_in = self.DeclareVectorInputPort("estimated_state", nx)
         self._accel_in = self.DeclareVectorInputPort("desired_contact_accelerations", 6 * self._n)
         self._wrench_in = self.DeclareVectorInputPort("measured_wrenches", 6 * self._n)
-        self.DeclareVectorOutputPort("reference_acceleration", self._nv, self._calc)
+        # Inputs only (not time): the loggers' evaluation after an update is then reused
+        # by the next tick instead of solving the QP twice.
+        self.DeclareVectorOutputPort("reference_acceleration", self._nv, self._calc,
+                                     prerequisites_of_calc={self.all_input_ports_ticket()})
 
     def _record(self, context, kind, detail):
         if len(self.events) < 1000:

@@ -1,0 +1,18 @@
+# Scenario (b) stance (paper §V.B, Fig. 2 middle): both feet on the floor, both hands
+# on a table, Table I (b) stiffness and damping, hold stabilizer, no push.
+# Statically stable: the hands' normal springs at x ≈ 0.4 add ≈ k_n·(0.33 m)² of
+# pitch stiffness each.
+name: stand_four_table
+description: Feet on the floor, hands on a table (scenario b stance), hold stabilizer.
+duration: 3.0
+supports:
+- {name: floor, kind: floor, position: [0, 0, 0]}
+- {name: table, kind: table, position: [0.62, 0, 0.75]}
+contacts:
+- {name: RF, support: floor, position: [0.02, -0.1, 0.0], stiffness: 30000.0, damping: 4000.0}
+- {name: LF, support: floor, position: [0.02, 0.1, 0.0], stiffness: 25000.0, damping: 3000.0}
+- {name: RH, support: table, position: [0.40, -0.25, 0.75], stiffness: 20000.0, damping: 4000.0}
+- {name: LH, support: table, position: [0.40, 0.25, 0.75], stiffness: 10000.0, damping: 4000.0}
+initial:
+  com: [0.07, 0.0, 0.78]
+stabilizer: !HoldConfig {}

@@ -1,0 +1,144 @@
+"""Relative contact kinematics (design.md point 4) and the Coriolis matrix (eq. 24).
+
+J_rel and its bias J̇_rel·v are checked against finite differences of the plant's
+kinematics; C against C v = bias and the skew property of Ṁ − 2C.
+"""
+
+import numpy as np
+import pytest
+
+from bfc_drake.kinematics import RobotKinematics
+from bfc_drake.robot import make_controller_plant, nominal_positions
+
+NAMES = ["RF", "LF", "RH", "LH"]
+
+
+@pytest.fixture(scope="module")
+def kin():
+    plant = make_controller_plant()
+    return RobotKinematics(plant, NAMES)
+
+
+def random_state(kin, seed, speed=1.0):
+    rng = np.random.default_rng(seed)
+    plant = kin.plant
+    q = nominal_positions(plant, reaching=("r", "l"))
+    base = plant.GetBodyByName("pelvis")
+    i = base.floating_positions_start()
+    quat = q[i:i + 4] + 0.2 * rng.standard_normal(4)
+    q[i:i + 4] = quat / np.linalg.norm(quat)
+    joints = np.ones(len(q), bool)
+    joints[i:i + 7] = False
+    q[joints] += 0.2 * rng.standard_normal(joints.sum())
+    v = speed * rng.standard_normal(plant.num_velocities())
+    return q, v
+
+
+def relative_pose(kin, q):
+    """(p_rel, R_rel) per contact at positions q."""
+    plant, ctx = kin.plant, kin.context
+    plant.SetPositions(ctx, q)
+    return [(c.p_rel.copy(), c.R_rel.copy()) for c in kin.contacts(with_jacobians=False)]
+
+
+def integrate(kin, q, v, vdot, h):
+    """Second-order exact step q(h) for constant v̇ (quaternion-aware)."""
+    plant, ctx = kin.plant, kin.context
+    plant.SetPositions(ctx, q)
+    # Midpoint integration with small substeps: accurate to O(h³) overall.
+    n = 20
+    dt = h / n
+    qq, vv = q.copy(), v.copy()
+    for _ in range(n):
+        plant.SetPositions(ctx, qq)
+        vm = vv + 0.5 * dt * vdot
+        qq = qq + dt * plant.MapVelocityToQDot(ctx, vm)
+        i = plant.GetBodyByName("pelvis").floating_positions_start()
+        qq[i:i + 4] /= np.linalg.norm(qq[i:i + 4])
+        vv = vv + dt * vdot
+    return qq
+
+
+def vee_log(R):
+    from pydrake.common.eigen_geometry import AngleAxis
+    from pydrake.math import RotationMatrix
+
+    aa = RotationMatrix(R).ToAngleAxis()
+    assert isinstance(aa, AngleAxis)
+    return aa.axis() * aa.angle()
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_relative_jacobian_and_bias_match_finite_differences(kin, seed):
+    q, v = random_state(kin, seed)
+    rng = np.random.default_rng(100 + seed)
+    vdot = rng.standard_normal(kin.nv)
+    kin.plant.SetPositionsAndVelocities(kin.context, np.concatenate([q, v]))
+    analytic = kin.contacts()
+    h = 1e-3
+    q_p = integrate(kin, q, v, vdot, h)
+    q_m = integrate(kin, q, -v, vdot, h)  # backwards in time: q(−h) with v̇ the same
+    poses_0 = relative_pose(kin, q)
+    poses_p = relative_pose(kin, q_p)
+    poses_m = relative_pose(kin, q_m)
+    for k, c in enumerate(analytic):
+        # Linear part: second central difference of p_rel is p̈_rel = J_rel v̇ + bias.
+        p0, pp, pm = poses_0[k][0], poses_p[k][0], poses_m[k][0]
+        acc_fd = (pp - 2 * p0 + pm) / h**2
+        acc = c.J_rel[:3] @ vdot + c.bias_rel[:3]
+        np.testing.assert_allclose(acc, acc_fd, atol=2e-3 * (1 + np.abs(acc_fd).max()))
+        vel_fd = (pp - pm) / (2 * h)
+        np.testing.assert_allclose(c.J_rel[:3] @ v, vel_fd, atol=1e-5 * (1 + np.abs(vel_fd).max()))
+        # Angular part: ω_rel from the relative rotation; its derivative from ω_rel(t ± h).
+        R0, Rp, Rm = poses_0[k][1], poses_p[k][1], poses_m[k][1]
+        w_fd = (vee_log(Rp @ R0.T) - vee_log(Rm @ R0.T)) / (2 * h)
+        # ω_rel is expressed in the base (CoM) frame: Ṙ_rel = S(ω_rel) R_rel.
+        np.testing.assert_allclose(c.J_rel[3:] @ v, w_fd, atol=1e-5 * (1 + np.abs(w_fd).max()))
+
+
+@pytest.mark.parametrize("seed", [3, 4])
+def test_relative_angular_acceleration_matches_finite_differences(kin, seed):
+    q, v = random_state(kin, seed)
+    vdot = np.random.default_rng(200 + seed).standard_normal(kin.nv)
+    h = 1e-4
+    out = []
+    for sign in (1, -1):
+        qh = integrate(kin, q, v, vdot, sign * h) if sign > 0 else integrate(kin, q, -v, vdot, h)
+        vh = v + sign * h * vdot
+        kin.plant.SetPositionsAndVelocities(kin.context, np.concatenate([qh, vh]))
+        out.append([c.w_rel.copy() for c in kin.contacts(with_jacobians=False)])
+    kin.plant.SetPositionsAndVelocities(kin.context, np.concatenate([q, v]))
+    for k, c in enumerate(kin.contacts()):
+        wdot_fd = (out[0][k] - out[1][k]) / (2 * h)
+        wdot = c.J_rel[3:] @ vdot + c.bias_rel[3:]
+        np.testing.assert_allclose(wdot, wdot_fd, atol=1e-4 * (1 + np.abs(wdot_fd).max()))
+
+
+def test_relative_kinematics_do_not_depend_on_the_base(kin):
+    q, v = random_state(kin, 7)
+    kin.plant.SetPositionsAndVelocities(kin.context, np.concatenate([q, v]))
+    for c in kin.contacts():
+        assert np.abs(c.J_rel[:, kin.base_v]).max() < 1e-10
+
+
+@pytest.mark.parametrize("seed", [0, 5])
+def test_coriolis_matrix_reproduces_bias_and_is_passive(kin, seed):
+    q, v = random_state(kin, seed, speed=2.0)
+    plant, ctx = kin.plant, kin.context
+    plant.SetPositionsAndVelocities(ctx, np.concatenate([q, v]))
+    M, Cv, _ = kin.dynamics()
+    C = kin.coriolis_matrix(M, Cv)
+    np.testing.assert_allclose(C @ v, Cv, atol=1e-9 * (1 + np.abs(Cv).max()))
+    # Ṁ by a finite difference independent of the one inside coriolis_matrix.
+    eps = 1e-5
+    qd = plant.MapVelocityToQDot(ctx, v)
+    plant.SetPositions(ctx, q + eps * qd)
+    Mp = plant.CalcMassMatrix(ctx)
+    plant.SetPositions(ctx, q - eps * qd)
+    Mm = plant.CalcMassMatrix(ctx)
+    plant.SetPositions(ctx, q)
+    N = (Mp - Mm) / (2 * eps) - 2 * C
+    assert np.abs(N + N.T).max() < 1e-6 * (1 + np.abs(N).max())
+    # And the property the passivity proof uses: xᵀ(Ṁ − 2C)x = 0 for any x.
+    x = np.random.default_rng(seed).standard_normal(len(v))
+    assert abs(x @ N @ x) < 1e-6 * (1 + np.abs(N).max()) * (x @ x)
