@@ -214,11 +214,14 @@ def controller_stiffness_matrices(
     damping_error: float = 0.0,
     rotational_stiffness_error: float | None = None,
     rotational_damping_error: float | None = None,
+    tangential_ratio: float = 1.0,
 ) -> dict[str, np.ndarray]:
     """The 3×3 matrices K_f,p, K_f,d, K_t,p, K_t,d the controller believes (eqs. 4–5).
 
-    Directions held by friction take the normal value (linear) or the mean of roll
-    and pitch (yaw), as Table I's isotropic numbers do. Then each is scaled by
+    Directions held by friction (x, y, yaw) have no spring in the plant. They take
+    `tangential_ratio` times the normal value (linear) or times roll + pitch (yaw):
+    1 reproduces Table I's isotropic numbers; a large ratio says what Drake's
+    stiction does, a near-rigid tangential contact. Then each is scaled by
     (1 − error), paper §V.
     """
     rse = stiffness_error if rotational_stiffness_error is None else rotational_stiffness_error
@@ -229,10 +232,12 @@ def controller_stiffness_matrices(
         v[~np.isfinite(v)] = fallback
         return v
 
-    kf = fill(actual.linear_stiffness, actual.linear_stiffness[2])
-    cf = fill(actual.linear_damping, actual.linear_damping[2])
-    kt = fill(actual.angular_stiffness, actual.angular_stiffness[:2].mean())
-    ct = fill(actual.angular_damping, actual.angular_damping[:2].mean())
+    r = tangential_ratio
+    yaw = 0.5 if r == 1.0 else 1.0  # Table I: yaw as roll/pitch; rigid: the polar moment
+    kf = fill(actual.linear_stiffness, r * actual.linear_stiffness[2])
+    cf = fill(actual.linear_damping, r * actual.linear_damping[2])
+    kt = fill(actual.angular_stiffness, r * yaw * actual.angular_stiffness[:2].sum())
+    ct = fill(actual.angular_damping, r * yaw * actual.angular_damping[:2].sum())
     return {
         "K_fp": np.diag(kf * (1 - stiffness_error)),
         "K_fd": np.diag(cf * (1 - damping_error)),

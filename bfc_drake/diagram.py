@@ -23,7 +23,8 @@ from bfc_drake.robot import (
     make_controller_plant,
     solve_initial_posture,
 )
-from bfc_drake.scenario import HoldConfig, Scenario
+from bfc_drake.scenario import BalanceForceConfig, HoldConfig, Scenario
+from bfc_drake.systems.balance_force import BalanceForceController
 from bfc_drake.systems.hold import HoldStabilizer
 from bfc_drake.systems.passivity import PassivityTorqueController
 from bfc_drake.systems.push import PushGenerator
@@ -99,11 +100,19 @@ def initial_posture(scenario: Scenario, controller_plant):
     )
 
 
-def make_stabilizer(scenario: Scenario, handles_partial: dict):
+def make_stabilizer(scenario: Scenario, controller_plant, q0, contacts):
+    """The scenario's stabilizer: `HoldStabilizer` or `BalanceForceController`."""
     st = scenario.stabilizer
-    n = len(scenario.contacts)
+    names = [c.name for c in scenario.contacts]
     if isinstance(st, HoldConfig):
-        return HoldStabilizer(n, st.kp, st.kd, st.kp_rot, st.kd_rot)
+        return HoldStabilizer(len(names), st.kp, st.kd, st.kp_rot, st.kd_rot)
+    if isinstance(st, BalanceForceConfig):
+        return BalanceForceController(
+            controller_plant, names, q0,
+            contact_stiffness={n: g.stiffness for n, g in contacts.items()},
+            contact_friction={c.name: c.friction for c in scenario.contacts},
+            model_error=scenario.model_error, config=st,
+        )
     raise TypeError(f"unsupported stabilizer {type(st).__name__}")
 
 
@@ -130,10 +139,10 @@ def build_diagram(scenario: Scenario, meshcat: Meshcat | None = None) -> Diagram
     sensors = builder.AddNamedSystem(
         "ft_sensors",
         ForceTorqueSensors(plant, names, scenario.control_period, noise.force_std,
-                           noise.torque_std, noise.seed),
+                           noise.torque_std, noise.seed, noise.filter_cutoff_hz),
     )
     stabilizer = builder.AddNamedSystem(
-        "stabilizer", make_stabilizer(scenario, {"controller_plant": controller_plant})
+        "stabilizer", make_stabilizer(scenario, controller_plant, posture.q, contacts)
     )
     qp = builder.AddNamedSystem(
         "whole_body_qp", WholeBodyQP(controller_plant, names, posture.q, scenario.qp)
@@ -143,6 +152,7 @@ def build_diagram(scenario: Scenario, meshcat: Meshcat | None = None) -> Diagram
         PassivityTorqueController(
             controller_plant, names, scenario.control_period, scenario.torque.passivity_lambda,
             scenario.torque.use_measured_wrenches, scenario.torque.reset_base_reference,
+            scenario.torque.reference_leak,
         ),
     )
     push = builder.AddNamedSystem("push", PushGenerator(plant, scenario.pushes))
@@ -150,7 +160,15 @@ def build_diagram(scenario: Scenario, meshcat: Meshcat | None = None) -> Diagram
     builder.Connect(plant.get_state_output_port(robot), estimator.get_input_port(0))
     builder.Connect(plant.get_reaction_forces_output_port(), sensors.GetInputPort("reaction_forces"))
     builder.Connect(plant.get_body_poses_output_port(), sensors.GetInputPort("body_poses"))
-    builder.Connect(estimator.GetOutputPort("contact_states"), stabilizer.GetInputPort("contact_states"))
+    sources = {
+        "contact_states": estimator.GetOutputPort("contact_states"),
+        "com_state": estimator.GetOutputPort("com_state"),
+        "estimated_state": estimator.GetOutputPort("estimated_state"),
+        "measured_wrenches": sensors.GetOutputPort("measured_wrenches"),
+    }
+    for i in range(stabilizer.num_input_ports()):
+        port = stabilizer.get_input_port(i)
+        builder.Connect(sources[port.get_name()], port)
     for sys in (qp, torque):
         builder.Connect(estimator.GetOutputPort("estimated_state"), sys.GetInputPort("estimated_state"))
         builder.Connect(sensors.GetOutputPort("measured_wrenches"), sys.GetInputPort("measured_wrenches"))
@@ -172,6 +190,8 @@ def build_diagram(scenario: Scenario, meshcat: Meshcat | None = None) -> Diagram
         "desired_contact_accelerations": LogVectorOutput(
             stabilizer.GetOutputPort("desired_contact_accelerations"), builder, period),
         "actuation": LogVectorOutput(torque.GetOutputPort("actuation"), builder, period),
+        "reference_velocity_error": LogVectorOutput(
+            torque.GetOutputPort("reference_velocity_error"), builder, period),
         "push_force": LogVectorOutput(push.GetOutputPort("total_force"), builder, period),
     }
     for name in _extra_log_ports(stabilizer):

@@ -28,6 +28,7 @@ LOG_DOC = {
     "friction_ratio": "per contact ‖f_xy‖/f_z",
     "u": "stabilizer output: desired contact accelerations in the CoM frame",
     "push_force": "total external push force, world (N)",
+    "alpha_r_error": "α_r − α, the passivity layer's reference velocity error (eq. 24)",
 }
 
 
@@ -64,6 +65,7 @@ def collect_log(handles, context) -> dict:
         "cop": cop,
         "friction_ratio": ratio,
         "u": data("desired_contact_accelerations").data().T,
+        "alpha_r_error": data("reference_velocity_error").data().T,
         "push_force": data("push_force").data().T,
         "contact_names": np.array(handles.contact_names),
     }

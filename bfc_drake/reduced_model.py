@@ -779,9 +779,8 @@ class BalanceForceGains:
     wrenches_world: np.ndarray
     closed_loop_eigenvalues: np.ndarray
     build_time_s: dict
-    # precomputed for control(): u = u* − Kx x^Δ − Kz z^Δ on the nonzero z slots
-    Kx: np.ndarray = field(repr=False, default=None)
-    Kz: np.ndarray = field(repr=False, default=None)
+    # precomputed for blended_error(): the z slots of the state, z* and R*ᵀ
+    z_index: np.ndarray = field(repr=False, default=None)
     zf_star: np.ndarray = field(repr=False, default=None)
     zt_star: np.ndarray = field(repr=False, default=None)
     RT_star: np.ndarray = field(repr=False, default=None)
@@ -821,9 +820,7 @@ def design_balance_force_controller(mass: float, inertia, com_position, base_rot
     t3 = time.perf_counter()
     z_star = model_blend_vector(model, xs)
     zblk = z_star[_NCOM:].reshape(n, _NC)
-    Kx = K * (1.0 - w)[None, :]
     zidx = np.concatenate([np.arange(_NCOM + _NC * i, _NCOM + _NC * i + 6) for i in range(n)])
-    Kz = K[:, zidx] * w[zidx][None, :]
     gains = BalanceForceGains(
         model=model, x_star=xs, z_star=z_star, u_star=eq.u_star, A=A, B=B, M=M, W=w, N=N,
         A_y=Ay, B_y=By, Q=Qm, P=Pm, K=K, wrenches_local=eq.wrenches_local,
@@ -831,13 +828,13 @@ def design_balance_force_controller(mass: float, inertia, com_position, base_rot
         closed_loop_eigenvalues=np.linalg.eigvals(Ay - By @ K),
         build_time_s=dict(equilibrium=t1 - t0, linearization=t2 - t1, lqr=t3 - t2,
                           total=time.perf_counter() - t0),
-        Kx=Kx, Kz=Kz, zf_star=zblk[:, 0:3].copy(), zt_star=zblk[:, 3:6].copy(),
+        z_index=zidx, zf_star=zblk[:, 0:3].copy(), zt_star=zblk[:, 3:6].copy(),
         RT_star=xs.R.T.copy(), RcbT_star=np.swapaxes(xs.R_cb, 1, 2).copy())
     return gains
 
 
-def control(gains: BalanceForceGains, x: ReducedState, measured_wrenches) -> np.ndarray:
-    """u = u* − K y^Δ with y^Δ = (I − W) x^Δ + W z^Δ (eqs. 16, 22), z^Δ = z − z*.
+def blended_error(gains: BalanceForceGains, x: ReducedState, measured_wrenches) -> np.ndarray:
+    """y^Δ = (I − W) x^Δ + W z^Δ (eq. 16), z^Δ = z − z* from the F/T readings (eq. 15).
 
     ``measured_wrenches``: (n, 6) contact-frame wrenches on the robot (F/T readings).
     """
@@ -863,7 +860,14 @@ def control(gains: BalanceForceGains, x: ReducedState, measured_wrenches) -> np.
     zd = np.empty((n, 6))
     zd[:, 0:3] = -(x.R_cb @ (mdl.K_fp_inv @ w[:, :3, None]))[..., 0] - g.zf_star
     zd[:, 3:6] = -(x.R_cb @ (mdl.K_tp_inv @ w[:, 3:, None]))[..., 0] - g.zt_star
-    return g.u_star - g.Kx @ xd - g.Kz @ zd.reshape(-1)
+    y = (1.0 - g.W) * xd
+    y[g.z_index] += g.W[g.z_index] * zd.reshape(-1)
+    return y
+
+
+def control(gains: BalanceForceGains, x: ReducedState, measured_wrenches) -> np.ndarray:
+    """u = u* − K y^Δ (eq. 22), with y^Δ from `blended_error` (eq. 16)."""
+    return gains.u_star - gains.K @ blended_error(gains, x, measured_wrenches)
 
 
 # --------------------------------------------------------------------------- integration

@@ -11,6 +11,7 @@ any bad input (`ScenarioError`).
 
 import dataclasses as dc
 import math
+import re
 import types
 import typing
 from pathlib import Path
@@ -98,11 +99,17 @@ class PushConfig:
 
 @dc.dataclass
 class SensorNoiseConfig:
-    """White noise on the F/T readings (seeded)."""
+    """White noise on the F/T readings (seeded), and the sensor's low-pass filter.
+
+    Args:
+        filter_cutoff_hz: first-order low-pass cutoff applied to the noisy reading;
+            0 disables it.
+    """
 
     force_std: float = 0.0
     torque_std: float = 0.0
     seed: int = 0
+    filter_cutoff_hz: float = 0.0
 
 
 @dc.dataclass
@@ -157,6 +164,8 @@ class TorqueConfig:
     passivity_lambda: float = 50.0
     use_measured_wrenches: bool = True
     reset_base_reference: bool = True
+    reference_leak: float = 0.0
+
 
 
 @dc.dataclass
@@ -176,6 +185,8 @@ class BalanceForceConfig:
         q_contact: diagonal weights of Q_c on (p_c, Ω_c, ṗ_c, ω_c), each times I3.
         p_contact: P = p_contact·I6 per contact.
         w_f, w_t: force and torque blending weights of W (eq. 18).
+        tangential_stiffness_ratio: the model's stiffness in the directions held by
+            friction (x, y, yaw), relative to the normal (1 = isotropic, Table I).
     """
 
     q_com: list[float] = dc.field(default_factory=lambda: [1.0e4, 1.0, 3.0e4, 1.0])
@@ -183,6 +194,7 @@ class BalanceForceConfig:
     p_contact: float = 1.0
     w_f: list[float] = dc.field(default_factory=lambda: [0.0, 0.0, 0.5])
     w_t: list[float] = dc.field(default_factory=lambda: [0.5, 0.5, 0.0])
+    tangential_stiffness_ratio: float = 1.0
 
 
 StabilizerConfig = typing.Union[HoldConfig, BalanceForceConfig]
@@ -258,6 +270,17 @@ class _Loader(yaml.SafeLoader):
 
 
 _Loader.add_multi_constructor("!", _tagged_constructor)
+# YAML 1.2 floats (1e4, 1.0e4), as Drake's own parser reads them; PyYAML's 1.1
+# resolver would take them for strings.
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+    |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
+    |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+    |[-+]?\.(?:inf|Inf|INF)
+    |\.(?:nan|NaN|NAN))$""", re.X),
+    list("-+0123456789."),
+)
 
 
 def _type_name(t) -> str:
@@ -273,10 +296,10 @@ def _check(value, annotation, path: str, err):
         if value is None and type(None) in args:
             return
         if all(dc.is_dataclass(m) for m in members):
-            if len(members) == 1 and not isinstance(value, _TaggedMap):
-                return _check(value, members[0], path, err)
             if not isinstance(value, _TaggedMap):
-                err(path, f"needs a type tag, one of {[ '!' + m.__name__ for m in members]}")
+                # Drake's convention (and `yaml_dump_typed`'s output): an untagged
+                # mapping is the first member of the Union.
+                return _check(value, members[0], path, err)
             for m in members:
                 if m.__name__ == value.tag:
                     return _check(dict(value), m, path, err)
@@ -285,6 +308,8 @@ def _check(value, annotation, path: str, err):
     if dc.is_dataclass(annotation):
         if not isinstance(value, dict):
             err(path, f"expected a mapping for {annotation.__name__}, got {value!r}")
+        if isinstance(value, _TaggedMap) and value.tag != annotation.__name__:
+            err(path, f"unexpected type tag !{value.tag}; this field is a {annotation.__name__}")
         hints = typing.get_type_hints(annotation)
         for key, sub in value.items():
             if key not in hints:
@@ -318,9 +343,17 @@ def _check(value, annotation, path: str, err):
     err(path, f"unsupported type {_type_name(annotation)}")
 
 
-def _set_path(tree: dict, dotted: str, value):
-    """Set `a.b[1].c` in a nested raw YAML tree."""
+def _set_path(tree: dict, dotted: str, value, schema=None):
+    """Set `a.b[1].c` in a nested raw YAML tree.
+
+    A mapping or list the tree lacks on the way is first filled with its default
+    (from the `schema` dataclass, `Scenario` by default), so that overriding one
+    entry of a field the file leaves out keeps the other defaults.
+    Raises KeyError or TypeError for a path that does not exist.
+    """
     node = tree
+    ann = Scenario if schema is None else schema
+    default = None
     parts = dotted.replace("]", "").replace("[", ".").split(".")
     for i, part in enumerate(parts):
         last = i == len(parts) - 1
@@ -328,12 +361,49 @@ def _set_path(tree: dict, dotted: str, value):
         if isinstance(node, list):
             if not isinstance(key, int) or key >= len(node):
                 raise KeyError(dotted)
+            child_ann = typing.get_args(ann)[0] if typing.get_origin(ann) is list else None
+            child_default = None  # a list item's defaults are its own class's
+        elif isinstance(node, dict):
+            cls = _node_class(ann, node)
+            hints = typing.get_type_hints(cls) if cls is not None else {}
+            if cls is not None and not isinstance(default, cls):
+                default = cls()
+            child_ann = hints.get(key)
+            child_default = getattr(default, key) if key in hints else None
+        else:
+            raise TypeError(dotted)
         if last:
             node[key] = value
-        else:
-            if isinstance(node, dict) and key not in node:
-                node[key] = {}
-            node = node[key]
+            return
+        if isinstance(node, dict) and key not in node:
+            node[key] = _to_raw(child_default, child_ann) if child_default is not None else {}
+        node, ann, default = node[key], child_ann, child_default
+
+
+def _node_class(annotation, node):
+    """The dataclass a raw mapping stands for (a Union member by its tag, or the first)."""
+    if dc.is_dataclass(annotation):
+        return annotation
+    if typing.get_origin(annotation) in (typing.Union, types.UnionType):
+        members = [a for a in typing.get_args(annotation) if dc.is_dataclass(a)]
+        if isinstance(node, _TaggedMap):
+            return next((m for m in members if m.__name__ == node.tag), None)
+        return members[0] if members else None
+    return None
+
+
+def _to_raw(obj, annotation):
+    """A default value as raw YAML data (Union members tagged)."""
+    if dc.is_dataclass(obj):
+        hints = typing.get_type_hints(type(obj))
+        data = {f.name: _to_raw(getattr(obj, f.name), hints[f.name]) for f in dc.fields(obj)}
+        if typing.get_origin(annotation) in (typing.Union, types.UnionType):
+            return _TaggedMap(type(obj).__name__, data)
+        return data
+    if isinstance(obj, list):
+        item = typing.get_args(annotation)[0] if typing.get_origin(annotation) is list else None
+        return [_to_raw(x, item) for x in obj]
+    return obj
 
 
 def _raw_from_defaults(scenario: Scenario) -> dict:

@@ -20,7 +20,7 @@ class PassivityTorqueController(LeafSystem):
     """Joint torques from reference accelerations and measured wrenches."""
 
     def __init__(self, controller_plant, contact_names, period, passivity_lambda,
-                 use_measured_wrenches=True, reset_base_reference=True):
+                 use_measured_wrenches=True, reset_base_reference=True, reference_leak=0.0):
         super().__init__()
         self._kin = RobotKinematics(controller_plant, contact_names)
         self._B = controller_plant.MakeActuationMatrix()  # nv × nu, a selection
@@ -28,6 +28,7 @@ class PassivityTorqueController(LeafSystem):
         self._use_wrenches = use_measured_wrenches
         self._period = period
         self._reset_base = reset_base_reference
+        self._leak = reference_leak
         self._n = len(contact_names)
         nx = controller_plant.num_multibody_states()
         self._nq = controller_plant.num_positions()
@@ -47,6 +48,14 @@ class PassivityTorqueController(LeafSystem):
             "actuation", self._B.shape[1], self._calc,
             prerequisites_of_calc={self.all_input_ports_ticket(), self.xd_ticket()},
         )
+        self.DeclareVectorOutputPort(
+            "reference_velocity_error", nv, self._calc_velocity_error,
+            prerequisites_of_calc={self.all_input_ports_ticket(), self.xd_ticket()},
+        )
+
+    def _calc_velocity_error(self, context, output):
+        x = self._state_in.Eval(context)
+        output.SetFromVector(context.get_discrete_state(self._alpha_r).value() - x[self._nq:])
 
     def _init_reference(self, context, discrete_state):
         x = self._state_in.Eval(context)
@@ -56,11 +65,16 @@ class PassivityTorqueController(LeafSystem):
         a_r = context.get_discrete_state(self._alpha_r).value()
         a_dot = self._accel_in.Eval(context)
         if np.all(np.isfinite(a_dot)):
+            x = self._state_in.Eval(context)
             a_new = a_r + self._period * a_dot
+            if self._leak > 0:
+                # Leaky integral: α_r relaxes toward α, bounding what an unreachable
+                # reference (a contact held by stiction) can wind up.
+                a_new -= (1.0 - np.exp(-self._leak * self._period)) * (a_new - x[self._nq:])
+            v = x[self._nq:]
             if self._reset_base:
                 # The base is unactuated: its reference velocity follows the measurement.
-                x = self._state_in.Eval(context)
-                a_new[self._kin.base_v] = x[self._nq:][self._kin.base_v]
+                a_new[self._kin.base_v] = v[self._kin.base_v]
             discrete_state.set_value(self._alpha_r, a_new)
         else:
             x = self._state_in.Eval(context)

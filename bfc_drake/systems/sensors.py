@@ -122,7 +122,8 @@ class ForceTorqueSensors(LeafSystem):
     removed statically, so the reading is the contact wrench itself.
     """
 
-    def __init__(self, plant, contact_names, period, force_std=0.0, torque_std=0.0, seed=0):
+    def __init__(self, plant, contact_names, period, force_std=0.0, torque_std=0.0, seed=0,
+                 filter_cutoff_hz=0.0):
         super().__init__()
         self._names = list(contact_names)
         n = len(self._names)
@@ -143,8 +144,12 @@ class ForceTorqueSensors(LeafSystem):
             "body_poses", AbstractValue.Make([RigidTransform()])
         )
         self._noise = self.DeclareDiscreteState(6 * n)
-        if np.any(self._std > 0):
-            self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._draw_noise)
+        # First-order low-pass of the reading, as an F/T driver would apply; the last
+        # entry flags that the first non-zero reading has arrived.
+        self._filtered = self.DeclareDiscreteState(6 * n + 1)
+        self._gain = 1.0 if filter_cutoff_hz <= 0 else 1.0 - np.exp(-2 * np.pi * filter_cutoff_hz * period)
+        if np.any(self._std > 0) or self._gain < 1.0:
+            self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         self._true = self.DeclareCacheEntry(
             "true_wrenches",
             ValueProducer(allocate=lambda: AbstractValue.Make(np.zeros(6 * n)),
@@ -160,8 +165,18 @@ class ForceTorqueSensors(LeafSystem):
             prerequisites_of_calc={self._true.ticket(), self.xd_ticket()},
         )
 
-    def _draw_noise(self, context, discrete_state):
+    def _update(self, context, discrete_state):
+        if self._gain < 1.0:
+            discrete_state.set_value(self._filtered, self._filter_output(context))
         discrete_state.set_value(self._noise, self._rng.standard_normal(len(self._std)) * self._std)
+
+    def _filter_output(self, context) -> np.ndarray:
+        """y_k = s_{k−1} + a (m_k − s_{k−1}) with the flag appended; m_k the noisy reading."""
+        m = self._true.Eval(context) + context.get_discrete_state(self._noise).value()
+        s = context.get_discrete_state(self._filtered).value()
+        if s[-1] == 0.0:
+            return np.append(m, 1.0 if np.any(self._true.Eval(context)) else 0.0)
+        return np.append(s[:-1] + self._gain * (m - s[:-1]), 1.0)
 
     def true_wrenches(self, context) -> np.ndarray:
         reactions = self._reaction_in.Eval(context)
@@ -181,6 +196,9 @@ class ForceTorqueSensors(LeafSystem):
         return out
 
     def _calc_measured(self, context, output):
+        if self._gain < 1.0:
+            output.SetFromVector(self._filter_output(context)[:-1])
+            return
         noise = context.get_discrete_state(self._noise).value()
         output.SetFromVector(self._true.Eval(context) + noise)
 

@@ -1,0 +1,109 @@
+"""`BalanceForceController` (paper §IV): balance and force control in one LQR loop.
+
+At build time, from the controller plant at the initial posture: the single rigid
+body (mass, inertia about the CoM in the base frame), the contacts' poses and the
+believed stiffness and damping (identified value × (1 − error), paper §V) give the
+static equilibrium x*, A, B (eq. 14), M (eq. 19), N, A_y, B_y (eqs. 20–21) and the
+LQR gain K (eq. 22); see `bfc_drake.reduced_model.design_balance_force_controller`.
+
+Per tick: x from the estimator (eq. 6), z from the F/T readings (eq. 15),
+y^Δ = (I − W) x^Δ + W z^Δ (eq. 16), and u = u* − K y^Δ, the desired contact
+accelerations in the CoM frame (eq. 7) for the whole-body QP.
+"""
+
+import time
+
+import numpy as np
+from pydrake.systems.framework import LeafSystem
+
+from bfc_drake.contact_model import controller_stiffness_matrices
+from bfc_drake.reduced_model import (
+    ContactSpec,
+    ReducedState,
+    blended_error,
+    design_balance_force_controller,
+)
+from bfc_drake.robot import BASE_BODY, CONTACTS
+from bfc_drake.systems.sensors import COM_STATE_SIZE, CONTACT_STATE_SIZE
+
+
+def single_rigid_body(plant, q0):
+    """(mass, inertia about the CoM in the base frame, p_com, R_base) at q0 (§III.C)."""
+    ctx = plant.CreateDefaultContext()
+    plant.SetPositions(ctx, q0)
+    base = plant.GetBodyByName(BASE_BODY)
+    bodies = [b for b in plant.GetBodyIndices(plant.GetModelInstanceByName("humanoid"))]
+    M_Bo_B = plant.CalcSpatialInertia(ctx, base.body_frame(), bodies)
+    mass = M_Bo_B.get_mass()
+    p_BoScm_B = M_Bo_B.get_com()
+    I_B = M_Bo_B.Shift(p_BoScm_B).CalcRotationalInertia().CopyToFullMatrix3()
+    X_WB = base.EvalPoseInWorld(ctx)
+    p_com = plant.CalcCenterOfMassPositionInWorld(ctx)
+    return mass, I_B, p_com, X_WB.rotation().matrix(), ctx
+
+
+class BalanceForceController(LeafSystem):
+    """Desired contact accelerations u = u* − K y^Δ (eqs. 15–22)."""
+
+    def __init__(self, controller_plant, contact_names, q0, contact_stiffness, contact_friction,
+                 model_error, config):
+        super().__init__()
+        t0 = time.perf_counter()
+        self._names = list(contact_names)
+        n = len(self._names)
+        mass, inertia, p_com, R, ctx = single_rigid_body(controller_plant, q0)
+        specs = []
+        for name in self._names:
+            spec = CONTACTS[name]
+            X_WC = controller_plant.GetFrameByName(spec.frame).CalcPoseInWorld(ctx)
+            K = controller_stiffness_matrices(
+                contact_stiffness[name], model_error.stiffness, model_error.damping,
+                model_error.rotational_stiffness, model_error.rotational_damping,
+                tangential_ratio=config.tangential_stiffness_ratio,
+            )
+            specs.append(ContactSpec(
+                name=name, position=X_WC.translation(), rotation=X_WC.rotation().matrix(),
+                mu=contact_friction[name], half_size=spec.half_size, **K,
+            ))
+        self.gains = design_balance_force_controller(
+            mass, inertia, p_com, R, specs,
+            Q_com=tuple(config.q_com), Q_c=tuple(config.q_contact), P=config.p_contact,
+            w_f=tuple(config.w_f), w_t=tuple(config.w_t),
+        )
+        self.build_time_s = time.perf_counter() - t0
+        self.events = []
+        self._n = n
+        self._com_in = self.DeclareVectorInputPort("com_state", COM_STATE_SIZE)
+        self._contacts_in = self.DeclareVectorInputPort("contact_states", CONTACT_STATE_SIZE * n)
+        self._wrench_in = self.DeclareVectorInputPort("measured_wrenches", 6 * n)
+        ny = self.gains.K.shape[1]
+        inputs = {self.all_input_ports_ticket()}
+        self.DeclareVectorOutputPort("desired_contact_accelerations", 6 * n, self._calc_u,
+                                     prerequisites_of_calc=inputs)
+        self.DeclareVectorOutputPort("log_y_delta", ny, self._calc_y, prerequisites_of_calc=inputs)
+
+    def _state(self, context) -> ReducedState:
+        return ReducedState.from_array(
+            np.concatenate([self._com_in.Eval(context), self._contacts_in.Eval(context)])
+        )
+
+    def _wrenches(self, context) -> np.ndarray:
+        return self._wrench_in.Eval(context).reshape(self._n, 6)
+
+    def _calc_y(self, context, output):
+        output.SetFromVector(blended_error(self.gains, self._state(context), self._wrenches(context)))
+
+    def _calc_u(self, context, output):
+        wr = self._wrenches(context)
+        if not np.any(wr):
+            # The reaction port reads zero before the first plant step: use the
+            # equilibrium wrenches rather than "no force at all".
+            wr = self.gains.wrenches_local
+        y = blended_error(self.gains, self._state(context), wr)
+        u = self.gains.u_star - self.gains.K @ y
+        if not np.all(np.isfinite(u)):
+            if len(self.events) < 1000:
+                self.events.append({"time": context.get_time(), "system": "BalanceForceController",
+                                    "kind": "nan_guard", "detail": "non-finite u; output u*"})
+            u = self.gains.u_star.copy()
+        output.SetFromVector(u)

@@ -1,0 +1,29 @@
+# Scenario (a), paper §V.A: half-sitting on both feet, Table I (a) stiffness and
+# damping, balance-force controller. The controller believes the stiffness 20 % low
+# and the damping 10 % low. White noise on the F/T readings: σ = 2 N and 0.2 N·m
+# (the paper gives no value; about 0.5 % of the static load per foot, typical of a
+# 6-axis sensor). A push of 250 N along +x at the base at t = 0.5 s for 0.1 s.
+# Statically stable for a rigid robot (see stand_two_feet.yaml).
+name: a_two_feet_push
+description: Scenario (a) - two feet, BFC, 250 N push, stiffness -20 %, damping -10 %.
+duration: 5.0
+time_step: 0.001
+control_period: 0.001
+contact_layout: corners
+supports:
+- {name: floor, kind: floor, position: [0, 0, 0]}
+contacts:
+- {name: RF, support: floor, position: [0.02, -0.1, 0.0], stiffness: 30000.0, damping: 1000.0}
+- {name: LF, support: floor, position: [0.02, 0.1, 0.0], stiffness: 30000.0, damping: 1000.0}
+initial:
+  com: [0.02, 0.0, 0.78]
+model_error: {stiffness: 0.2, damping: 0.1}
+pushes:
+- {body: pelvis, force: [250.0, 0.0, 0.0], start: 0.5, duration: 0.1}
+sensor_noise: {force_std: 2.0, torque_std: 0.2, seed: 1}
+stabilizer: !BalanceForceConfig
+  q_com: [1.0e4, 1.0, 3.0e4, 1.0]
+  q_contact: [3.0e4, 1.0, 3.0e4, 1.0]
+  p_contact: 1.0
+  w_f: [0.0, 0.0, 0.5]
+  w_t: [0.5, 0.5, 0.0]
