@@ -90,9 +90,9 @@ def settling_time(t, err, band, after):
 
 
 def compute_metrics(scenario, handles, log, fell, fall_time, fall_reason, completed, wall_time,
-                    build_time, events, controller) -> dict:
+                    build_time, events, controller, sim_time) -> dict:
     t = log["t"]
-    duration = float(t[-1]) if len(t) else 0.0
+    duration = float(sim_time)
     err = np.linalg.norm(log["com_error"], axis=1) if len(t) else np.zeros(0)
     contacts = {}
     for k, name in enumerate(handles.contact_names):

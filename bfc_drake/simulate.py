@@ -19,7 +19,9 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import EventStatus
 
 from bfc_drake import metrics as metrics_mod
+from bfc_drake import plots
 from bfc_drake.diagram import DiagramHandles, build_diagram, set_initial_state
+from bfc_drake.robot import CONTACTS
 from bfc_drake.scenario import Scenario, dump_scenario
 
 
@@ -168,11 +170,15 @@ def run(
         completed=error is None,
         wall_time=wall, build_time=build_s, events=events,
         controller=controller_label or type(scenario.stabilizer).__name__,
+        sim_time=ctx.get_time(),
     )
     if error is not None:
         metrics["error"] = error
     if out is not None:
         metrics_mod.write_outputs(out, metrics, log)
+        if len(log.get("t", [])) > 1:
+            halves = {n: CONTACTS[n].half_size for n in handles.contact_names}
+            plots.run_plots(log, out, scenario.pushes, halves)
         if meshcat is not None:
             meshcat.StopRecording()
             meshcat.PublishRecording()

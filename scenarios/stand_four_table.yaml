@@ -16,3 +16,8 @@ contacts:
 initial:
   com: [0.07, 0.0, 0.78]
 stabilizer: !HoldConfig {}
+# The hands close a kinematic loop through the environment, and friction holds every
+# contact tangentially: the part of α_r − α that would slide a contact can never be
+# tracked, and integrated it winds up internal forces until the stance breaks (it
+# fell at 1.6 s with a pure integral). A leak of 20 /s bounds it.
+torque: {passivity_lambda: 50.0, reference_leak: 20.0}

@@ -1,0 +1,26 @@
+# Fig. 5 variant of scenario (a), paper §V.A: the same scenario and tuning, with the
+# controller's linear and angular stiffness 50 % low (damping 10 % low, as in (a)).
+# Everything else (push, noise, gains) as in a_two_feet_push.yaml.
+name: a_two_feet_push_k50
+description: Scenario (a) with the controller's linear and angular stiffness 50 % low (Fig. 5).
+duration: 5.0
+time_step: 0.001
+control_period: 0.001
+contact_layout: corners
+supports:
+- {name: floor, kind: floor, position: [0, 0, 0]}
+contacts:
+- {name: RF, support: floor, position: [0.02, -0.1, 0.0], stiffness: 30000.0, damping: 1000.0}
+- {name: LF, support: floor, position: [0.02, 0.1, 0.0], stiffness: 30000.0, damping: 1000.0}
+initial:
+  com: [0.02, 0.0, 0.78]
+model_error: {stiffness: 0.50, damping: 0.1}
+pushes:
+- {body: pelvis, force: [250.0, 0.0, 0.0], start: 0.5, duration: 0.1}
+sensor_noise: {force_std: 1.0, torque_std: 0.1, seed: 1}
+stabilizer: !BalanceForceConfig
+  q_com: [1.0e4, 1.0, 3.0e4, 1.0]
+  q_contact: [3.0e4, 1.0, 3.0e4, 1.0]
+  p_contact: 1.0
+  w_f: [0.0, 0.0, 0.5]
+  w_t: [0.5, 0.5, 0.0]

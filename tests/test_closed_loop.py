@@ -1,0 +1,78 @@
+"""Closed-loop outcomes in the full Drake simulation (slow: a few runs only).
+
+Issue 2: the hold stabilizer keeps the robot standing on two feet (5 s) and on four
+contacts (3 s). Issue 3: the balance-force controller survives scenario (a)'s 250 N
+push. Thresholds are stated in each test; the paper's own claims that do not
+reproduce here are kept as strict xfails, with the measured numbers.
+"""
+
+from pathlib import Path
+
+import pytest
+
+from bfc_drake.scenario import load_scenario
+from bfc_drake.simulate import run
+
+SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
+
+pytestmark = pytest.mark.slow
+
+
+def simulate(name, *overrides):
+    scenario = load_scenario(SCENARIOS / f"{name}.yaml", ["record=false", *overrides])
+    return run(scenario, None, progress=False)
+
+
+@pytest.fixture(scope="module")
+def scenario_a():
+    return simulate("a_two_feet_push")
+
+
+def test_hold_stands_on_two_feet_for_5_s():
+    r = simulate("stand_two_feet")
+    m = r.metrics
+    assert m["completed"] and not m["fell"]
+    assert m["duration_s"] == pytest.approx(5.0, abs=2e-3)
+    assert m["com_error_max_m"] < 0.01  # the issue's "CoM drift under 1 cm"
+    for c in m["contacts"].values():
+        assert not c["lost_contact"]
+        assert c["cop_margin_min_m"] > 0.03
+
+
+@pytest.mark.parametrize("name", ["stand_four_table", "stand_four_noncoplanar"])
+def test_hold_stands_on_four_contacts_for_3_s(name):
+    m = simulate(name).metrics
+    assert m["completed"] and not m["fell"], m["fall_reason"]
+    assert m["com_error_max_m"] < 0.01
+    for c in m["contacts"].values():
+        assert not c["lost_contact"]
+        assert c["friction_ratio_max"] < 1.0  # μ = 1: no contact slides
+        assert c["cop_margin_min_m"] > 0.0
+
+
+def test_balance_force_controller_survives_the_push(scenario_a):
+    m = scenario_a.metrics
+    assert m["completed"] and not m["fell"], m["fall_reason"]
+    assert m["num_events"] == 0  # no QP fallback, no NaN guard
+    # The push moves the CoM 6–7 cm forward (capture point near the toes); it comes back.
+    assert m["com_error_max_m"] < 0.10
+    assert m["com_error_final_m"] < 0.01
+    for c in m["contacts"].values():
+        assert not c["lost_contact"]
+        assert c["friction_ratio_max"] < 1.0  # below μ: the feet do not slide
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "Does not reproduce: during the push the CoP of both feet reaches the toe edge "
+    "(margin about -0.4 mm: the feet pivot on their front patches) - see docs/results.md"))
+def test_balance_force_controller_keeps_every_cop_inside_its_sole(scenario_a):
+    for c in scenario_a.metrics["contacts"].values():
+        assert c["cop_margin_min_m"] >= 0.0
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "Does not reproduce: the paper reports a friction ratio <= 0.176; here it peaks "
+    "near 0.7-0.8 when the feet roll onto their toes - see docs/results.md"))
+def test_balance_force_friction_ratio_as_in_paper(scenario_a):
+    for c in scenario_a.metrics["contacts"].values():
+        assert c["friction_ratio_max"] <= 0.176
