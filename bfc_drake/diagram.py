@@ -23,8 +23,9 @@ from bfc_drake.robot import (
     make_controller_plant,
     solve_initial_posture,
 )
-from bfc_drake.scenario import BalanceForceConfig, HoldConfig, Scenario
-from bfc_drake.systems.balance_force import BalanceForceController
+from bfc_drake.scenario import BalanceForceConfig, FeetDampingConfig, HoldConfig, Scenario
+from bfc_drake.systems.balance_force import BalanceForceController, single_rigid_body
+from bfc_drake.systems.feet_damping import FeetDampingStabilizer
 from bfc_drake.systems.hold import HoldStabilizer
 from bfc_drake.systems.passivity import PassivityTorqueController
 from bfc_drake.systems.push import PushGenerator
@@ -113,6 +114,16 @@ def make_stabilizer(scenario: Scenario, controller_plant, q0, contacts):
             contact_friction={c.name: c.friction for c in scenario.contacts},
             model_error=scenario.model_error, config=st,
         )
+    if isinstance(st, FeetDampingConfig):
+        mass, _, p_com, _, _ = single_rigid_body(controller_plant, q0)
+        specs = {c.name: (*CONTACTS[c.name].half_size, c.friction) for c in scenario.contacts}
+        stiffness = {}
+        for name, g in contacts.items():
+            k = g.stiffness
+            stiffness[name] = (k.linear_stiffness[2], k.linear_damping[2],
+                               k.angular_stiffness[1], k.angular_damping[1])
+        return FeetDampingStabilizer(names, mass, p_com, specs, st, scenario.control_period,
+                                     contact_stiffness=stiffness)
     raise TypeError(f"unsupported stabilizer {type(st).__name__}")
 
 
@@ -144,8 +155,12 @@ def build_diagram(scenario: Scenario, meshcat: Meshcat | None = None) -> Diagram
     stabilizer = builder.AddNamedSystem(
         "stabilizer", make_stabilizer(scenario, controller_plant, posture.q, contacts)
     )
+    force_mode = isinstance(scenario.stabilizer, FeetDampingConfig)
+    limits = [(*CONTACTS[c.name].half_size, c.friction) for c in scenario.contacts]
     qp = builder.AddNamedSystem(
-        "whole_body_qp", WholeBodyQP(controller_plant, names, posture.q, scenario.qp)
+        "whole_body_qp",
+        WholeBodyQP(controller_plant, names, posture.q, scenario.qp, contact_force_mode=force_mode,
+                    contact_limits=limits),
     )
     torque = builder.AddNamedSystem(
         "passivity_torque",
@@ -169,11 +184,20 @@ def build_diagram(scenario: Scenario, meshcat: Meshcat | None = None) -> Diagram
     for i in range(stabilizer.num_input_ports()):
         port = stabilizer.get_input_port(i)
         builder.Connect(sources[port.get_name()], port)
+    measured = sensors.GetOutputPort("measured_wrenches")
     for sys in (qp, torque):
         builder.Connect(estimator.GetOutputPort("estimated_state"), sys.GetInputPort("estimated_state"))
-        builder.Connect(sensors.GetOutputPort("measured_wrenches"), sys.GetInputPort("measured_wrenches"))
+    builder.Connect(measured, qp.GetInputPort("measured_wrenches"))
     builder.Connect(stabilizer.GetOutputPort("desired_contact_accelerations"),
                     qp.GetInputPort("desired_contact_accelerations"))
+    if force_mode:
+        # The baseline: the QP also produces the contact wrenches the torques assume.
+        builder.Connect(stabilizer.GetOutputPort("desired_com_acceleration"),
+                        qp.GetInputPort("desired_com_acceleration"))
+        builder.Connect(stabilizer.GetOutputPort("desired_wrenches"), qp.GetInputPort("desired_wrenches"))
+        builder.Connect(qp.GetOutputPort("contact_wrenches"), torque.GetInputPort("contact_wrenches"))
+    else:
+        builder.Connect(measured, torque.GetInputPort("contact_wrenches"))
     builder.Connect(qp.GetOutputPort("reference_acceleration"),
                     torque.GetInputPort("reference_acceleration"))
     builder.Connect(torque.GetOutputPort("actuation"), plant.get_actuation_input_port(robot))

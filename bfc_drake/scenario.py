@@ -155,6 +155,13 @@ class WholeBodyQpConfig:
     posture_kd: float = 20.0
     regularization: float = 1.0e-6
     max_joint_acceleration: float = 500.0
+    # Contact-force mode (the feet-damping baseline) only:
+    com_weight: float = 1.0e3
+    wrench_weight: float = 1.0e-3
+    base_weight: float = 100.0
+    base_kp: float = 10.0
+    base_kd: float = 6.3
+    min_normal_force: float = 15.0
 
 
 @dc.dataclass
@@ -197,7 +204,89 @@ class BalanceForceConfig:
     tangential_stiffness_ratio: float = 1.0
 
 
-StabilizerConfig = typing.Union[HoldConfig, BalanceForceConfig]
+@dc.dataclass
+class FeetDampingConfig:
+    """`FeetDampingStabilizer`: the feet damping baseline (note §1-§3, §6).
+
+    Args:
+        gains_mode: "explicit" (use k_p, k_i, k_d) or "pole_placement" (place the
+            poles alpha, beta, gamma of the LIP + first-order ZMP-lag model,
+            lipm_walking "DCM pole placement", `dcm.pole_placement_gains`).
+        k_p, k_i, k_d: DCM gains in explicit mode (mc_rtc JVRC1 module: 5, 10, 0.5).
+        alpha, beta, gamma: closed-loop poles [rad/s] for pole placement
+            (lipm_walking: -10, -5, -1).
+        omega_z: ZMP-lag corner frequency [rad/s] for pole placement; <= 0 picks it
+            automatically: from the contacts' stiffness and damping with
+            `dcm.zmp_lag_from_contact` if the stabilizer is given them, else 10.
+        clamp_gains: clip the gains to mc_rtc's limits (P <= 20, I <= 100, D <= 2) as
+            its `checkGains` does.
+        k_cdot: CoM velocity error gain (mc_rtc `comdErrorGain`, 1).
+        T_i: time constant of the DCM integral EMA [s] (10).
+        T_d: period of the derivative's stationary-offset filter [s] (1).
+        integral_saturation: bound of the DCM integral [m] (0.05, mc_rtc
+            `MAX_AVERAGE_DCM_ERROR`).
+        zmp_height: world height of the ZMP plane [m] (the floor); also sets the LIP
+            omega = sqrt(g / (c_ref,z - zmp_height)).
+        kp_z, kd_z: vertical PD of the desired CoM acceleration [1/s², 1/s].
+        A_cop: CoP admittances [A_x, A_y] [rad/(s·N·m)]: omega_y = A_x (tau_y,m - tau_y,d),
+            omega_x = A_y (tau_x,m - tau_x,d) (0.01 for HRP-4/JVRC1).
+        max_angular_velocity: clamp of the foot-damping angular velocity [rad/s] (0.3).
+        max_linear_velocity: clamp of the force-difference vertical velocity [m/s] (0.1).
+        vel_filter_gain: low-pass v <- g v + (1 - g) v_new of the foot damping
+            velocity (mc_rtc `copVelFilterGain`, 0.8); 0 disables it.
+        A_dfz: foot force difference admittance [m/(s·N)] (1e-4); 0 disables it.
+        D_dfz: foot height difference damping [1/s] (0).
+        f_vdc: vertical drift compensation frequency [Hz] (1).
+        min_normal_force: lower bound of each contact's normal force in the QP, and
+            the "in the air" threshold on the total measured normal force [N] (15).
+        w_net, w_ankle, w_pressure: distribution QP weights (mc_rtc `FDQPWeights`:
+            1e4, 100, 1).
+        contact_task_stiffness: K_c of a_i* = K_c (X_i,0 (-) X_i) + D_c (V_ref - V) [1/s²] (1).
+        contact_task_damping: D_c [1/s] (300, mc_rtc's foot task damping).
+        com_task_stiffness: K (per axis, world) of the CoM output
+            a_c* = K (c_ref - c) - 2 sqrt(K) cdot (+ cddot_d); 0: none (mc_rtc's CoM
+            task uses [1000, 1000, 100] on the reference, note §5).
+        com_add_dcm: add the DCM law's cddot_d to the CoM output (True; with
+            com_task_stiffness = 0 the output is exactly cddot_d).
+        damp_hands: apply CoP damping to the hand contacts too (True); False holds
+            the hands with the contact task only (omega_ref = 0).
+    """
+
+    gains_mode: str = "explicit"
+    k_p: float = 5.0
+    k_i: float = 10.0
+    k_d: float = 0.5
+    alpha: float = -10.0
+    beta: float = -5.0
+    gamma: float = -1.0
+    omega_z: float = 0.0
+    clamp_gains: bool = True
+    k_cdot: float = 1.0
+    T_i: float = 10.0
+    T_d: float = 1.0
+    integral_saturation: float = 0.05
+    zmp_height: float = 0.0
+    kp_z: float = 25.0
+    kd_z: float = 10.0
+    A_cop: list[float] = dc.field(default_factory=lambda: [0.01, 0.01])
+    max_angular_velocity: float = 0.3
+    max_linear_velocity: float = 0.1
+    vel_filter_gain: float = 0.8
+    A_dfz: float = 1.0e-4
+    D_dfz: float = 0.0
+    f_vdc: float = 1.0
+    min_normal_force: float = 15.0
+    w_net: float = 1.0e4
+    w_ankle: float = 100.0
+    w_pressure: float = 1.0
+    contact_task_stiffness: float = 1.0
+    contact_task_damping: float = 300.0
+    com_task_stiffness: list[float] = dc.field(default_factory=lambda: [0.0, 0.0, 0.0])
+    com_add_dcm: bool = True
+    damp_hands: bool = True
+
+
+StabilizerConfig = typing.Union[HoldConfig, BalanceForceConfig, FeetDampingConfig]
 
 
 @dc.dataclass
@@ -216,6 +305,8 @@ class Scenario:
         static_stability_note: must be non-empty if the stance is not statically
             stable for a rigid robot about each axis.
         record: record to Meshcat and write recording.html.
+        baseline: the feet-damping baseline that `bfc-drake compare` runs in place
+            of the scenario's stabilizer (its tuned gains).
     """
 
     name: str = "stand_two_feet"
@@ -238,6 +329,7 @@ class Scenario:
     sensor_noise: SensorNoiseConfig = dc.field(default_factory=SensorNoiseConfig)
     estimation: EstimationConfig = dc.field(default_factory=EstimationConfig)
     stabilizer: StabilizerConfig = dc.field(default_factory=HoldConfig)
+    baseline: FeetDampingConfig = dc.field(default_factory=FeetDampingConfig)
     qp: WholeBodyQpConfig = dc.field(default_factory=WholeBodyQpConfig)
     torque: TorqueConfig = dc.field(default_factory=TorqueConfig)
     monitor: MonitorConfig = dc.field(default_factory=MonitorConfig)
@@ -520,8 +612,8 @@ def validate(s: Scenario, label: str = "<scenario>") -> None:
         f = f"contacts[{i}]"
         if c.name not in CONTACT_NAMES:
             err(f"{f}.name", f"unknown contact '{c.name}', allowed: {list(CONTACT_NAMES)}")
-        if names.count(c.name) > 1:
-            err(f"{f}.name", f"contact '{c.name}' appears twice")
+        if c.name in names[:i]:
+            err(f"{f}.name", f"contact '{c.name}' appears twice (also contacts[{names.index(c.name)}])")
         if c.support not in supports:
             err(f"{f}.support", f"no support named '{c.support}' (have {sorted(supports)})")
         _vec(err, f"{f}.position", c.position)
@@ -550,6 +642,10 @@ def validate(s: Scenario, label: str = "<scenario>") -> None:
     _vec(err, "initial.base_rpy_deg", s.initial.base_rpy_deg)
     positive("torque.passivity_lambda", s.torque.passivity_lambda, strict=False)
     positive("monitor.com_height_min", s.monitor.com_height_min, strict=False)
+    positive("monitor.com_error_max", s.monitor.com_error_max)
+    for field in ("contact_weight", "posture_weight", "posture_kp", "posture_kd", "regularization"):
+        positive(f"qp.{field}", getattr(s.qp, field), strict=False)
+    positive("qp.max_joint_acceleration", s.qp.max_joint_acceleration)
     _validate_stabilizer(s, err)
 
 

@@ -91,7 +91,8 @@ def main():
     builder.Connect(wrenches, bfc.GetInputPort("measured_wrenches"))
     for system in (qp, torque):
         builder.Connect(estimator.GetOutputPort("estimated_state"), system.GetInputPort("estimated_state"))
-        builder.Connect(wrenches, system.GetInputPort("measured_wrenches"))
+    builder.Connect(wrenches, qp.GetInputPort("measured_wrenches"))
+    builder.Connect(wrenches, torque.GetInputPort("contact_wrenches"))  # eq. (2) with measured F
     builder.Connect(bfc.GetOutputPort("desired_contact_accelerations"),
                     qp.GetInputPort("desired_contact_accelerations"))
     builder.Connect(qp.GetOutputPort("reference_acceleration"),

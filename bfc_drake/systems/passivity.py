@@ -40,7 +40,7 @@ class PassivityTorqueController(LeafSystem):
         self.events = []
         self._state_in = self.DeclareVectorInputPort("estimated_state", nx)
         self._accel_in = self.DeclareVectorInputPort("reference_acceleration", nv)
-        self._wrench_in = self.DeclareVectorInputPort("measured_wrenches", 6 * self._n)
+        self._wrench_in = self.DeclareVectorInputPort("contact_wrenches", 6 * self._n)
         self._alpha_r = self.DeclareDiscreteState(nv)
         self.DeclareInitializationDiscreteUpdateEvent(self._init_reference)
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._integrate)

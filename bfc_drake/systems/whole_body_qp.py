@@ -12,6 +12,9 @@ Bounds: |q̈| ≤ max_joint_acceleration. The floating-base rows of eq. (2) with
 measured contact wrenches then give the base acceleration (design.md point 5), so
 α̇_r is dynamically consistent: M_bb v̇_b = τ_g,b + (Jᵀ F)_b − (C v)_b − M_bj q̈.
 
+Contact-force mode (the feet-damping baseline, as in ref. [21]): ξ = (v̇, w), the
+whole acceleration and the contact wrenches; see `solve_contact_force`.
+
 Solved with the dense active-set solver DAQP. A solver failure or a NaN falls back
 to the unconstrained least-squares solution (then to q̈ = 0), and is recorded in
 `events`.
@@ -19,10 +22,14 @@ to the unconstrained least-squares solution (then to q̈ = 0), and is recorded i
 
 import daqp
 import numpy as np
-from pydrake.systems.framework import LeafSystem
+from pydrake.common.value import AbstractValue
+from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from bfc_drake.kinematics import RobotKinematics
+from bfc_drake.systems.hold import axis_sine
 from bfc_drake.systems.sensors import unpack_wrenches
+from bfc_drake.wrench_distribution import contact_wrench_cone
 
 
 def generalized_contact_forces(contacts, wrenches) -> np.ndarray:
@@ -50,9 +57,11 @@ def posture_reference(plant, q0: np.ndarray):
 class WholeBodyQP(LeafSystem):
     """Reference accelerations α̇_r from desired contact accelerations (eq. 23)."""
 
-    def __init__(self, controller_plant, contact_names, q0, config):
+    def __init__(self, controller_plant, contact_names, q0, config, contact_force_mode=False,
+                 contact_limits=None):
         super().__init__()
         self._kin = RobotKinematics(controller_plant, contact_names)
+        self._force_mode = contact_force_mode
         self._cfg = config
         self._n = len(contact_names)
         nx = controller_plant.num_multibody_states()
@@ -67,8 +76,29 @@ class WholeBodyQP(LeafSystem):
         self._wrench_in = self.DeclareVectorInputPort("measured_wrenches", 6 * self._n)
         # Inputs only (not time): the loggers' evaluation after an update is then reused
         # by the next tick instead of solving the QP twice.
-        self.DeclareVectorOutputPort("reference_acceleration", self._nv, self._calc,
-                                     prerequisites_of_calc={self.all_input_ports_ticket()})
+        inputs = {self.all_input_ports_ticket()}
+        if not contact_force_mode:
+            self.DeclareVectorOutputPort("reference_acceleration", self._nv, self._calc,
+                                         prerequisites_of_calc=inputs)
+            return
+        # Contact-force mode (the baseline, ref. [21]): ξ = (v̇, contact wrenches).
+        self._com_in = self.DeclareVectorInputPort("desired_com_acceleration", 3)
+        self._target_in = self.DeclareVectorInputPort("desired_wrenches", 6 * self._n)
+        self._cones = [contact_wrench_cone(mu, hx, hy) for (hx, hy, mu) in contact_limits]
+        self._base_R0 = None
+        self._solution = self.DeclareCacheEntry(
+            "solution",
+            ValueProducer(allocate=lambda: AbstractValue.Make(np.zeros(self._nv + 6 * self._n)),
+                          calc=self._calc_solution),
+            prerequisites_of_calc=inputs,
+        )
+        ticket = {self._solution.ticket()}
+        self.DeclareVectorOutputPort(
+            "reference_acceleration", self._nv,
+            lambda c, o: o.SetFromVector(self._solution.Eval(c)[:self._nv]), prerequisites_of_calc=ticket)
+        self.DeclareVectorOutputPort(
+            "contact_wrenches", 6 * self._n,
+            lambda c, o: o.SetFromVector(self._solution.Eval(c)[self._nv:]), prerequisites_of_calc=ticket)
 
     def _record(self, context, kind, detail):
         if len(self.events) < 1000:
@@ -117,6 +147,113 @@ class WholeBodyQP(LeafSystem):
         rhs_b = (tau_g + F - Cv)[b_] - M[b_][:, jv] @ qdd
         vdot[b_] = np.linalg.solve(M[b_, b_], rhs_b)
         return vdot, status
+
+    def solve_contact_force(self, x, a_des, com_acc_des, wrench_des):
+        """Contact-force mode: min Σ‖tasks‖² over ξ = (v̇, w) subject to eq. (2)'s base rows.
+
+        Tasks: CoM acceleration, each contact's world spatial acceleration (the foot
+        damping tasks), wrench tracking, base orientation and posture. Constraints:
+        M_b v̇ + (C v)_b − τ_g,b = (Σ J_cᵀ F_c(w))_b, each wrench in its contact cone
+        (friction pyramid, CoP in the sole, yaw torque), f_z ≥ f_min.
+        Returns (v̇, w, status).
+        """
+        cfg, kin, n, nv = self._cfg, self._kin, self._n, self._nv
+        kin.set_state(x)
+        q, v = x[:self._nq], x[self._nq:]
+        contacts = kin.contacts()
+        M, Cv, tau_g = kin.dynamics()
+        p, c, W = kin.plant, kin.context, kin.world
+        J_com = p.CalcJacobianCenterOfMassTranslationalVelocity(c, JacobianWrtVariable.kV, W, W)
+        a_com = p.CalcBiasCenterOfMassTranslationalAcceleration(c, JacobianWrtVariable.kV, W, W)
+        nx = nv + 6 * n
+        rows, rhs, wts = [], [], []
+
+        def task(A_v, b, weight, A_w=None):
+            A = np.zeros((A_v.shape[0], nx))
+            A[:, :nv] = A_v
+            if A_w is not None:
+                A[:, nv:] = A_w
+            rows.append(A)
+            rhs.append(b)
+            wts.append(np.full(A.shape[0], weight))
+
+        task(J_com, com_acc_des - a_com, cfg.com_weight)
+        kV = JacobianWrtVariable.kV
+        for k, ck in enumerate(contacts):
+            bias = p.CalcBiasSpatialAcceleration(c, kV, kin.frames[k], np.zeros(3), W, W)
+            J = np.vstack([ck.J_W[3:], ck.J_W[:3]])  # (linear, angular)
+            b = np.concatenate([bias.translational(), bias.rotational()])
+            task(J, a_des[6 * k:6 * k + 6] - b, cfg.contact_weight)
+        R = kin.base.EvalPoseInWorld(c).rotation().matrix()
+        if self._base_R0 is None:
+            self._base_R0 = R.copy()
+        w_B = kin.base.EvalSpatialVelocityInWorld(c).rotational()
+        J_B = p.CalcJacobianSpatialVelocity(c, kV, kin.base_frame, np.zeros(3), W, W)
+        A_B = p.CalcBiasSpatialAcceleration(c, kV, kin.base_frame, np.zeros(3), W, W)
+        wdot_B = cfg.base_kp * axis_sine(self._base_R0 @ R.T) - cfg.base_kd * w_B
+        task(J_B[:3], wdot_B - A_B.rotational(), cfg.base_weight)
+        jv = self._iv
+        S = np.zeros((len(jv), nv))
+        S[np.arange(len(jv)), jv] = 1.0
+        qdd_post = cfg.posture_kp * (self._q_ref - q[self._iq]) - cfg.posture_kd * v[jv]
+        task(S, qdd_post, cfg.posture_weight)
+        Aw = np.zeros((6 * n, nx))
+        Aw[:, nv:] = np.eye(6 * n)
+        rows.append(Aw)
+        rhs.append(wrench_des)
+        wts.append(np.full(6 * n, cfg.wrench_weight))
+        A = np.vstack(rows)
+        b = np.concatenate(rhs)
+        Wt = np.concatenate(wts)
+        H = A.T @ (Wt[:, None] * A) + cfg.regularization * np.eye(nx)
+        f = -A.T @ (Wt * b)
+        # Equality: the floating-base rows of eq. (2), with the decision wrenches.
+        G = np.zeros((nv, 6 * n))  # generalized force per unit local wrench
+        for k, ck in enumerate(contacts):
+            Rc = ck.X_WC.rotation().matrix()
+            G[:, 6 * k:6 * k + 3] = ck.J_W[3:].T @ Rc
+            G[:, 6 * k + 3:6 * k + 6] = ck.J_W[:3].T @ Rc
+        bv = kin.base_v
+        A_eq = np.hstack([M[bv], -G[bv]])
+        b_eq = (tau_g - Cv)[bv]
+        cone_rows = []
+        for k, cone in enumerate(self._cones):
+            blk = np.zeros((cone.shape[0] + 1, nx))
+            blk[:-1, nv + 6 * k:nv + 6 * k + 6] = cone
+            blk[-1, nv + 6 * k + 2] = -1.0  # −f_z ≤ −f_min
+            cone_rows.append(blk)
+        A_in = np.vstack(cone_rows)
+        b_in = np.concatenate([np.append(np.zeros(cone.shape[0]), -cfg.min_normal_force)
+                               for cone in self._cones])
+        A_all = np.vstack([A_eq, A_in])
+        upper = np.concatenate([b_eq, b_in])
+        lower = np.concatenate([b_eq, np.full(len(b_in), -1e30)])
+        sense = np.concatenate([np.full(len(b_eq), 5), np.zeros(len(b_in))]).astype(np.int32)
+        sol, _, exitflag, _ = daqp.solve(H, f, A_all, upper, lower, sense)
+        if exitflag < 1 or not np.all(np.isfinite(sol)):
+            return None, None, f"qp_failed(exitflag={exitflag})"
+        return sol[:nv], sol[nv:], "ok"
+
+    def _calc_solution(self, context, value):
+        x = self._state_in.Eval(context)
+        a = self._accel_in.Eval(context)
+        com = self._com_in.Eval(context)
+        wd = self._target_in.Eval(context)
+        finite = all(np.all(np.isfinite(z)) for z in (x, a, com, wd))
+        vdot = w = None
+        status = "nan_input"
+        if finite:
+            vdot, w, status = self.solve_contact_force(x, a, com, wd)
+        if vdot is None:
+            # Fallback: the kinematic QP with the measured wrenches (always feasible).
+            self._record(context, "qp_fallback", status)
+            wr = self._wrench_in.Eval(context)
+            if finite:
+                vdot, _ = self.solve(x, np.zeros(6 * self._n), wr)
+            else:
+                vdot = np.zeros(self._nv)
+            w = wr if np.all(np.isfinite(wr)) else np.zeros(6 * self._n)
+        value.set_value(np.concatenate([vdot, w]))
 
     def _calc(self, context, output):
         x = self._state_in.Eval(context)

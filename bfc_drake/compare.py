@@ -1,0 +1,93 @@
+"""`compare`: the BFC and the feet-damping baseline on the same scenario (paper §V.A).
+
+Both runs share everything but the stabilizer: the plant, the contacts, the pushes,
+and the sensor-noise seed. Writes `bfc/` and `feet_damping/` run folders (each with
+its recording), overlay plots after the paper's Fig. 3 (CoM x error) and Fig. 4
+(right-foot CoP x), and the metrics side by side in `comparison.md` and
+`comparison.json`.
+"""
+
+import copy
+import json
+from pathlib import Path
+
+from bfc_drake import plots
+from bfc_drake.robot import CONTACTS
+from bfc_drake.scenario import BalanceForceConfig, Scenario
+from bfc_drake.simulate import run
+
+LABELS = {"bfc": "balance-force (BFC)", "feet_damping": "feet damping (baseline)"}
+
+
+def controller_variants(scenario: Scenario) -> dict[str, Scenario]:
+    """The scenario with its BFC, and the same with the tuned baseline (`scenario.baseline`)."""
+    if not isinstance(scenario.stabilizer, BalanceForceConfig):
+        raise ValueError("compare needs a scenario whose stabilizer is !BalanceForceConfig")
+    baseline = copy.deepcopy(scenario)
+    baseline.stabilizer = copy.deepcopy(scenario.baseline)
+    baseline.name = f"{scenario.name}_feet_damping"
+    return {"bfc": scenario, "feet_damping": baseline}
+
+
+def _row(m: dict) -> dict:
+    contacts = m.get("contacts") or {}
+    return {
+        "fell": m.get("fell"),
+        "fall_time_s": m.get("fall_time_s"),
+        "fall_reason": m.get("fall_reason"),
+        "com_error_max_m": m.get("com_error_max_m"),
+        "com_error_final_m": m.get("com_error_final_m"),
+        "com_settling_time_s": m.get("com_settling_time_s"),
+        "friction_ratio_max": {n: c["friction_ratio_max"] for n, c in contacts.items()},
+        "cop_margin_min_m": {n: c["cop_margin_min_m"] for n, c in contacts.items()},
+        "lost_contact": {n: c["lost_contact"] for n, c in contacts.items()},
+        "wall_time_s": m.get("wall_time_s"),
+        "events": m.get("num_events"),
+    }
+
+
+def comparison_markdown(name: str, rows: dict) -> str:
+    def fmt(v, scale=1.0, unit=""):
+        if v is None:
+            return "-"
+        if isinstance(v, bool):
+            return "yes" if v else "no"
+        return f"{scale * v:.3g}{unit}"
+
+    lines = [f"# {name}: BFC vs feet damping", "",
+             "| metric | " + " | ".join(LABELS[k] for k in rows) + " |",
+             "|---|" + "---|" * len(rows)]
+
+    def line(label, get):
+        lines.append(f"| {label} | " + " | ".join(get(r) for r in rows.values()) + " |")
+
+    line("fell", lambda r: fmt(r["fell"]) + (f" at {r['fall_time_s']:.2f} s" if r["fell"] else ""))
+    line("max CoM error", lambda r: fmt(r["com_error_max_m"], 1000, " mm"))
+    line("final CoM error", lambda r: fmt(r["com_error_final_m"], 1000, " mm"))
+    line("settling time (5 mm)", lambda r: fmt(r["com_settling_time_s"], 1, " s"))
+    names = sorted({n for r in rows.values() for n in r["friction_ratio_max"]})
+    for n in names:
+        line(f"max friction ratio {n}", lambda r, n=n: fmt(r["friction_ratio_max"].get(n)))
+    for n in names:
+        line(f"min CoP margin {n}", lambda r, n=n: fmt(r["cop_margin_min_m"].get(n), 1000, " mm"))
+    line("wall time", lambda r: fmt(r["wall_time_s"], 1, " s"))
+    line("events (QP fallbacks, NaN guards)", lambda r: str(r["events"]))
+    return "\n".join(lines) + "\n"
+
+
+def compare(scenario: Scenario, out_dir: Path, progress: bool = True) -> dict:
+    """Run both controllers; write plots, tables and both run folders into `out_dir`."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    runs = {}
+    for key, variant in controller_variants(scenario).items():
+        runs[key] = run(variant, out / key, progress=progress, controller_label=LABELS[key])
+    logs = {LABELS[k]: r.log for k, r in runs.items() if r.log}
+    plots.com_error_plot(logs, out / "com_error_x.png", scenario.pushes,
+                         title=f"{scenario.name}: CoM position error (x), cf. Fig. 3")
+    foot = "RF" if "RF" in [c.name for c in scenario.contacts] else scenario.contacts[0].name
+    plots.cop_plot(logs, foot, out / f"cop_x_{foot}.png", CONTACTS[foot].half_size, scenario.pushes)
+    rows = {k: _row(r.metrics) for k, r in runs.items()}
+    (out / "comparison.json").write_text(json.dumps({"scenario": scenario.name, "runs": rows}, indent=2))
+    (out / "comparison.md").write_text(comparison_markdown(scenario.name, rows))
+    return {"runs": runs, "rows": rows}
