@@ -13,7 +13,6 @@ from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams
 from pydrake.multibody.meshcat import ContactVisualizer, ContactVisualizerParams
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import LogVectorOutput
 
 from bfc_drake.environment import add_contacts, add_supports, apply_collision_filters
 from bfc_drake.robot import (
@@ -27,6 +26,7 @@ from bfc_drake.scenario import BalanceForceConfig, FeetDampingConfig, HoldConfig
 from bfc_drake.systems.balance_force import BalanceForceController, single_rigid_body
 from bfc_drake.systems.feet_damping import FeetDampingStabilizer
 from bfc_drake.systems.hold import HoldStabilizer
+from bfc_drake.systems.logger import RunLogger
 from bfc_drake.systems.passivity import PassivityTorqueController
 from bfc_drake.systems.push import PushGenerator
 from bfc_drake.systems.sensors import ForceTorqueSensors, StateEstimator
@@ -51,7 +51,7 @@ class DiagramHandles:
     qp: object
     torque: object
     push: object
-    loggers: dict
+    logger: object
     meshcat: object = None
     info: dict = dc.field(default_factory=dict)
 
@@ -150,7 +150,7 @@ def build_diagram(scenario: Scenario, meshcat: Meshcat | None = None) -> Diagram
     sensors = builder.AddNamedSystem(
         "ft_sensors",
         ForceTorqueSensors(plant, names, scenario.control_period, noise.force_std,
-                           noise.torque_std, noise.seed, noise.filter_cutoff_hz),
+                           noise.torque_std, noise.seed),
     )
     stabilizer = builder.AddNamedSystem(
         "stabilizer", make_stabilizer(scenario, controller_plant, posture.q, contacts)
@@ -204,22 +204,24 @@ def build_diagram(scenario: Scenario, meshcat: Meshcat | None = None) -> Diagram
     builder.Connect(push.GetOutputPort("spatial_forces"), plant.get_applied_spatial_force_input_port())
 
     period = scenario.control_period
-    loggers = {
-        "plant_state": LogVectorOutput(plant.get_state_output_port(robot), builder, period),
-        "com_state": LogVectorOutput(estimator.GetOutputPort("com_state"), builder, period),
-        "contact_states": LogVectorOutput(estimator.GetOutputPort("contact_states"), builder, period),
-        "true_wrenches": LogVectorOutput(sensors.GetOutputPort("true_wrenches"), builder, period),
-        "measured_wrenches": LogVectorOutput(sensors.GetOutputPort("measured_wrenches"), builder,
-                                             period),
-        "desired_contact_accelerations": LogVectorOutput(
-            stabilizer.GetOutputPort("desired_contact_accelerations"), builder, period),
-        "actuation": LogVectorOutput(torque.GetOutputPort("actuation"), builder, period),
-        "reference_velocity_error": LogVectorOutput(
-            torque.GetOutputPort("reference_velocity_error"), builder, period),
-        "push_force": LogVectorOutput(push.GetOutputPort("total_force"), builder, period),
+    logged = {
+        "plant_state": plant.get_state_output_port(robot),
+        "com_state": estimator.GetOutputPort("com_state"),
+        "contact_states": estimator.GetOutputPort("contact_states"),
+        "true_wrenches": sensors.GetOutputPort("true_wrenches"),
+        "measured_wrenches": measured,
+        "desired_contact_accelerations": stabilizer.GetOutputPort("desired_contact_accelerations"),
+        "actuation": torque.GetOutputPort("actuation"),
+        "reference_velocity_error": torque.GetOutputPort("reference_velocity_error"),
+        "push_force": push.GetOutputPort("total_force"),
     }
+    if force_mode:
+        logged["qp_wrenches"] = qp.GetOutputPort("contact_wrenches")
     for name in _extra_log_ports(stabilizer):
-        loggers[f"stabilizer_{name}"] = LogVectorOutput(stabilizer.GetOutputPort(name), builder, period)
+        logged[f"stabilizer_{name}"] = stabilizer.GetOutputPort(name)
+    logger = builder.AddNamedSystem("logger", RunLogger({k: p.size() for k, p in logged.items()}, period))
+    for name, port in logged.items():
+        builder.Connect(port, logger.GetInputPort(name))
 
     if meshcat is not None:
         MeshcatVisualizer.AddToBuilder(
@@ -240,7 +242,7 @@ def build_diagram(scenario: Scenario, meshcat: Meshcat | None = None) -> Diagram
     return DiagramHandles(
         diagram=diagram, plant=plant, scene_graph=scene_graph, controller_plant=controller_plant,
         robot=robot, contact_names=names, contacts=contacts, q0=posture.q, estimator=estimator,
-        sensors=sensors, stabilizer=stabilizer, qp=qp, torque=torque, push=push, loggers=loggers,
+        sensors=sensors, stabilizer=stabilizer, qp=qp, torque=torque, push=push, logger=logger,
         meshcat=meshcat, info=info,
     )
 

@@ -29,22 +29,27 @@ LOG_DOC = {
     "u": "stabilizer output: desired contact accelerations in the CoM frame",
     "push_force": "total external push force, world (N)",
     "alpha_r_error": "α_r − α, the passivity layer's reference velocity error (eq. 24)",
+    "contact_names": "the contacts, in the order of the per-contact arrays",
+}
+# Present only for some stabilizers.
+LOG_DOC_OPTIONAL = {
+    "qp_wrenches": "baseline: the contact wrenches of the contact-force QP, (f, τ) per contact",
+    "stabilizer_log_y_delta": "BFC: y^Δ = (I − W) x^Δ + W z^Δ (eq. 16)",
+    "stabilizer_log_zmp": "baseline: measured and desired ZMP, world (m)",
+    "stabilizer_log_dcm_error": "baseline: DCM error ξ_ref − ξ, world (m)",
 }
 
 
 def collect_log(handles, context) -> dict:
     """Time series from the diagram's loggers, as plain arrays."""
-    def data(name):
-        return handles.loggers[name].FindLog(context)
-
-    com_log = data("com_state")
-    t = com_log.sample_times()
-    com_state = com_log.data().T
+    data = handles.logger.data
+    t = handles.logger.times()
+    com_state = data("com_state")
     nq = handles.plant.num_positions(handles.robot)
-    x = data("plant_state").data().T
+    x = data("plant_state")
     n = len(handles.contact_names)
-    wt = data("true_wrenches").data().T.reshape(-1, n, 6)
-    wm = data("measured_wrenches").data().T.reshape(-1, n, 6)
+    wt = data("true_wrenches").reshape(-1, n, 6)
+    wm = data("measured_wrenches").reshape(-1, n, 6)
     fz = wt[:, :, 2]
     safe = np.where(np.abs(fz) > 1e-6, fz, np.nan)
     cop = np.stack([-wt[:, :, 4] / safe, wt[:, :, 3] / safe], axis=-1)
@@ -59,19 +64,19 @@ def collect_log(handles, context) -> dict:
         "base_rotation": com_state[:, 6:15],
         "q": x[:, :nq],
         "v": x[:, nq:],
-        "tau": data("actuation").data().T,
+        "tau": data("actuation"),
         "wrench_true": wt,
         "wrench_measured": wm,
         "cop": cop,
         "friction_ratio": ratio,
-        "u": data("desired_contact_accelerations").data().T,
-        "alpha_r_error": data("reference_velocity_error").data().T,
-        "push_force": data("push_force").data().T,
+        "u": data("desired_contact_accelerations"),
+        "alpha_r_error": data("reference_velocity_error"),
+        "push_force": data("push_force"),
         "contact_names": np.array(handles.contact_names),
     }
-    for name in handles.loggers:
-        if name.startswith("stabilizer_"):
-            log[name] = data(name).data().T
+    for name in handles.logger._samples:
+        if name.startswith("stabilizer_") or name == "qp_wrenches":
+            log[name] = data(name).reshape(len(t), -1) if name == "qp_wrenches" else data(name)
     return log
 
 

@@ -99,17 +99,11 @@ class PushConfig:
 
 @dc.dataclass
 class SensorNoiseConfig:
-    """White noise on the F/T readings (seeded), and the sensor's low-pass filter.
-
-    Args:
-        filter_cutoff_hz: first-order low-pass cutoff applied to the noisy reading;
-            0 disables it.
-    """
+    """White noise on the F/T readings (seeded)."""
 
     force_std: float = 0.0
     torque_std: float = 0.0
     seed: int = 0
-    filter_cutoff_hz: float = 0.0
 
 
 @dc.dataclass

@@ -1,9 +1,14 @@
 """A small documented grid over the baseline's main gains (issue: fair tuning).
 
 Each grid point is the scenario with its stabilizer set to `scenario.baseline`
-(FeetDampingConfig) and the named fields overridden; runs are scored by (fell,
-−fall time, max CoM error), so a setting that stands beats one that falls, and a
-later fall beats an earlier one.
+(FeetDampingConfig) and some fields overridden. Runs are scored by (fell, −fall
+time, friction ratio ≥ `SLIP_RATIO`, max CoM error): a setting that stands beats one
+that falls, a later fall beats an earlier one, and among those that stand, one that
+keeps its feet well inside the friction cone beats one that nearly slides.
+
+The default grid: the DCM gain k_p (explicit gains, k_i = 10, k_d = 0.5 as mc_rtc's
+JVRC1) × the CoP admittance A_cop, plus pole placement (mc_rtc's poles −10, −5, −1)
+with ω_z from the soft contacts (`dcm.zmp_lag_from_contact`) or the rigid-ground 10.
 """
 
 import copy
@@ -14,37 +19,45 @@ from pathlib import Path
 
 from bfc_drake.simulate import run
 
-DEFAULT_GRID = {
-    "A_cop": [[0.01, 0.01], [0.03, 0.03], [0.1, 0.1]],
-    "omega_z": [0.0, 10.0, 20.0],  # 0: from the contacts (dcm.zmp_lag_from_contact)
-}
+SLIP_RATIO = 0.8
+
+
+def default_grid() -> list[dict]:
+    points = [{"gains_mode": "explicit", "k_p": k_p, "A_cop": [a, a]}
+              for k_p, a in itertools.product([2.0, 5.0, 10.0], [0.01, 0.03, 0.1])]
+    points += [{"gains_mode": "pole_placement", "omega_z": w, "A_cop": [0.01, 0.01]}
+               for w in (0.0, 10.0)]  # 0: ω_z from the contacts
+    return points
 
 
 def _score(m: dict):
     fell = bool(m.get("fell"))
-    return (fell, -(m.get("fall_time_s") or m.get("duration_s") or 0.0), m.get("com_error_max_m") or 1e9)
+    ratio = max((c["friction_ratio_max"] for c in (m.get("contacts") or {}).values()), default=0.0)
+    return (fell, -(m.get("fall_time_s") or m.get("duration_s") or 0.0), ratio >= SLIP_RATIO,
+            m.get("com_error_max_m") or 1e9)
 
 
-def tune_baseline(scenario, out_dir: Path, grid: dict | None = None, progress=False) -> dict:
+def tune_baseline(scenario, out_dir: Path, grid: list[dict] | None = None, progress=False) -> dict:
     """Run the grid; write `tuning.json` and `tuning.md`; return the best config and table."""
-    grid = grid or DEFAULT_GRID
+    grid = grid or default_grid()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    keys = list(grid)
+    keys = sorted({k for point in grid for k in point})
     rows = []
     best = None
-    for values in itertools.product(*(grid[k] for k in keys)):
+    for point in grid:
         variant = copy.deepcopy(scenario)
         variant.record = False
-        cfg = dc.replace(copy.deepcopy(scenario.baseline), **dict(zip(keys, values, strict=True)))
+        cfg = dc.replace(copy.deepcopy(scenario.baseline), **point)
         variant.stabilizer = cfg
         r = run(variant, None, progress=progress, controller_label="feet damping")
         m = r.metrics
-        row = {**dict(zip(keys, values, strict=True)), "fell": m["fell"], "fall_time_s": m["fall_time_s"],
+        row = {**{k: point.get(k, "-") for k in keys}, "fell": m["fell"], "fall_time_s": m["fall_time_s"],
                "com_error_max_m": m["com_error_max_m"], "com_error_final_m": m["com_error_final_m"],
                "friction_ratio_max": max((c["friction_ratio_max"] for c in m["contacts"].values()),
                                          default=None),
-               "omega_z_used": getattr(getattr(r.handles, "stabilizer", None), "omega_z", None)}
+               "omega_z_used": getattr(getattr(r.handles, "stabilizer", None), "omega_z", None),
+               "gains_used": _gains(r.handles)}
         rows.append(row)
         if best is None or _score(m) < _score(best[1]):
             best = (cfg, m, row)
@@ -54,15 +67,22 @@ def tune_baseline(scenario, out_dir: Path, grid: dict | None = None, progress=Fa
     return {"best_config": best[0], "best_row": best[2], "rows": rows}
 
 
+def _gains(handles):
+    g = getattr(getattr(handles, "stabilizer", None), "gains", None)
+    return None if g is None else [round(g.k_p, 3), round(g.k_i, 3), round(g.k_d, 3)]
+
+
 def tuning_markdown(name, keys, rows, best_row) -> str:
-    head = keys + ["ω_z used", "fell", "max CoM error (mm)", "final (mm)", "max friction ratio"]
+    head = keys + ["ω_z used", "(k_p, k_i, k_d) used", "fell", "max CoM error (mm)", "final (mm)",
+                   "max friction ratio"]
     lines = [f"# Baseline tuning grid on {name}", "", "| " + " | ".join(head) + " |",
              "|" + "---|" * len(head)]
     for r in rows:
         mark = " **(best)**" if r is best_row else ""
         fell = f"yes at {r['fall_time_s']:.2f} s" if r["fell"] else "no"
         cells = [str(r[k]) for k in keys] + [
-            "-" if r["omega_z_used"] is None else f"{r['omega_z_used']:.2f}", fell + mark,
+            "-" if r["omega_z_used"] is None else f"{r['omega_z_used']:.2f}", str(r["gains_used"]),
+            fell + mark,
             f"{1000 * r['com_error_max_m']:.1f}", f"{1000 * r['com_error_final_m']:.1f}",
             "-" if r["friction_ratio_max"] is None else f"{r['friction_ratio_max']:.3f}"]
         lines.append("| " + " | ".join(cells) + " |")

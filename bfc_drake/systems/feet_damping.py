@@ -231,7 +231,11 @@ class FeetDampingStabilizer(LeafSystem):
         # [flag, (p(3), R(9)) per contact, static wrenches (6 n)]
         self._xd_init = self.DeclareDiscreteState(1 + 18 * n)
         self.DeclareInitializationDiscreteUpdateEvent(self._initialize)
-        self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._update)
+        # Unrestricted, as the plant's own step: it runs in the same phase, from the
+        # same context, so the outputs it reads are the ones the plant step used.
+        self.DeclarePeriodicUnrestrictedUpdateEvent(
+            self._period, 0.0,
+            lambda context, state: self._update(context, state.get_mutable_discrete_state()))
         self.DeclareForcedDiscreteUpdateEvent(self._update)
         self._tick = self.DeclareCacheEntry(
             "feet_damping_tick",

@@ -43,7 +43,10 @@ class PassivityTorqueController(LeafSystem):
         self._wrench_in = self.DeclareVectorInputPort("contact_wrenches", 6 * self._n)
         self._alpha_r = self.DeclareDiscreteState(nv)
         self.DeclareInitializationDiscreteUpdateEvent(self._init_reference)
-        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._integrate)
+        # Unrestricted, as the plant's own step: it runs in the same phase, from the
+        # same context, so the outputs it reads are the ones the plant step used.
+        self.DeclarePeriodicUnrestrictedUpdateEvent(
+            period, 0.0, lambda context, state: self._integrate(context, state.get_mutable_discrete_state()))
         self.DeclareVectorOutputPort(
             "actuation", self._B.shape[1], self._calc,
             prerequisites_of_calc={self.all_input_ports_ticket(), self.xd_ticket()},

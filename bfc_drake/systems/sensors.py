@@ -122,8 +122,7 @@ class ForceTorqueSensors(LeafSystem):
     removed statically, so the reading is the contact wrench itself.
     """
 
-    def __init__(self, plant, contact_names, period, force_std=0.0, torque_std=0.0, seed=0,
-                 filter_cutoff_hz=0.0):
+    def __init__(self, plant, contact_names, period, force_std=0.0, torque_std=0.0, seed=0):
         super().__init__()
         self._names = list(contact_names)
         n = len(self._names)
@@ -136,20 +135,15 @@ class ForceTorqueSensors(LeafSystem):
             M = body.default_spatial_inertia()
             self._weight.append((body.default_mass() * g, M.get_com()))
         self._std = np.concatenate([np.full(3, force_std), np.full(3, torque_std)] * n)
-        self._rng = np.random.default_rng(seed)
+        self._noisy = bool(np.any(self._std > 0))
+        self._seed = seed
+        self._period = period
         self._reaction_in = self.DeclareAbstractInputPort(
             "reaction_forces", AbstractValue.Make([SpatialForce()])
         )
         self._poses_in = self.DeclareAbstractInputPort(
             "body_poses", AbstractValue.Make([RigidTransform()])
         )
-        self._noise = self.DeclareDiscreteState(6 * n)
-        # First-order low-pass of the reading, as an F/T driver would apply; the last
-        # entry flags that the first non-zero reading has arrived.
-        self._filtered = self.DeclareDiscreteState(6 * n + 1)
-        self._gain = 1.0 if filter_cutoff_hz <= 0 else 1.0 - np.exp(-2 * np.pi * filter_cutoff_hz * period)
-        if np.any(self._std > 0) or self._gain < 1.0:
-            self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         self._true = self.DeclareCacheEntry(
             "true_wrenches",
             ValueProducer(allocate=lambda: AbstractValue.Make(np.zeros(6 * n)),
@@ -162,21 +156,19 @@ class ForceTorqueSensors(LeafSystem):
         )
         self.DeclareVectorOutputPort(
             "measured_wrenches", 6 * n, self._calc_measured,
-            prerequisites_of_calc={self._true.ticket(), self.xd_ticket()},
+            prerequisites_of_calc={self._true.ticket(), self.time_ticket()},
         )
 
-    def _update(self, context, discrete_state):
-        if self._gain < 1.0:
-            discrete_state.set_value(self._filtered, self._filter_output(context))
-        discrete_state.set_value(self._noise, self._rng.standard_normal(len(self._std)) * self._std)
+    def noise(self, time: float) -> np.ndarray:
+        """The noise of the sample at `time`: white, seeded, a pure function of the tick.
 
-    def _filter_output(self, context) -> np.ndarray:
-        """y_k = s_{k−1} + a (m_k − s_{k−1}) with the flag appended; m_k the noisy reading."""
-        m = self._true.Eval(context) + context.get_discrete_state(self._noise).value()
-        s = context.get_discrete_state(self._filtered).value()
-        if s[-1] == 0.0:
-            return np.append(m, 1.0 if np.any(self._true.Eval(context)) else 0.0)
-        return np.append(s[:-1] + self._gain * (m - s[:-1]), 1.0)
+        Keyed by (seed, tick) rather than drawn in a discrete update: the value is the
+        same however often it is evaluated, and re-running a run reproduces it.
+        """
+        if not self._noisy:
+            return np.zeros(len(self._std))
+        tick = int(round(time / self._period))
+        return np.random.default_rng([self._seed, tick]).standard_normal(len(self._std)) * self._std
 
     def true_wrenches(self, context) -> np.ndarray:
         reactions = self._reaction_in.Eval(context)
@@ -196,11 +188,7 @@ class ForceTorqueSensors(LeafSystem):
         return out
 
     def _calc_measured(self, context, output):
-        if self._gain < 1.0:
-            output.SetFromVector(self._filter_output(context)[:-1])
-            return
-        noise = context.get_discrete_state(self._noise).value()
-        output.SetFromVector(self._true.Eval(context) + noise)
+        output.SetFromVector(self._true.Eval(context) + self.noise(context.get_time()))
 
 
 def unpack_wrenches(w: np.ndarray):

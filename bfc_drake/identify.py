@@ -1,0 +1,302 @@
+"""Identify each contact's stiffness (and damping) in a Drake plant.
+
+The measured numbers are compared with what `contact_model.py` predicts
+(`effective_stiffness`) and with what the scenario asks for (design.md, "Compliant
+contacts in Drake": identify each contact's effective 6-D stiffness in the plant).
+
+**Static stiffness** (`measure_contact_stiffness`): the same plant as the closed loop
+builds (`diagram.make_plant_config`, `robot.add_robot`, `environment.add_supports`,
+`add_contacts`, `apply_collision_filters`) but *continuous* (time_step = 0), so its
+contact results are a pure function of the state and do not depend on a solver.
+The scenario is reduced to the one contact measured, so only its half space exists.
+The robot is moved rigidly (its floating base) so that the contact frame sits at a
+chosen depth δ below the undeformed support surface, with a small tilt θ about the
+contact frame's x or y axis. The hydroelastic wrench on the sole or palm, about the
+contact-frame origin and in the contact frame, then gives, by central differences,
+
+    k_z = ΔF_z/Δδ,   k_roll = −ΔM_x/Δθ_x,   k_pitch = −ΔM_y/Δθ_y.
+
+**Damping** (`measure_contact_damping`): the real discrete SAP plant, with every
+robot joint locked (a rigid robot), standing on the scenario's contacts after a
+small kick. SAP's linear Kelvin–Voigt contact gives, per contact and step,
+F_k = k·δ_{k−1} + c·δ̇_k (see the function), so a least-squares fit of the logged
+forces and moments returns k and the effective damping c, to compare with the
+requested damping and with `effective_stiffness` (c = (τ_patch + τ_half + δt)·k).
+"""
+
+import dataclasses as dc
+
+import numpy as np
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.plant import AddMultibodyPlant
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+
+from bfc_drake.diagram import initial_posture, make_plant_config, static_normal_forces
+from bfc_drake.environment import add_contacts, add_supports, apply_collision_filters
+from bfc_drake.robot import BASE_BODY, CONTACTS, add_robot, contact_pose_target, make_controller_plant
+from bfc_drake.scenario import Scenario
+
+
+@dc.dataclass
+class ContactPlant:
+    """A plant with the robot, the supports and the contacts of a scenario."""
+
+    diagram: object
+    plant: object
+    scene_graph: object
+    robot: object
+    contacts: dict  # name -> environment.ContactGeometry
+
+
+def make_contact_plant(scenario: Scenario, time_step: float | None = None,
+                       with_supports: bool = True) -> ContactPlant:
+    """The closed loop's plant (no controllers), optionally with another time step.
+
+    `time_step=0` gives a continuous plant, whose contact results depend on the
+    state alone.
+    """
+    config = make_plant_config(scenario)
+    if time_step is not None:
+        config.time_step = time_step
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlant(config, builder)
+    plant.set_name("plant")
+    robot = add_robot(plant)
+    if with_supports:
+        add_supports(plant, scenario)
+    contacts = add_contacts(plant, scenario)
+    plant.Finalize()
+    apply_collision_filters(plant, scene_graph, robot, contacts)
+    diagram = builder.Build()
+    return ContactPlant(diagram, plant, scene_graph, robot, contacts)
+
+
+def contact_wrench(plant, plant_context, contact, body) -> np.ndarray:
+    """(f, m) the contact's half space applies to `body`, about the body's contact frame.
+
+    The moment is taken about the contact-frame origin; both are expressed in the
+    contact frame (the sole or palm frame: `robot.CONTACTS[name].frame`). Only the
+    contact surfaces between this contact's patches and its half space are summed.
+    """
+    results = plant.get_contact_results_output_port().Eval(plant_context)
+    X_WC = body.EvalPoseInWorld(plant_context)
+    p_WC = X_WC.translation()
+    patches = set(contact.patch_ids)
+    f_W = np.zeros(3)
+    m_W = np.zeros(3)
+    for i in range(results.num_hydroelastic_contacts()):
+        info = results.hydroelastic_contact_info(i)
+        s = info.contact_surface()
+        if s.id_M() in patches and s.id_N() == contact.half_space_id:
+            sign = 1.0  # F_Ac_W acts on the body of id_M: the patch
+        elif s.id_N() in patches and s.id_M() == contact.half_space_id:
+            sign = -1.0
+        else:
+            continue
+        F = info.F_Ac_W()
+        f = sign * F.translational()
+        m = sign * F.rotational()  # about the surface centroid
+        f_W += f
+        m_W += m + np.cross(s.centroid() - p_WC, f)
+    R = X_WC.rotation().matrix()
+    return np.concatenate([R.T @ f_W, R.T @ m_W])
+
+
+def _single_contact_scenario(scenario: Scenario, name: str) -> Scenario:
+    contact = next((c for c in scenario.contacts if c.name == name), None)
+    if contact is None:
+        raise ValueError(f"scenario '{scenario.name}' has no contact '{name}' "
+                         f"(has {[c.name for c in scenario.contacts]})")
+    return dc.replace(scenario, contacts=[contact], pushes=[])
+
+
+def static_depth(scenario: Scenario, name: str) -> float:
+    """The static deflection of contact `name` in the scenario's stance (m).
+
+    The preload `diagram.initial_posture` uses: least-norm wrenches that hold the
+    robot at the initial CoM, divided by the contact's stiffness. 5 mm if the
+    contact carries no load.
+    """
+    cp = make_controller_plant()
+    mass = cp.CalcTotalMass(cp.CreateDefaultContext())
+    targets = [contact_pose_target(c.position, c.rpy_deg) for c in scenario.contacts]
+    fn = static_normal_forces(
+        mass, np.asarray(scenario.initial.com),
+        [t.translation() for t in targets], [t.rotation().col(2) for t in targets],
+    )
+    k = {c.name: c.stiffness for c in scenario.contacts}
+    f = dict(zip([c.name for c in scenario.contacts], fn, strict=True))[name]
+    return float(f / k[name]) if f > 1e-6 else 5e-3
+
+
+def measure_contact_stiffness(
+    scenario: Scenario,
+    contact_name: str,
+    depth: float | None = None,
+    tilt: float = 2e-3,
+    d_depth: float = 2e-4,
+    with_supports: bool = True,
+) -> dict:
+    """Measured static stiffness of one contact, and the prediction of contact_model.py.
+
+    Args:
+        scenario: gives the contact's placement, stiffness, layout and surface
+            representation; only the contact named is built.
+        contact_name: RF, LF, RH or LH.
+        depth: penetration at which to differentiate (m); None = the static
+            deflection of the scenario's stance (`static_depth`).
+        tilt: ± tilt for the rotational central differences (rad).
+        d_depth: ± depth step for the normal central difference (m).
+
+    Returns a dict with `requested` (the scenario's k_z), `measured` and
+    `predicted` (each {k_z, k_roll, k_pitch}; `measured` also `k_roll_pitch`, the
+    roll moment per pitch tilt, which the triangulation's diagonals make non-zero
+    with `polygon`), the `depth_m` used and the measured `normal_force_n` there.
+    """
+    single = _single_contact_scenario(scenario, contact_name)
+    if depth is None:
+        depth = static_depth(scenario, contact_name)
+    cp = make_contact_plant(single, time_step=0.0, with_supports=with_supports)
+    plant, contact = cp.plant, cp.contacts[contact_name]
+    spec = CONTACTS[contact_name]
+    body = plant.GetBodyByName(spec.body)
+    base = plant.GetBodyByName(BASE_BODY)
+    root = cp.diagram.CreateDefaultContext()
+    ctx = plant.GetMyMutableContextFromRoot(root)
+    X_WC0 = body.EvalPoseInWorld(ctx)
+    X_WB0 = base.EvalPoseInWorld(ctx)
+    X_CB = X_WC0.inverse() @ X_WB0
+    X_WS = contact.X_WC  # undeformed support surface, z = outward normal
+
+    def wrench(delta, rx=0.0, ry=0.0):
+        R = RotationMatrix.MakeXRotation(rx) @ RotationMatrix.MakeYRotation(ry)
+        X_WC = X_WS @ RigidTransform([0.0, 0.0, -delta]) @ RigidTransform(R)
+        plant.SetFreeBodyPose(ctx, base, X_WC @ X_CB)
+        return contact_wrench(plant, ctx, contact, body)
+
+    w0 = wrench(depth)
+    kz = (wrench(depth + d_depth)[2] - wrench(depth - d_depth)[2]) / (2 * d_depth)
+    k_roll = -(wrench(depth, rx=tilt)[3] - wrench(depth, rx=-tilt)[3]) / (2 * tilt)
+    w_py, w_my = wrench(depth, ry=tilt), wrench(depth, ry=-tilt)
+    k_pitch = -(w_py[4] - w_my[4]) / (2 * tilt)
+    k_roll_pitch = -(w_py[3] - w_my[3]) / (2 * tilt)  # roll moment from a pitch tilt
+    pred = contact.stiffness
+    requested = next(c.stiffness for c in scenario.contacts if c.name == contact_name)
+    return {
+        "contact": contact_name,
+        "layout": scenario.contact_layout,
+        "representation": scenario.contact_surface_representation,
+        "depth_m": depth,
+        "normal_force_n": float(w0[2]),
+        "requested": {"k_z": requested},
+        "measured": {"k_z": float(kz), "k_roll": float(k_roll), "k_pitch": float(k_pitch),
+                     "k_roll_pitch": float(k_roll_pitch)},
+        "predicted": {
+            "k_z": float(pred.linear_stiffness[2]),
+            "k_roll": float(pred.angular_stiffness[0]),
+            "k_pitch": float(pred.angular_stiffness[1]),
+        },
+        "hydroelastic_modulus": contact.params.hydroelastic_modulus,
+        "slab_thickness": contact.params.slab_thickness,
+    }
+
+
+def _rigid_kick_response(scenario: Scenario, cp: ContactPlant, q0, kick, duration):
+    """Per contact: (depth, roll, pitch), their rates and (F_z, −M_x, −M_y), per step."""
+    plant = cp.plant
+    sim = Simulator(cp.diagram)
+    ctx = plant.GetMyMutableContextFromRoot(sim.get_mutable_context())
+    plant.get_actuation_input_port(cp.robot).FixValue(ctx, np.zeros(plant.num_actuated_dofs()))
+    plant.SetPositions(ctx, cp.robot, q0)
+    for i in plant.GetJointIndices(cp.robot):
+        joint = plant.get_joint(i)
+        if joint.num_velocities() == 1:
+            joint.Lock(ctx)
+    base = plant.GetBodyByName(BASE_BODY)
+    v = np.zeros(plant.num_velocities())
+    iv = base.floating_velocities_start_in_v()
+    v[iv:iv + 2] = kick[:2]
+    v[iv + 5] = kick[2]
+    plant.SetVelocities(ctx, v)
+    names = [c.name for c in scenario.contacts]
+    bodies = {n: plant.GetBodyByName(CONTACTS[n].body) for n in names}
+    dt = plant.time_step()
+    steps = int(round(duration / dt))
+    pos = {n: np.zeros((steps + 1, 3)) for n in names}
+    rate = {n: np.zeros((steps + 1, 3)) for n in names}
+    load = {n: np.zeros((steps + 1, 3)) for n in names}
+    sim.Initialize()
+    for k in range(steps + 1):
+        if k > 0:
+            sim.AdvanceTo(k * dt)
+        for n in names:
+            g = cp.contacts[n]
+            R_WS = g.X_WC.rotation().matrix()
+            X = bodies[n].EvalPoseInWorld(ctx)
+            V = bodies[n].EvalSpatialVelocityInWorld(ctx)
+            R_WC = X.rotation().matrix()
+            R_SC = R_WS.T @ R_WC
+            tilt = 0.5 * np.array([R_SC[2, 1] - R_SC[1, 2], R_SC[0, 2] - R_SC[2, 0]])
+            w_C = R_WC.T @ V.rotational()
+            pos[n][k] = [-(X.translation() - g.X_WC.translation()) @ R_WS[:, 2], *tilt]
+            rate[n][k] = [-V.translational() @ R_WS[:, 2], w_C[0], w_C[1]]
+            w = contact_wrench(plant, ctx, g, bodies[n])
+            load[n][k] = [w[2], -w[3], -w[4]]
+    return pos, rate, load
+
+
+def measure_contact_damping(scenario: Scenario, duration: float = 0.3, omega: float = 0.05,
+                            v_z: float = 0.02) -> dict:
+    """Stiffness and damping of each contact (normal, roll, pitch), fitted in the SAP plant.
+
+    The robot stands rigid (all its joints locked) in the scenario's initial posture
+    on all the scenario's contacts, and gets an initial base velocity: v_z upwards
+    plus `omega` about world x (one run) or y (another run). The plant's output
+    ports are sampled: the contact results read at step k belong to the step from
+    x_{k−1} to x_k, whose SAP compliant impulse is k·(φ_{k−1} + δt·φ̇_k) + τ·k·φ̇_k.
+    So each contact's normal force is fitted as F_k = k·δ_{k−1} + c·δ̇_k, with δ the
+    contact frame's depth below its support surface, and its moments alike as
+    M_k = −k_rot·θ_{k−1} − c_rot·θ̇_k (θ the axis-sine tilt of the contact frame
+    from the support frame about its x (roll run) or y (pitch run)). Then
+    c = (τ + δt)·k, the damping the scenario requests and `effective_stiffness`
+    predicts.
+
+    Meant for stances where the rigid robot moves cleanly (two feet); with four
+    contacts the statically indeterminate stance moves by < 0.1 mm and the fit is
+    poor.
+
+    Returns per contact {requested, measured, predicted}, each with k_z and c_z
+    (measured and predicted also k_roll, c_roll, k_pitch, c_pitch).
+    """
+    cp = make_contact_plant(scenario)
+    q0 = initial_posture(scenario, make_controller_plant()).q
+    roll = _rigid_kick_response(scenario, cp, q0, (omega, 0.0, v_z), duration)
+    pitch = _rigid_kick_response(scenario, cp, q0, (0.0, omega, v_z), duration)
+
+    def fit(run, n, axis):
+        pos, rate, load = (r[n] for r in run)
+        A = np.column_stack([pos[:-1, axis], rate[1:, axis]])
+        (k_fit, c_fit), *_ = np.linalg.lstsq(A, load[1:, axis], rcond=None)
+        return float(k_fit), float(c_fit)
+
+    out = {}
+    for c in scenario.contacts:
+        n = c.name
+        kz, cz = fit(roll, n, 0)
+        kr, cr = fit(roll, n, 1)
+        kp, cpitch = fit(pitch, n, 2)
+        pred = cp.contacts[n].stiffness
+        out[n] = {
+            "requested": {"k_z": c.stiffness, "c_z": c.damping},
+            "measured": {"k_z": kz, "c_z": cz, "k_roll": kr, "c_roll": cr, "k_pitch": kp,
+                         "c_pitch": cpitch},
+            "predicted": {
+                "k_z": float(pred.linear_stiffness[2]), "c_z": float(pred.linear_damping[2]),
+                "k_roll": float(pred.angular_stiffness[0]), "c_roll": float(pred.angular_damping[0]),
+                "k_pitch": float(pred.angular_stiffness[1]),
+                "c_pitch": float(pred.angular_damping[1]),
+            },
+            "depth_range_m": [float(roll[0][n][:, 0].min()), float(roll[0][n][:, 0].max())],
+        }
+    return out

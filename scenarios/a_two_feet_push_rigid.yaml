@@ -1,0 +1,27 @@
+# Scenario (a) on near-rigid pads: k = 1e6 N/m, c = 1e4 N·s/m per foot (critical
+# damping is about 2·sqrt(k·38 kg) = 1.2e4). The feet-damping baseline is known to
+# balance there; this is the check that the baseline is implemented right before it
+# is judged on the soft pads of scenario (a). Same push, noise and model error.
+name: a_two_feet_push_rigid
+description: Scenario (a) on near-rigid pads (k = 1e6 N/m), where the feet-damping baseline is known to work.
+duration: 5.0
+time_step: 0.001
+control_period: 0.001
+contact_layout: corners
+supports:
+- {name: floor, kind: floor, position: [0, 0, 0]}
+contacts:
+- {name: RF, support: floor, position: [0.02, -0.1, 0.0], stiffness: 1000000.0, damping: 10000.0}
+- {name: LF, support: floor, position: [0.02, 0.1, 0.0], stiffness: 1000000.0, damping: 10000.0}
+initial:
+  com: [0.02, 0.0, 0.78]
+model_error: {stiffness: 0.2, damping: 0.1}
+pushes:
+- {body: pelvis, force: [250.0, 0.0, 0.0], start: 0.5, duration: 0.1}
+sensor_noise: {force_std: 1.0, torque_std: 0.1, seed: 1}
+stabilizer: !BalanceForceConfig
+  q_com: [1.0e4, 1.0, 3.0e4, 1.0]
+  q_contact: [3.0e4, 1.0, 3.0e4, 1.0]
+  p_contact: 1.0
+  w_f: [0.0, 0.0, 0.5]
+  w_t: [0.5, 0.5, 0.0]
