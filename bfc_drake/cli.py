@@ -1,6 +1,8 @@
-"""Command line: `bfc-drake run | bench`.
+"""Command line: `bfc-drake run | compare | tune | bench`.
 
     bfc-drake run [SCENARIO] [--out DIR] [--set key.path=value ...] [--no-record]
+    bfc-drake compare [SCENARIO] [--out DIR] [--set ...] [--no-record]
+    bfc-drake tune [SCENARIO] [--out DIR] [--set ...]
     bfc-drake bench [SCENARIO] [--duration S] [--set key.path=value ...]
 
 Exit codes (design.md "Run outputs"): 0 when the run completed, whether or not the
@@ -102,6 +104,36 @@ def cmd_run(args) -> int:
     if result.metrics.get("error"):
         print(f"error: {_one_line(result.metrics['error'])}", file=sys.stderr)
         return EXIT_INTERNAL
+    return EXIT_OK
+
+
+def cmd_compare(args) -> int:
+    from bfc_drake.compare import LABELS, compare
+
+    scenario = _load(args)
+    if args.no_record:
+        scenario.record = False
+    out = Path(args.out) if args.out else Path("runs") / f"compare_{scenario.name}"
+    try:
+        result = compare(scenario, out)
+    except ValueError as e:  # not a BFC scenario
+        print(f"error: {resolve_scenario_path(args.scenario)}: field 'stabilizer': {e}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    for key, r in result["runs"].items():
+        print(f"{LABELS[key]}: " + verdict(r.metrics, out / key), flush=True)
+    print(f"comparison: {out / 'comparison.md'}", flush=True)
+    failed = [k for k, r in result["runs"].items() if r.metrics.get("error")]
+    return EXIT_INTERNAL if failed else EXIT_OK
+
+
+def cmd_tune(args) -> int:
+    from bfc_drake.tuning import tune_baseline
+
+    scenario = _load(args)
+    out = Path(args.out) if args.out else Path("runs") / f"tune_{scenario.name}"
+    result = tune_baseline(scenario, out, progress=False)
+    print((out / "tuning.md").read_text(), flush=True)
+    print(f"best: {result['best_row']}", flush=True)
     return EXIT_OK
 
 
@@ -228,6 +260,17 @@ def make_parser() -> argparse.ArgumentParser:
     run.add_argument("--no-record", action="store_true",
                      help="no Meshcat recording (no recording.html)")
     run.set_defaults(func=cmd_run)
+
+    comp = sub.add_parser("compare", help="run the BFC and the feet-damping baseline on one scenario")
+    common(comp)
+    comp.add_argument("--out", default=None, help="output folder (default: runs/compare_<scenario>)")
+    comp.add_argument("--no-record", action="store_true", help="no recordings")
+    comp.set_defaults(func=cmd_compare)
+
+    tune = sub.add_parser("tune", help="grid over the baseline's gains (k_p, A_cop, ω_z) on a scenario")
+    common(tune)
+    tune.add_argument("--out", default=None, help="output folder (default: runs/tune_<scenario>)")
+    tune.set_defaults(func=cmd_tune)
 
     bench = sub.add_parser("bench", help="time a scenario's closed loop (no recording)")
     common(bench)

@@ -24,3 +24,7 @@ stabilizer: !BalanceForceConfig
   p_contact: 1.0
   w_f: [0.0, 0.0, 0.5]
   w_t: [0.5, 0.5, 0.0]
+# The feet-damping baseline that `bfc-drake compare` runs instead of the BFC: the
+# best of `bfc-drake tune` on this scenario without model error (docs/results.md):
+# explicit DCM gains k_p = 10, k_i = 10, k_d = 0.5, A_cop = 0.01 (mc_rtc's HRP-4 value).
+baseline: {gains_mode: explicit, k_p: 10.0, k_i: 10.0, k_d: 0.5, A_cop: [0.01, 0.01]}

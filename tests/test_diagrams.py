@@ -12,6 +12,7 @@ DIAGRAMS = Path(__file__).resolve().parents[1] / "diagrams"
 SCRIPTS = {
     "hold_two_feet.py": ["--duration", "0.2"],
     "balance_force_two_feet.py": ["--duration", "0.2", "--out", "{tmp}/out"],
+    "feet_damping_two_feet.py": ["--duration", "0.2", "--out", "{tmp}/out"],
 }
 
 
