@@ -127,9 +127,12 @@ def make_stabilizer(scenario: Scenario, controller_plant, q0, contacts):
     raise TypeError(f"unsupported stabilizer {type(st).__name__}")
 
 
-def build_diagram(scenario: Scenario, meshcat: Meshcat | None = None) -> DiagramHandles:
-    """Build the plant, environment, sensors and controller stack of `scenario`."""
-    builder = DiagramBuilder()
+def add_plant(builder, scenario: Scenario):
+    """The plant and SceneGraph: robot, visible supports, compliant contacts, filters.
+
+    Returns (plant, scene_graph, robot instance, {name: ContactGeometry}); the plant is
+    finalized.
+    """
     plant, scene_graph = AddMultibodyPlant(make_plant_config(scenario), builder)
     plant.set_name("plant")
     robot = add_robot(plant)
@@ -137,6 +140,13 @@ def build_diagram(scenario: Scenario, meshcat: Meshcat | None = None) -> Diagram
     contacts = add_contacts(plant, scenario)
     plant.Finalize()
     apply_collision_filters(plant, scene_graph, robot, contacts)
+    return plant, scene_graph, robot, contacts
+
+
+def build_diagram(scenario: Scenario, meshcat: Meshcat | None = None) -> DiagramHandles:
+    """Build the plant, environment, sensors and controller stack of `scenario`."""
+    builder = DiagramBuilder()
+    plant, scene_graph, robot, contacts = add_plant(builder, scenario)
 
     names = [c.name for c in scenario.contacts]
     controller_plant = make_controller_plant()

@@ -133,6 +133,8 @@ def compute_metrics(scenario, handles, log, fell, fall_time, fall_reason, comple
         "contacts": contacts,
         "wall_time_s": wall_time,
         "build_time_s": build_time,
+        # The BFC's gains (equilibrium, A, B, M, N, LQR) are computed once, at build time.
+        "stabilizer_build_time_s": getattr(handles.stabilizer, "build_time_s", None),
         "realtime_factor": duration / wall_time if wall_time > 0 else None,
         "events": events[:200],
         "num_events": len(events),

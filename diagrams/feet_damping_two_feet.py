@@ -16,15 +16,13 @@ from pathlib import Path
 import numpy as np
 from pydrake.geometry import Meshcat, MeshcatParams, MeshcatVisualizer, MeshcatVisualizerParams
 from pydrake.multibody.meshcat import ContactVisualizer, ContactVisualizerParams
-from pydrake.multibody.plant import AddMultibodyPlant
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
-from bfc_drake.diagram import initial_posture, make_plant_config
-from bfc_drake.environment import add_contacts, add_supports, apply_collision_filters
+from bfc_drake.diagram import add_plant, initial_posture
 from bfc_drake.plots import com_error_plot
-from bfc_drake.robot import CONTACTS, add_robot, make_controller_plant
+from bfc_drake.robot import CONTACTS, make_controller_plant
 from bfc_drake.scenario import (
     ContactConfig,
     FeetDampingConfig,
@@ -60,12 +58,8 @@ def main():
     period = setup.control_period
 
     builder = DiagramBuilder()
-    plant, scene_graph = AddMultibodyPlant(make_plant_config(setup), builder)
-    robot = add_robot(plant)
-    add_supports(plant, setup)
-    contacts = add_contacts(plant, setup)
-    plant.Finalize()
-    apply_collision_filters(plant, scene_graph, robot, contacts)
+    # Robot, floor, and one compliant half space per contact (see bfc_drake.environment).
+    plant, scene_graph, robot, contacts = add_plant(builder, setup)
 
     # The controller's own plant, and the initial half-sitting posture from IK.
     controller_plant = make_controller_plant()
