@@ -19,14 +19,22 @@ from bfc_drake.simulate import run
 LABELS = {"bfc": "balance-force (BFC)", "feet_damping": "feet damping (baseline)"}
 
 
+def baseline_variant(scenario: Scenario, config=None) -> Scenario:
+    """The scenario with the feet-damping baseline (`config`, default `scenario.baseline`)."""
+    config = copy.deepcopy(scenario.baseline if config is None else config)
+    baseline = copy.deepcopy(scenario)
+    baseline.stabilizer = config
+    if config.passivity_lambda is not None:
+        baseline.torque.passivity_lambda = config.passivity_lambda
+    baseline.name = f"{scenario.name}_feet_damping"
+    return baseline
+
+
 def controller_variants(scenario: Scenario) -> dict[str, Scenario]:
     """The scenario with its BFC, and the same with the tuned baseline (`scenario.baseline`)."""
     if not isinstance(scenario.stabilizer, BalanceForceConfig):
         raise ValueError("compare needs a scenario whose stabilizer is !BalanceForceConfig")
-    baseline = copy.deepcopy(scenario)
-    baseline.stabilizer = copy.deepcopy(scenario.baseline)
-    baseline.name = f"{scenario.name}_feet_damping"
-    return {"bfc": scenario, "feet_damping": baseline}
+    return {"bfc": scenario, "feet_damping": baseline_variant(scenario)}
 
 
 def _row(m: dict) -> dict:

@@ -244,6 +244,9 @@ class FeetDampingConfig:
             com_task_stiffness = 0 the output is exactly cddot_d).
         damp_hands: apply CoP damping to the hand contacts too (True); False holds
             the hands with the contact task only (omega_ref = 0).
+        passivity_lambda: λ of the torque layer (eq. 24) when this baseline runs;
+            None keeps the scenario's `torque.passivity_lambda`. Each controller is
+            compared at its own tuned λ (docs/results.md).
     """
 
     gains_mode: str = "explicit"
@@ -278,6 +281,7 @@ class FeetDampingConfig:
     com_task_stiffness: list[float] = dc.field(default_factory=lambda: [0.0, 0.0, 0.0])
     com_add_dcm: bool = True
     damp_hands: bool = True
+    passivity_lambda: typing.Optional[float] = None
 
 
 StabilizerConfig = typing.Union[HoldConfig, BalanceForceConfig, FeetDampingConfig]

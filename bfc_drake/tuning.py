@@ -17,6 +17,7 @@ import itertools
 import json
 from pathlib import Path
 
+from bfc_drake.compare import baseline_variant
 from bfc_drake.simulate import run
 
 SLIP_RATIO = 0.8
@@ -46,10 +47,9 @@ def tune_baseline(scenario, out_dir: Path, grid: list[dict] | None = None, progr
     rows = []
     best = None
     for point in grid:
-        variant = copy.deepcopy(scenario)
-        variant.record = False
         cfg = dc.replace(copy.deepcopy(scenario.baseline), **point)
-        variant.stabilizer = cfg
+        variant = baseline_variant(scenario, cfg)
+        variant.record = False
         r = run(variant, None, progress=progress, controller_label="feet damping")
         m = r.metrics
         row = {**{k: point.get(k, "-") for k in keys}, "fell": m["fell"], "fall_time_s": m["fall_time_s"],

@@ -26,5 +26,11 @@ stabilizer: !BalanceForceConfig
   w_t: [0.5, 0.5, 0.0]
 # The feet-damping baseline that `bfc-drake compare` runs instead of the BFC: the
 # best of `bfc-drake tune` on this scenario without model error (docs/results.md):
-# explicit DCM gains k_p = 10, k_i = 10, k_d = 0.5, A_cop = 0.01 (mc_rtc's HRP-4 value).
-baseline: {gains_mode: explicit, k_p: 10.0, k_i: 10.0, k_d: 0.5, A_cop: [0.01, 0.01]}
+# explicit DCM gains k_p = 10, k_i = 10, k_d = 0.5, A_cop = 0.01 (mc_rtc's HRP-4 value),
+# at its best torque-layer λ = 50 (55.8 mm; 58.4 at λ = 100, 63.3 at λ = 200).
+baseline: {gains_mode: explicit, k_p: 10.0, k_i: 10.0, k_d: 0.5, A_cop: [0.01, 0.01],
+           passivity_lambda: 50.0}
+# The torque layer (eq. 24): the paper gives no λ. The BFC's sweep on this scenario:
+# λ = 50: 66.9 mm max CoM error, 100: 56.9, 150: 52.8, 200: 50.6, 300: 50.7 with the
+# feet slipping, 500: falls at 1.3 s (docs/results.md).
+torque: {passivity_lambda: 200.0}

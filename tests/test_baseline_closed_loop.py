@@ -6,13 +6,12 @@ checks that both controllers ran on the same scenario and that the table holds
 both controllers' metrics.
 """
 
-import copy
 import json
 from pathlib import Path
 
 import pytest
 
-from bfc_drake.compare import compare
+from bfc_drake.compare import baseline_variant, compare
 from bfc_drake.scenario import load_scenario
 from bfc_drake.simulate import run
 
@@ -23,8 +22,7 @@ pytestmark = pytest.mark.slow
 
 def baseline_run(name, *overrides):
     s = load_scenario(SCENARIOS / f"{name}.yaml", ["record=false", *overrides])
-    s.stabilizer = copy.deepcopy(s.baseline)
-    return run(s, None, progress=False)
+    return run(baseline_variant(s), None, progress=False)
 
 
 def test_baseline_stands_on_soft_pads_without_push():
