@@ -43,8 +43,11 @@ class Run:
 class FallMonitor:
     """Simulator monitor: stops the run on a fall or a non-finite state."""
 
+    CHECK_PERIOD = 0.005  # s: the fall checks cost 0.4 ms; a fall takes far longer than this
+
     def __init__(self, handles: DiagramHandles, scenario: Scenario):
         self.h = handles
+        self._next_check = 0.0
         self.cfg = scenario.monitor
         self.com0 = np.asarray(handles.info["initial_com"])
         self.reason = None
@@ -64,6 +67,9 @@ class FallMonitor:
         t = root_context.get_time()
         if not np.all(np.isfinite(x)):
             return self._stop(t, "non-finite plant state")
+        if t < self._next_check:
+            return EventStatus.Succeeded()
+        self._next_check = t + self.CHECK_PERIOD - 1e-9
         est = h.estimator.GetOutputPort("com_state").Eval(
             h.estimator.GetMyContextFromRoot(root_context))
         com = est[:3]
