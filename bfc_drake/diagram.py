@@ -113,6 +113,7 @@ def make_stabilizer(scenario: Scenario, controller_plant, q0, contacts):
             contact_stiffness={n: g.stiffness for n, g in contacts.items()},
             contact_friction={c.name: c.friction for c in scenario.contacts},
             model_error=scenario.model_error, config=st,
+            base_rpy_bias_deg=scenario.estimation.base_rpy_bias_deg,
         )
     if isinstance(st, FeetDampingConfig):
         mass, _, p_com, _, _ = single_rigid_body(controller_plant, q0)

@@ -14,6 +14,7 @@ accelerations in the CoM frame (eq. 7) for the whole-body QP.
 import time
 
 import numpy as np
+from pydrake.math import RollPitchYaw
 from pydrake.systems.framework import LeafSystem
 
 from bfc_drake.contact_model import controller_stiffness_matrices
@@ -24,7 +25,7 @@ from bfc_drake.reduced_model import (
     design_balance_force_controller,
 )
 from bfc_drake.robot import BASE_BODY, CONTACTS
-from bfc_drake.systems.sensors import COM_STATE_SIZE, CONTACT_STATE_SIZE
+from bfc_drake.systems.sensors import COM_STATE_SIZE, CONTACT_STATE_SIZE, biased_state
 
 
 def single_rigid_body(plant, q0):
@@ -46,11 +47,17 @@ class BalanceForceController(LeafSystem):
     """Desired contact accelerations u = u* − K y^Δ (eqs. 15–22)."""
 
     def __init__(self, controller_plant, contact_names, q0, contact_stiffness, contact_friction,
-                 model_error, config):
+                 model_error, config, base_rpy_bias_deg=(0.0, 0.0, 0.0)):
         super().__init__()
         t0 = time.perf_counter()
         self._names = list(contact_names)
         n = len(self._names)
+        # The reference is the initial state as the controller estimates it: with an
+        # orientation bias, x* is biased too (a real robot knows no better).
+        R_bias = RollPitchYaw(np.radians(base_rpy_bias_deg)).ToRotationMatrix().matrix()
+        nq = controller_plant.num_positions()
+        x0 = np.concatenate([q0, np.zeros(controller_plant.num_velocities())])
+        q0 = biased_state(controller_plant, x0, R_bias)[:nq]
         mass, inertia, p_com, R, ctx = single_rigid_body(controller_plant, q0)
         specs = []
         for name in self._names:
