@@ -76,3 +76,36 @@ def test_balance_force_controller_keeps_every_cop_inside_its_sole(scenario_a):
 def test_balance_force_friction_ratio_as_in_paper(scenario_a):
     for c in scenario_a.metrics["contacts"].values():
         assert c["friction_ratio_max"] <= 0.176
+
+
+@pytest.fixture(scope="module", params=["b_four_table_push", "c_four_noncoplanar_push"])
+def scenario_bc(request):
+    return request.param, simulate(request.param)
+
+
+def test_balance_force_controller_survives_both_pushes_on_four_contacts(scenario_bc):
+    _, r = scenario_bc
+    m = r.metrics
+    assert m["completed"] and not m["fell"], m["fall_reason"]
+    assert m["num_events"] == 0
+    # Measured: 5.5 mm (b) and 3.3 mm (c) max; the hands hold the CoM against the pushes.
+    assert m["com_error_max_m"] < 0.02
+    assert m["com_error_final_m"] < 0.01
+    for c in m["contacts"].values():
+        assert not c["lost_contact"]
+
+
+# Table II of the paper: the max friction ratio per contact in scenarios (b) and (c).
+PAPER_TABLE_II = {
+    "b_four_table_push": {"RF": 0.31, "LF": 0.354, "RH": 0.372, "LH": 0.355},
+    "c_four_noncoplanar_push": {"RF": 0.278, "LF": 0.193, "RH": 0.361, "LH": 0.359},
+}
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "Does not reproduce: one hand reaches the friction limit (ratio 1.0: RH in (b), LH "
+    "in (c)) and the feet peak near 0.75, against Table II's 0.19-0.37 - see docs/results.md"))
+def test_balance_force_friction_ratio_as_in_table_ii(scenario_bc):
+    name, r = scenario_bc
+    for contact, bound in PAPER_TABLE_II[name].items():
+        assert r.metrics["contacts"][contact]["friction_ratio_max"] <= bound * 1.1

@@ -1,0 +1,32 @@
+# Scenario (b), paper §V.B: feet on the floor and both hands on a table, Table I (b)
+# stiffness and damping, balance-force controller. The controller believes the
+# stiffness 20 % low and the damping 10 % low; F/T noise as in (a); a 5° bias on the
+# estimated base orientation (about y). Pushes of 200 N at t = 0.5 s and 250 N at
+# t = 2.5 s, 0.1 s each, along +x at the base. Q as in §V.B (angular weights 100).
+# Statically stable (the hands' normal springs add about k_n·(0.33 m)² of pitch stiffness).
+name: b_four_table_push
+description: Scenario (b) - hands on a table, BFC, 200 N and 250 N pushes, 5° base bias.
+duration: 4.0
+supports:
+- {name: floor, kind: floor, position: [0, 0, 0]}
+- {name: table, kind: table, position: [0.62, 0, 0.75]}
+contacts:
+- {name: RF, support: floor, position: [0.02, -0.1, 0.0], stiffness: 30000.0, damping: 4000.0}
+- {name: LF, support: floor, position: [0.02, 0.1, 0.0], stiffness: 25000.0, damping: 3000.0}
+- {name: RH, support: table, position: [0.40, -0.25, 0.75], stiffness: 20000.0, damping: 4000.0}
+- {name: LH, support: table, position: [0.40, 0.25, 0.75], stiffness: 10000.0, damping: 4000.0}
+initial:
+  com: [0.07, 0.0, 0.78]
+model_error: {stiffness: 0.2, damping: 0.1}
+pushes:
+- {body: pelvis, force: [200.0, 0.0, 0.0], start: 0.5, duration: 0.1}
+- {body: pelvis, force: [250.0, 0.0, 0.0], start: 2.5, duration: 0.1}
+sensor_noise: {force_std: 1.0, torque_std: 0.1, seed: 1}
+estimation: {base_rpy_bias_deg: [0.0, 5.0, 0.0]}
+stabilizer: !BalanceForceConfig
+  q_com: [1.0e4, 100.0, 3.0e4, 100.0]
+  q_contact: [3.0e4, 100.0, 3.0e4, 100.0]
+  p_contact: 1.0
+  w_f: [0.0, 0.0, 0.5]
+  w_t: [0.5, 0.5, 0.0]
+torque: {passivity_lambda: 200.0, reference_leak: 20.0}
