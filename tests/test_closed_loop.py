@@ -96,6 +96,7 @@ def test_balance_force_controller_survives_both_pushes_on_four_contacts(scenario
 
 
 # Table II of the paper: the max friction ratio per contact in scenarios (b) and (c).
+# The xfail allows 10 % above each value: it fails on more than reading precision.
 PAPER_TABLE_II = {
     "b_four_table_push": {"RF": 0.31, "LF": 0.354, "RH": 0.372, "LH": 0.355},
     "c_four_noncoplanar_push": {"RF": 0.278, "LF": 0.193, "RH": 0.361, "LH": 0.359},

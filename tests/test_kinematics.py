@@ -142,3 +142,27 @@ def test_coriolis_matrix_reproduces_bias_and_is_passive(kin, seed):
     # And the property the passivity proof uses: xᵀ(Ṁ − 2C)x = 0 for any x.
     x = np.random.default_rng(seed).standard_normal(len(v))
     assert abs(x @ N @ x) < 1e-6 * (1 + np.abs(N).max()) * (x @ x)
+
+
+def test_biased_positions_rotate_the_base_only():
+    # The BFC's reference x* is built from these (the state as the estimator sees it).
+    from pydrake.math import RollPitchYaw
+
+    from bfc_drake.robot import BASE_BODY
+    from bfc_drake.systems.sensors import bias_rotation, biased_positions
+
+    plant = make_controller_plant()
+    q = nominal_positions(plant)
+    ctx = plant.CreateDefaultContext()
+    base = plant.GetBodyByName(BASE_BODY)
+    plant.SetPositions(ctx, q)
+    X = base.EvalPoseInWorld(ctx)
+    plant.SetPositions(ctx, biased_positions(plant, q, (0.0, 5.0, 0.0)))
+    Xb = base.EvalPoseInWorld(ctx)
+    R_bias = bias_rotation((0.0, 5.0, 0.0))
+    np.testing.assert_allclose(Xb.rotation().matrix(), R_bias @ X.rotation().matrix(), atol=1e-12)
+    np.testing.assert_allclose(Xb.translation(), X.translation(), atol=1e-12)
+    np.testing.assert_allclose(RollPitchYaw(R_bias).vector(), [0, np.radians(5), 0], atol=1e-12)
+    joints = np.ones(plant.num_positions(), bool)
+    joints[base.floating_positions_start():base.floating_positions_start() + 7] = False
+    np.testing.assert_array_equal(biased_positions(plant, q, (0, 5, 0))[joints], q[joints])

@@ -14,7 +14,6 @@ accelerations in the CoM frame (eq. 7) for the whole-body QP.
 import time
 
 import numpy as np
-from pydrake.math import RollPitchYaw
 from pydrake.systems.framework import LeafSystem
 
 from bfc_drake.contact_model import controller_stiffness_matrices
@@ -25,7 +24,7 @@ from bfc_drake.reduced_model import (
     design_balance_force_controller,
 )
 from bfc_drake.robot import BASE_BODY, CONTACTS
-from bfc_drake.systems.sensors import COM_STATE_SIZE, CONTACT_STATE_SIZE, biased_state
+from bfc_drake.systems.sensors import COM_STATE_SIZE, CONTACT_STATE_SIZE, biased_positions
 
 
 def single_rigid_body(plant, q0):
@@ -54,10 +53,7 @@ class BalanceForceController(LeafSystem):
         n = len(self._names)
         # The reference is the initial state as the controller estimates it: with an
         # orientation bias, x* is biased too (a real robot knows no better).
-        R_bias = RollPitchYaw(np.radians(base_rpy_bias_deg)).ToRotationMatrix().matrix()
-        nq = controller_plant.num_positions()
-        x0 = np.concatenate([q0, np.zeros(controller_plant.num_velocities())])
-        q0 = biased_state(controller_plant, x0, R_bias)[:nq]
+        q0 = biased_positions(controller_plant, q0, base_rpy_bias_deg)
         mass, inertia, p_com, R, ctx = single_rigid_body(controller_plant, q0)
         specs = []
         for name in self._names:

@@ -23,6 +23,17 @@ COM_STATE_SIZE = 18  # p_com, v_com, R_base (row-major), ω_base (world)
 CONTACT_STATE_SIZE = 18  # p_rel, R_rel (row-major), v_rel, ω_rel (CoM frame)
 
 
+def bias_rotation(base_rpy_bias_deg) -> np.ndarray:
+    """The estimation bias R_bias (3×3) of a base roll-pitch-yaw bias in degrees."""
+    return RollPitchYaw(np.radians(base_rpy_bias_deg)).ToRotationMatrix().matrix()
+
+
+def biased_positions(plant, q: np.ndarray, base_rpy_bias_deg) -> np.ndarray:
+    """Positions q as the estimator sees them at rest (`biased_state` with v = 0)."""
+    x = np.concatenate([q, np.zeros(plant.num_velocities())])
+    return biased_state(plant, x, bias_rotation(base_rpy_bias_deg))[:plant.num_positions()]
+
+
 def biased_state(plant, x: np.ndarray, R_bias: np.ndarray) -> np.ndarray:
     """The state as seen through an orientation bias: the world rotated about the base.
 
@@ -57,7 +68,7 @@ class StateEstimator(LeafSystem):
         super().__init__()
         self._plant = controller_plant
         self._kin = RobotKinematics(controller_plant, contact_names)
-        self._R_bias = RollPitchYaw(np.radians(base_rpy_bias_deg)).ToRotationMatrix().matrix()
+        self._R_bias = bias_rotation(base_rpy_bias_deg)
         self._biased = bool(np.any(np.asarray(base_rpy_bias_deg) != 0.0))
         nx = controller_plant.num_multibody_states()
         self._state_in = self.DeclareVectorInputPort("plant_state", nx)
