@@ -13,9 +13,27 @@ exact area integral with `triangle`). SAP damps linearly, c = (τ_patch + τ_hal
 δt)·k: the relaxation times of both geometries add, and the implicit step adds
 about k·δt (drake_idioms.md §1). We put the whole relaxation time on the half space.
 
+With the `regularized` friction model (Drake's `lagged` approximation) the normal
+force is Hunt–Crossley, per contact polygon (SapHuntCrossleyConstraint):
+
+    f_n = (f_e0 + δt·k·ẋ)₊ (1 + d·ẋ)₊,   so   ∂f_n/∂ẋ |_(ẋ=0) = δt·k + d·f_n,
+
+with f_e0 = k·x the elastic force of the previous step. The dissipation d (s/m) of
+each contact's half space is chosen so that this linearized damping, at the
+contact's static load f_n, equals Table I's K_f,d: d = (c − δt·k)/f_n
+(`hunt_crossley_dissipation`). A rigid patch against a compliant half space takes
+the half space's d (`GetCombinedHuntCrossleyDissipation`). The rotational damping
+then follows from the same d: about an axis, Σ_cells (δt·k_cell + d·f_cell)·r²,
+which under the static (uniform) pressure f_cell = f_n·k_cell/k_z is
+δt·k_rot + d·f_n·k_rot/k_z = c·k_rot/k_z: the same c/k ratio as SAP's linear
+Kelvin–Voigt damping. Unlike SAP's, it scales with the load: it grows on the
+polygons the CoP moves towards and vanishes on those that unload.
+
 Tangential directions and yaw have no spring in Drake: friction holds them (SAP
-stiction is near rigid). `ContactStiffness` reports them as `inf`; the controller's
-model uses the normal values there, as the paper's isotropic Table I does.
+stiction is near rigid; the regularized model lets them creep at
+v_t = v_s·s, s/√(1 + s²) = ‖f_t‖/(μ f_n)). `ContactStiffness` reports them as
+`inf`; the controller's model uses the normal values there, as the paper's
+isotropic Table I does.
 
 Pure numpy: no Drake systems here.
 """
@@ -106,6 +124,12 @@ class HydroelasticParameters:
     relaxation_time_half_space: float  # s
     relaxation_time_patch: float  # s
     friction: float
+    # `regularized` friction model only (Drake's `lagged`): Hunt–Crossley
+    # dissipation of the half space (s/m), the static load it was calibrated at (N)
+    # and the stiction tolerance (m/s).
+    hunt_crossley_dissipation: float | None = None
+    static_load: float | None = None
+    stiction_tolerance: float | None = None
 
 
 @dc.dataclass(frozen=True)
@@ -121,6 +145,9 @@ class ContactStiffness:
     angular_stiffness: np.ndarray  # N·m/rad
     angular_damping: np.ndarray  # N·m·s/rad
     patch_area: float  # m²
+    # Regularized friction: the viscous slope μ·f_n/v_s of the friction law at the
+    # static load (N·s/m), the creep resistance of x and y. None with stiction.
+    creep_damping: float | None = None
 
     def as_dict(self) -> dict:
         def clean(a):
@@ -132,6 +159,7 @@ class ContactStiffness:
             "angular_stiffness": clean(self.angular_stiffness),
             "angular_damping": clean(self.angular_damping),
             "patch_area": self.patch_area,
+            "creep_damping": self.creep_damping,
         }
 
 
@@ -143,10 +171,14 @@ def hydroelastic_parameters(
     friction: float = 1.0,
     slab_thickness: float = DEFAULT_SLAB_THICKNESS,
     modulus_calibration: float = 1.0,
+    static_load: float | None = None,
+    stiction_tolerance: float | None = None,
 ) -> HydroelasticParameters:
     """Map a normal stiffness (N/m) and damping (N·s/m) to hydroelastic numbers.
 
     `modulus_calibration` multiplies E if a plant measurement shows the formula off.
+    With a `stiction_tolerance` (the `regularized` friction model) the damping is
+    Hunt–Crossley, calibrated at `static_load` (`hunt_crossley_dissipation`).
     """
     if stiffness <= 0 or damping <= 0:
         raise ValueError("stiffness and damping must be positive")
@@ -163,7 +195,29 @@ def hydroelastic_parameters(
         relaxation_time_half_space=tau,
         relaxation_time_patch=0.0,
         friction=friction,
+        hunt_crossley_dissipation=None if stiction_tolerance is None else hunt_crossley_dissipation(
+            stiffness, damping, time_step, static_load),
+        static_load=None if stiction_tolerance is None else static_load,
+        stiction_tolerance=stiction_tolerance,
     )
+
+
+def hunt_crossley_dissipation(stiffness: float, damping: float, time_step: float,
+                              static_load: float) -> float:
+    """Hunt–Crossley d (s/m) whose linearized normal damping at `static_load` is `damping`.
+
+    Drake's `lagged` model gives f_n = (f_e0 + δt·k·ẋ)₊(1 + d·ẋ)₊, so
+    ∂f_n/∂ẋ = δt·k + d·f_n at the static load: d = (c − δt·k)/f_n (Table I K_f,d = c).
+    """
+    if static_load <= 0:
+        raise ValueError(f"static load must be positive to calibrate Hunt–Crossley, got {static_load}")
+    d = (damping - time_step * stiffness) / static_load
+    if d <= 0:
+        raise ValueError(
+            f"damping {damping} N·s/m is below what the implicit step adds by itself at "
+            f"δt = {time_step} s ({stiffness * time_step} N·s/m)"
+        )
+    return d
 
 
 def effective_stiffness(
@@ -175,7 +229,9 @@ def effective_stiffness(
     """The stiffness and damping Drake gives this contact (predicted, contact frame).
 
     The rotational stiffness is taken about the contact-frame origin, at the contact
-    plane; with `polygon`, each triangle's force acts at its centroid.
+    plane; with `polygon`, each triangle's force acts at its centroid. The damping
+    is SAP's (τ + δt)·k or, with Hunt–Crossley dissipation d, δt·k + d·f_n·k/k_z at
+    the static load f_n (see the module docstring).
     """
     tri = _patch_triangles(patches)
     areas, cent = _triangle_areas_centroids(tri)
@@ -190,7 +246,12 @@ def effective_stiffness(
         k_pitch = pressure_per_depth * sum(_second_moment(t, 0) for t in tri)
     else:
         raise ValueError(f"unknown representation '{representation}'")
-    tau = params.relaxation_time_half_space + params.relaxation_time_patch + time_step
+    if params.hunt_crossley_dissipation is None:
+        tau = params.relaxation_time_half_space + params.relaxation_time_patch + time_step
+        creep = None
+    else:
+        tau = time_step + params.hunt_crossley_dissipation * params.static_load / kz
+        creep = params.friction * params.static_load / params.stiction_tolerance
     inf = np.inf
     return ContactStiffness(
         linear_stiffness=np.array([inf, inf, kz]),
@@ -198,6 +259,7 @@ def effective_stiffness(
         angular_stiffness=np.array([k_roll, k_pitch, inf]),
         angular_damping=np.array([tau * k_roll, tau * k_pitch, inf]),
         patch_area=float(areas.sum()),
+        creep_damping=creep,
     )
 
 
@@ -244,6 +306,24 @@ def controller_stiffness_matrices(
         "K_tp": np.diag(kt * (1 - rse)),
         "K_td": np.diag(ct * (1 - rde)),
     }
+
+
+def static_normal_forces(mass, com, positions, normals, g=9.81) -> np.ndarray:
+    """Least-norm contact wrenches that hold the robot still: their normal parts.
+
+    Used to preload each contact by its static deflection at t = 0, and as the
+    static load at which the regularized model's dissipation is calibrated.
+    """
+    n = len(positions)
+    A = np.zeros((6, 6 * n))
+    for k, p in enumerate(positions):
+        r = np.asarray(p) - com
+        A[:3, 6 * k:6 * k + 3] = np.eye(3)
+        A[3:, 6 * k:6 * k + 3] = np.array([[0, -r[2], r[1]], [r[2], 0, -r[0]], [-r[1], r[0], 0]])
+        A[3:, 6 * k + 3:6 * k + 6] = np.eye(3)
+    b = np.concatenate([[0, 0, mass * g], np.zeros(3)])
+    w = np.linalg.lstsq(A, b, rcond=None)[0]
+    return np.array([w[6 * k:6 * k + 3] @ normals[k] for k in range(n)])
 
 
 def static_rotational_margin(

@@ -14,6 +14,7 @@ from pydrake.multibody.meshcat import ContactVisualizer, ContactVisualizerParams
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.systems.framework import DiagramBuilder
 
+from bfc_drake.contact_model import static_normal_forces
 from bfc_drake.environment import add_contacts, add_supports, apply_collision_filters
 from bfc_drake.robot import (
     CONTACTS,
@@ -57,29 +58,22 @@ class DiagramHandles:
 
 
 def make_plant_config(scenario: Scenario) -> MultibodyPlantConfig:
-    return MultibodyPlantConfig(
+    """The plant's configuration; `scenario.plant.friction_model` picks the solver.
+
+    `stiction`: SAP (near-rigid stiction, linear dissipation). `regularized`:
+    Drake's `lagged` convex approximation, regularized friction with the stiction
+    tolerance and Hunt–Crossley dissipation (set per half space in `add_contacts`).
+    """
+    v_s = scenario.plant.resolved_stiction_tolerance()
+    config = MultibodyPlantConfig(
         time_step=scenario.time_step,
         contact_model="hydroelastic_with_fallback",
-        discrete_contact_approximation="sap",
+        discrete_contact_approximation="sap" if v_s is None else "lagged",
         contact_surface_representation=scenario.contact_surface_representation,
     )
-
-
-def static_normal_forces(mass, com, positions, normals, g=9.81) -> np.ndarray:
-    """Least-norm contact wrenches that hold the robot still: their normal parts.
-
-    Used only to preload each contact by its static deflection at t = 0.
-    """
-    n = len(positions)
-    A = np.zeros((6, 6 * n))
-    for k, p in enumerate(positions):
-        r = np.asarray(p) - com
-        A[:3, 6 * k:6 * k + 3] = np.eye(3)
-        A[3:, 6 * k:6 * k + 3] = np.array([[0, -r[2], r[1]], [r[2], 0, -r[0]], [-r[1], r[0], 0]])
-        A[3:, 6 * k + 3:6 * k + 6] = np.eye(3)
-    b = np.concatenate([[0, 0, mass * g], np.zeros(3)])
-    w = np.linalg.lstsq(A, b, rcond=None)[0]
-    return np.array([w[6 * k:6 * k + 3] @ normals[k] for k in range(n)])
+    if v_s is not None:
+        config.stiction_tolerance = v_s
+    return config
 
 
 def initial_posture(scenario: Scenario, controller_plant):
@@ -274,4 +268,4 @@ def set_initial_state(handles: DiagramHandles, diagram_context) -> None:
     handles.plant.SetVelocities(plant_context, handles.robot, np.zeros(handles.plant.num_velocities()))
 
 
-__all__ = ["build_diagram", "set_initial_state", "DiagramHandles", "CONTACTS"]
+__all__ = ["build_diagram", "set_initial_state", "DiagramHandles", "CONTACTS", "static_normal_forces"]

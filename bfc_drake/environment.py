@@ -32,9 +32,14 @@ from bfc_drake.contact_model import (
     effective_stiffness,
     hydroelastic_parameters,
     patch_layout,
+    static_normal_forces,
 )
-from bfc_drake.robot import CONTACTS, PACKAGE_XML, contact_pose_target
+from bfc_drake.robot import CONTACTS, PACKAGE_XML, contact_pose_target, make_controller_plant
 from bfc_drake.scenario import Scenario
+
+# The smallest static load a regularized contact's Hunt–Crossley dissipation is
+# calibrated at (N): d = (c − δt·k)/f_n diverges for an unloaded contact.
+MIN_CALIBRATION_LOAD = 10.0
 
 
 @dc.dataclass
@@ -73,11 +78,34 @@ def add_supports(plant: MultibodyPlant, scenario: Scenario) -> None:
     parser.AddModelsFromString(sdf, "sdf")
 
 
+def static_contact_loads(scenario: Scenario) -> dict[str, float]:
+    """Each contact's normal load in the scenario's initial stance (N).
+
+    The least-norm contact wrenches that hold the robot at the initial CoM
+    (`contact_model.static_normal_forces`), as the preload uses them.
+    """
+    cp = make_controller_plant()
+    mass = cp.CalcTotalMass(cp.CreateDefaultContext())
+    targets = [contact_pose_target(c.position, c.rpy_deg) for c in scenario.contacts]
+    fn = static_normal_forces(
+        mass, np.asarray(scenario.initial.com),
+        [t.translation() for t in targets], [t.rotation().col(2) for t in targets],
+    )
+    return {c.name: float(f) for c, f in zip(scenario.contacts, fn, strict=True)}
+
+
 def add_contacts(
     plant: MultibodyPlant, scenario: Scenario, modulus_calibration: float = 1.0
 ) -> dict[str, ContactGeometry]:
-    """Register each contact's rigid patches and its own compliant half space."""
+    """Register each contact's rigid patches and its own compliant half space.
+
+    With `plant.friction_model: regularized` each half space also gets the
+    Hunt–Crossley dissipation that gives Table I's damping at the contact's static
+    load (`static_contact_loads`, at least MIN_CALIBRATION_LOAD).
+    """
     out = {}
+    v_s = scenario.plant.resolved_stiction_tolerance()
+    loads = static_contact_loads(scenario) if v_s is not None else {}
     for c in scenario.contacts:
         spec = CONTACTS[c.name]
         patches = patch_layout(spec.kind, scenario.contact_layout)
@@ -88,6 +116,8 @@ def add_contacts(
             scenario.time_step,
             friction=c.friction,
             modulus_calibration=modulus_calibration,
+            static_load=max(loads[c.name], MIN_CALIBRATION_LOAD) if v_s is not None else None,
+            stiction_tolerance=v_s,
         )
         body = plant.GetBodyByName(spec.body)
         patch_ids = []
@@ -109,6 +139,10 @@ def add_contacts(
         )
         props.AddProperty("material", "coulomb_friction", CoulombFriction(c.friction, c.friction))
         props.AddProperty("material", "relaxation_time", params.relaxation_time_half_space)
+        if params.hunt_crossley_dissipation is not None:
+            # Used by Drake's `lagged` model (SAP ignores it); a rigid patch against
+            # this half space takes the half space's value.
+            props.AddProperty("material", "hunt_crossley_dissipation", params.hunt_crossley_dissipation)
         normal = X_WC.rotation().col(2)
         X_WH = HalfSpace.MakePose(normal, X_WC.translation())
         hs_id = plant.RegisterCollisionGeometry(

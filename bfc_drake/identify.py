@@ -300,3 +300,87 @@ def measure_contact_damping(scenario: Scenario, duration: float = 0.3, omega: fl
             "depth_range_m": [float(roll[0][n][:, 0].min()), float(roll[0][n][:, 0].max())],
         }
     return out
+
+
+def measure_creep(scenario: Scenario, load_ratio: float = 0.3, direction=(1.0, 0.0, 0.0),
+                  duration: float = 0.6, settle: float = 0.2) -> dict:
+    """Tangential creep of the scenario's contacts under a steady tangential load, in the plant.
+
+    The robot stands rigid (its joints locked) in the initial posture on the
+    scenario's contacts. From t = 0, each contact's sole or palm is pushed at its
+    contact-frame origin, along `direction` projected on its support plane, with
+    `load_ratio`·μ·f_n (f_n its static load, `environment.static_contact_loads`). A
+    rigid robot creeps as one body, so Σ f_t = load_ratio·μ·Σ f_n whatever the load
+    distribution, and with Drake's regularized friction
+    (f_t = μ f_n s/√(1 + s²), s = v_t/v_s) the creep velocity is
+    v_t = v_s·r/√(1 − r²), r = load_ratio: 0.3145·v_s at r = 0.3.
+
+    With `stiction` (SAP) the contact sticks: v_t is near zero.
+
+    Returns the mean tangential speed of each contact frame over [settle, duration]
+    (`creep_velocity_m_s`), their displacement in the support plane at the end
+    (`slip_m`, by `slip.tangential_slip`), the expectation `v_s·r/√(1 − r²)` and the
+    issue's first-order v_s·r (`expected_linear_m_s`).
+    """
+    from pydrake.multibody.math import SpatialForce
+    from pydrake.multibody.plant import ExternallyAppliedSpatialForce
+
+    from bfc_drake.environment import static_contact_loads
+    from bfc_drake.slip import tangential_slip
+
+    cp = make_contact_plant(scenario)
+    plant = cp.plant
+    q0 = initial_posture(scenario, make_controller_plant()).q
+    loads = static_contact_loads(scenario)
+    names = [c.name for c in scenario.contacts]
+    mu = {c.name: c.friction for c in scenario.contacts}
+    forces = []
+    frames = {n: plant.GetFrameByName(CONTACTS[n].frame) for n in names}
+    for n in names:
+        g = cp.contacts[n]
+        normal = g.X_WC.rotation().col(2)
+        d = np.asarray(direction, float)
+        d = d - (d @ normal) * normal
+        d /= np.linalg.norm(d)
+        F = ExternallyAppliedSpatialForce()
+        body = frames[n].body()
+        F.body_index = body.index()
+        F.p_BoBq_B = frames[n].GetFixedPoseInBodyFrame().translation()
+        F.F_Bq_W = SpatialForce(np.zeros(3), load_ratio * mu[n] * max(loads[n], 0.0) * d)
+        forces.append(F)
+    sim = Simulator(cp.diagram)
+    ctx = plant.GetMyMutableContextFromRoot(sim.get_mutable_context())
+    plant.get_actuation_input_port(cp.robot).FixValue(ctx, np.zeros(plant.num_actuated_dofs()))
+    plant.get_applied_spatial_force_input_port().FixValue(ctx, forces)
+    plant.SetPositions(ctx, cp.robot, q0)
+    for i in plant.GetJointIndices(cp.robot):
+        joint = plant.get_joint(i)
+        if joint.num_velocities() == 1:
+            joint.Lock(ctx)
+    dt = plant.time_step()
+    steps = int(round(duration / dt))
+    p = np.zeros((steps + 1, len(names), 3))
+    v = np.zeros_like(p)
+    sim.Initialize()
+    for k in range(steps + 1):
+        if k > 0:
+            sim.AdvanceTo(k * dt)
+        for j, n in enumerate(names):
+            p[k, j] = frames[n].CalcPoseInWorld(ctx).translation()
+            v[k, j] = frames[n].CalcSpatialVelocityInWorld(ctx).translational()
+    R_WS = np.array([cp.contacts[n].X_WC.rotation().matrix() for n in names])
+    slip, speed = tangential_slip(p, v, R_WS)
+    t = np.arange(steps + 1) * dt
+    window = t >= settle
+    v_s = scenario.plant.resolved_stiction_tolerance()
+    r = load_ratio
+    return {
+        "friction_model": scenario.plant.friction_model,
+        "stiction_tolerance_m_s": v_s,
+        "load_ratio": r,
+        "creep_velocity_m_s": {n: float(speed[window, j].mean()) for j, n in enumerate(names)},
+        "slip_m": {n: float(np.linalg.norm(slip[-1, j])) for j, n in enumerate(names)},
+        "duration_s": duration,
+        "expected_m_s": None if v_s is None else v_s * r / np.sqrt(1 - r * r),
+        "expected_linear_m_s": None if v_s is None else v_s * r,
+    }

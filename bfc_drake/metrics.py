@@ -10,7 +10,9 @@ from pathlib import Path
 
 import numpy as np
 
+from bfc_drake.internal_forces import INTERNAL_WRENCH_LENGTH, internal_wrenches
 from bfc_drake.robot import CONTACTS
+from bfc_drake.slip import tangential_slip
 
 LOG_DOC = {
     "t": "sample times (s)",
@@ -29,6 +31,12 @@ LOG_DOC = {
     "u": "stabilizer output: desired contact accelerations in the CoM frame",
     "push_force": "total external push force, world (N)",
     "alpha_r_error": "α_r − α, the passivity layer's reference velocity error (eq. 24)",
+    "slip": "per contact, the contact frame origin's displacement from its initial point in the "
+            "support's plane (support x, y), from the plant's true state (m)",
+    "slip_velocity": "per contact, the tangential speed of the contact frame origin (m/s)",
+    "internal_wrench": "per contact, the internal part (I − G⁺G)·F of the noiseless wrenches, "
+                       "torques weighed as τ/ℓ, ℓ = 0.1 m (bfc_drake.internal_forces), (N, N·m)",
+    "internal_force": "the norm of the stacked internal wrenches, (f, τ/ℓ) (N)",
     "contact_names": "the contacts, in the order of the per-contact arrays",
 }
 # Present only for some stabilizers.
@@ -55,6 +63,13 @@ def collect_log(handles, context) -> dict:
     cop = np.stack([-wt[:, :, 4] / safe, wt[:, :, 3] / safe], axis=-1)
     ratio = np.hypot(wt[:, :, 0], wt[:, :, 1]) / safe
     ref = np.asarray(handles.info["initial_com"])
+    p_W, R_W, v_W = contact_frame_trajectories(handles, x)
+    R_WS = np.array([handles.contacts[name].X_WC.rotation().matrix() for name in handles.contact_names])
+    slip, slip_speed = tangential_slip(p_W, v_W, R_WS)
+    if len(t):
+        w_int, f_int = internal_wrenches(wt, p_W, R_W)
+    else:
+        w_int, f_int = np.zeros_like(wt), np.zeros(0)
     log = {
         "t": t,
         "com": com_state[:, 0:3],
@@ -72,12 +87,37 @@ def collect_log(handles, context) -> dict:
         "u": data("desired_contact_accelerations"),
         "alpha_r_error": data("reference_velocity_error"),
         "push_force": data("push_force"),
+        "slip": slip,
+        "slip_velocity": slip_speed,
+        "internal_wrench": w_int,
+        "internal_force": f_int,
         "contact_names": np.array(handles.contact_names),
     }
     for name in handles.logger._samples:
         if name.startswith("stabilizer_") or name == "qp_wrenches":
             log[name] = data(name).reshape(len(t), -1) if name == "qp_wrenches" else data(name)
     return log
+
+
+def contact_frame_trajectories(handles, x: np.ndarray):
+    """World position (T, n, 3), rotation (T, n, 3, 3) and origin velocity (T, n, 3) of each
+    contact frame, from the robot's logged true state x = (q, v), in the controller plant
+    (the same robot model)."""
+    plant = handles.controller_plant
+    ctx = plant.CreateDefaultContext()
+    frames = [plant.GetFrameByName(CONTACTS[name].frame) for name in handles.contact_names]
+    T, n = len(x), len(frames)
+    p = np.zeros((T, n, 3))
+    R = np.zeros((T, n, 3, 3))
+    v = np.zeros((T, n, 3))
+    for k in range(T):
+        plant.SetPositionsAndVelocities(ctx, x[k])
+        for j, frame in enumerate(frames):
+            X = frame.CalcPoseInWorld(ctx)
+            p[k, j] = X.translation()
+            R[k, j] = X.rotation().matrix()
+            v[k, j] = frame.CalcSpatialVelocityInWorld(ctx).translational()
+    return p, R, v
 
 
 def settling_time(t, err, band, after):
@@ -108,7 +148,11 @@ def compute_metrics(scenario, handles, log, fell, fall_time, fall_reason, comple
         c = cop[valid] if np.any(valid) else np.zeros((1, 2))
         margin = np.minimum(hx - np.abs(c[:, 0]), hy - np.abs(c[:, 1]))
         ratio = log["friction_ratio"][valid, k] if np.any(valid) else np.zeros(1)
+        slip = np.linalg.norm(log["slip"][:, k], axis=-1) if len(t) else np.zeros(1)
         contacts[name] = {
+            "slip_max_m": float(slip.max()),
+            "slip_final_m": float(slip[-1]),
+            "slip_velocity_max_m_s": float(log["slip_velocity"][:, k].max()) if len(t) else 0.0,
             "cop_max_abs_m": np.nanmax(np.abs(c), axis=0).tolist(),
             "cop_margin_min_m": float(np.nanmin(margin)),
             "friction_ratio_max": float(np.nanmax(ratio)),
@@ -131,6 +175,12 @@ def compute_metrics(scenario, handles, log, fell, fall_time, fall_reason, comple
         "com_error_x_max_m": float(np.abs(ex).max()) if len(ex) else None,
         "com_settling_time_s": settling_time(t, err, 0.005, push_end) if scenario.pushes else None,
         "contacts": contacts,
+        # ‖(I − G⁺G) F‖ of the noiseless wrenches, torques as τ/ℓ (bfc_drake.internal_forces).
+        "internal_force_max_n": float(log["internal_force"].max()) if len(t) else None,
+        "internal_force_final_n": float(log["internal_force"][-1]) if len(t) else None,
+        "internal_force_torque_length_m": INTERNAL_WRENCH_LENGTH,
+        "friction_model": scenario.plant.friction_model,
+        "stiction_tolerance_m_s": scenario.plant.resolved_stiction_tolerance(),
         "wall_time_s": wall_time,
         "build_time_s": build_time,
         # The BFC's gains (equilibrium, A, B, M, N, LQR) are computed once, at build time.

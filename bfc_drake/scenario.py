@@ -22,6 +22,9 @@ from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 CONTACT_NAMES = ("RF", "LF", "RH", "LH")
 SUPPORT_KINDS = ("floor", "table", "panel")
 LAYOUTS = ("corners", "flat")
+FRICTION_MODELS = ("stiction", "regularized")
+# v_s of the regularized friction when a scenario gives none (m/s); docs/results.md.
+DEFAULT_STICTION_TOLERANCE = 1.0e-3
 
 
 class ScenarioError(ValueError):
@@ -170,6 +173,32 @@ class TorqueConfig:
 
 
 @dc.dataclass
+class PlantConfig:
+    """The plant's tangential contact model (the normal springs are Table I's either way).
+
+    Args:
+        friction_model: `stiction`: discrete SAP; friction holds x, y and yaw
+            near-rigidly, and the normal damping is linear Kelvin–Voigt (relaxation
+            times). `regularized`: the paper's simulator as closely as Drake allows:
+            Drake's `lagged` approximation, regularized Coulomb friction (creep
+            v_t = v_s·s with s/√(1 + s²) = ‖f_t‖/(μ f_n)) and Hunt–Crossley normal
+            dissipation calibrated per contact so that the linearized damping at
+            its static load is Table I's K_f,d (`contact_model.py`).
+        stiction_tolerance: v_s (m/s) of the regularized friction; `regularized`
+            only; None = DEFAULT_STICTION_TOLERANCE.
+    """
+
+    friction_model: str = "stiction"
+    stiction_tolerance: typing.Optional[float] = None
+
+    def resolved_stiction_tolerance(self) -> float | None:
+        """v_s in m/s for `regularized`, None for a model without it."""
+        if self.friction_model != "regularized":
+            return None
+        return DEFAULT_STICTION_TOLERANCE if self.stiction_tolerance is None else self.stiction_tolerance
+
+
+@dc.dataclass
 class MonitorConfig:
     """Fall detection."""
 
@@ -300,6 +329,7 @@ class Scenario:
         contact_layout: `corners` (four small patches at the corners, like the
             paper's corner spheres) or `flat` (the whole face, tessellated).
         contact_surface_representation: `polygon` or `triangle`.
+        plant: the tangential contact model (`PlantConfig`).
         static_stability_note: must be non-empty if the stance is not statically
             stable for a rigid robot about each axis.
         record: record to Meshcat and write recording.html.
@@ -314,6 +344,7 @@ class Scenario:
     control_period: float = 1.0e-3
     contact_layout: str = "corners"
     contact_surface_representation: str = "polygon"
+    plant: PlantConfig = dc.field(default_factory=PlantConfig)
     supports: list[SupportConfig] = dc.field(default_factory=lambda: [SupportConfig()])
     contacts: list[ContactConfig] = dc.field(
         default_factory=lambda: [
@@ -594,6 +625,14 @@ def validate(s: Scenario, label: str = "<scenario>") -> None:
         err("contact_layout", f"unknown layout '{s.contact_layout}', allowed: {list(LAYOUTS)}")
     if s.contact_surface_representation not in ("polygon", "triangle"):
         err("contact_surface_representation", "must be 'polygon' or 'triangle'")
+    if s.plant.friction_model not in FRICTION_MODELS:
+        err("plant.friction_model",
+            f"unknown model '{s.plant.friction_model}', allowed: {list(FRICTION_MODELS)}")
+    if s.plant.stiction_tolerance is not None:
+        if s.plant.friction_model != "regularized":
+            err("plant.stiction_tolerance", f"applies to the 'regularized' model only, not to "
+                f"'{s.plant.friction_model}'")
+        positive("plant.stiction_tolerance", s.plant.stiction_tolerance)
     names = [c.name for c in s.contacts]
     if not s.contacts:
         err("contacts", "at least one contact is needed")

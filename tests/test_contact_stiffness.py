@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from bfc_drake.identify import measure_contact_damping, measure_contact_stiffness
+from bfc_drake.identify import measure_contact_damping, measure_contact_stiffness, measure_creep
 from bfc_drake.scenario import load_scenario
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
@@ -76,3 +76,51 @@ def test_damping_in_sap_plant(layout):
         assert pred["c_z"] == pytest.approx(req["c_z"], rel=1e-9), (name, r)
         for key in ("k_roll", "k_pitch", "c_roll", "c_pitch"):
             assert meas[key] == pytest.approx(pred[key], rel=0.05), (name, key, r)
+
+
+REGULARIZED = ["plant.friction_model=regularized"]
+
+
+@pytest.mark.parametrize("scenario_name, contact", CASES)
+def test_regularized_model_keeps_the_normal_stiffness(scenario_name, contact):
+    """`regularized` changes the tangential law and the dissipation only: k_z and k_pitch
+    are Table I's / contact_model's, as with stiction."""
+    scenario = load_scenario(SCENARIOS / f"{scenario_name}.yaml", REGULARIZED)
+    r = measure_contact_stiffness(scenario, contact)
+    assert r["measured"]["k_z"] == pytest.approx(r["requested"]["k_z"], rel=0.02), r
+    for axis in ("k_roll", "k_pitch"):
+        assert r["measured"][axis] == pytest.approx(r["predicted"][axis], rel=0.02), (axis, r)
+
+
+def test_damping_in_regularized_plant():
+    """Hunt–Crossley d calibrated per contact: the linearized normal damping at the
+    static load is Table I's c, and the rotational damping the predicted c·k_rot/k_z."""
+    scenario = load_scenario(SCENARIOS / "stand_two_feet.yaml", REGULARIZED)
+    result = measure_contact_damping(scenario)
+    for name, r in result.items():
+        req, meas, pred = r["requested"], r["measured"], r["predicted"]
+        assert meas["k_z"] == pytest.approx(req["k_z"], rel=0.02), (name, r)
+        assert meas["c_z"] == pytest.approx(req["c_z"], rel=0.02), (name, r)
+        assert pred["c_z"] == pytest.approx(req["c_z"], rel=1e-9), (name, r)
+        for key in ("k_roll", "k_pitch", "c_roll", "c_pitch"):
+            assert meas[key] == pytest.approx(pred[key], rel=0.05), (name, key, r)
+
+
+@pytest.mark.parametrize("tolerance", [1e-3, 1e-2])
+def test_regularized_creep_velocity(tolerance):
+    """Under a tangential load of 0.3·μ·f_n a rigid robot creeps at v_s·0.3 (within 20 %;
+    Drake's law s/√(1 + s²) = 0.3 gives 0.3145·v_s, within 2 %), and slides the known
+    distance v·t: the slip metric on a real sliding foot."""
+    scenario = load_scenario(SCENARIOS / "stand_two_feet.yaml",
+                             [*REGULARIZED, f"plant.stiction_tolerance={tolerance}"])
+    r = measure_creep(scenario, load_ratio=0.3, duration=0.6)
+    for name, v in r["creep_velocity_m_s"].items():
+        assert v == pytest.approx(0.3 * tolerance, rel=0.2), r
+        assert v == pytest.approx(r["expected_m_s"], rel=0.02), r
+        assert r["slip_m"][name] == pytest.approx(v * 0.6, rel=0.05), r
+
+
+def test_stiction_does_not_creep():
+    r = measure_creep(load_scenario(SCENARIOS / "stand_two_feet.yaml"), load_ratio=0.3, duration=0.3)
+    for v in r["creep_velocity_m_s"].values():
+        assert v < 1e-6, r

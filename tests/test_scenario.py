@@ -102,7 +102,29 @@ BAD_OVERRIDES = {
     "duration=[1": ("duration", "cannot parse value"),
     "duration.x=1": ("duration.x", "no such field"),
     "stabilizer=3": ("stabilizer", "expected a mapping"),
+    "plant.friction_model=coulomb": ("plant.friction_model", "unknown model 'coulomb'"),
+    "plant.friction_model=3": ("plant.friction_model", "expected a string"),
+    "plant.stiction_tolerance=1e-3": ("plant.stiction_tolerance", "'regularized' model only"),
+    "plant.stiction_tolerance=fast": ("plant.stiction_tolerance", "expected a number"),
+    "plant.frictionmodel=regularized": ("plant.frictionmodel", "unknown field"),
 }
+
+
+@pytest.mark.parametrize("tolerance, words", [(0, "must be positive"), (-1e-3, "must be positive"),
+                                              (".nan", "must be finite"), (".inf", "must be finite")])
+def test_bad_stiction_tolerance(tolerance, words):
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(DEFAULT, ["plant.friction_model=regularized", f"plant.stiction_tolerance={tolerance}"])
+    assert "field 'plant.stiction_tolerance'" in str(info.value) and words in str(info.value)
+
+
+def test_plant_block_defaults_and_regularized_tolerance():
+    s = load_scenario(DEFAULT)
+    assert s.plant.friction_model == "stiction" and s.plant.resolved_stiction_tolerance() is None
+    r = load_scenario(DEFAULT, ["plant.friction_model=regularized"])
+    assert r.plant.resolved_stiction_tolerance() == pytest.approx(1e-3)
+    r = load_scenario(DEFAULT, ["plant.friction_model=regularized", "plant.stiction_tolerance=2e-3"])
+    assert r.plant.resolved_stiction_tolerance() == pytest.approx(2e-3)
 
 
 @pytest.mark.parametrize("override", sorted(BAD_OVERRIDES))
