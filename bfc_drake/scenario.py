@@ -24,7 +24,7 @@ SUPPORT_KINDS = ("floor", "table", "panel")
 LAYOUTS = ("corners", "flat")
 FRICTION_MODELS = ("stiction", "regularized")
 # v_s of the regularized friction when a scenario gives none (m/s); docs/results.md.
-DEFAULT_STICTION_TOLERANCE = 1.0e-3
+DEFAULT_STICTION_TOLERANCE = 1.0e-4
 
 
 class ScenarioError(ValueError):

@@ -4,6 +4,13 @@
 name: a_two_feet_push_k50
 description: Scenario (a) with the controller's linear and angular stiffness 50 % low (Fig. 5).
 duration: 5.0
+# The paper's simulator has regularized (stick-slip) friction: Drake's lagged model with
+# v_s = 1e-4 m/s, the largest tolerance tried (1e-2, 1e-3, 1e-4) that keeps the three
+# hold stands still (slip under 2 mm in 10 s); docs/results.md, "Tangential contact models".
+# That is the default tolerance (DEFAULT_STICTION_TOLERANCE); `--set
+# plant.stiction_tolerance=1e-3` changes it, `--set plant.friction_model=stiction` gives
+# the SAP plant of the earlier results.
+plant: {friction_model: regularized}
 time_step: 0.001
 control_period: 0.001
 contact_layout: corners

@@ -17,7 +17,7 @@ SCENARIO_FILES = sorted((ROOT / "scenarios").glob("*.yaml"))
 def test_stiction_is_the_sap_plant():
     """`stiction` builds exactly the plant of every earlier result: SAP, Drake's default
     stiction tolerance, no Hunt–Crossley property on the half spaces."""
-    s = load_scenario(ROOT / "scenarios" / "a_two_feet_push.yaml")
+    s = load_scenario(ROOT / "scenarios" / "a_two_feet_push.yaml", ["plant.friction_model=stiction"])
     config = make_plant_config(s)
     assert config.discrete_contact_approximation == "sap"
     assert config.stiction_tolerance == pytest.approx(1e-4)  # MultibodyPlantConfig's default
@@ -49,6 +49,17 @@ def test_regularized_builds_on_every_scenario(path):
         assert s.time_step * c.stiffness + d * f_n == pytest.approx(c.damping, rel=1e-12)
         assert g.stiffness.linear_damping[2] == pytest.approx(c.damping, rel=1e-12)
         assert g.stiffness.creep_damping == pytest.approx(c.friction * f_n / 2e-3)
+
+
+def test_paper_scenarios_default_to_regularized_and_stands_to_stiction():
+    """The choice of docs/results.md ("Tangential contact models")."""
+    for name in ("a_two_feet_push", "a_two_feet_push_k50", "a_two_feet_push_k70", "b_four_table_push",
+                 "c_four_noncoplanar_push"):
+        s = load_scenario(ROOT / "scenarios" / f"{name}.yaml")
+        assert s.plant.friction_model == "regularized"
+        assert s.plant.resolved_stiction_tolerance() == pytest.approx(1e-4)
+    for name in ("stand_two_feet", "stand_four_table", "stand_four_noncoplanar", "a_two_feet_push_rigid"):
+        assert load_scenario(ROOT / "scenarios" / f"{name}.yaml").plant.friction_model == "stiction"
 
 
 def test_hunt_crossley_calibration_errors():

@@ -122,7 +122,7 @@ def test_plant_block_defaults_and_regularized_tolerance():
     s = load_scenario(DEFAULT)
     assert s.plant.friction_model == "stiction" and s.plant.resolved_stiction_tolerance() is None
     r = load_scenario(DEFAULT, ["plant.friction_model=regularized"])
-    assert r.plant.resolved_stiction_tolerance() == pytest.approx(1e-3)
+    assert r.plant.resolved_stiction_tolerance() == pytest.approx(1e-4)
     r = load_scenario(DEFAULT, ["plant.friction_model=regularized", "plant.stiction_tolerance=2e-3"])
     assert r.plant.resolved_stiction_tolerance() == pytest.approx(2e-3)
 
