@@ -74,9 +74,17 @@ def add_supports(plant: MultibodyPlant, scenario: Scenario) -> None:
 
 
 def add_contacts(
-    plant: MultibodyPlant, scenario: Scenario, modulus_calibration: float = 1.0
+    plant: MultibodyPlant,
+    scenario: Scenario,
+    modulus_calibration: float = 1.0,
+    patch_bodies: dict | None = None,
 ) -> dict[str, ContactGeometry]:
-    """Register each contact's rigid patches and its own compliant half space."""
+    """Register each contact's rigid patches and its own compliant half space.
+
+    `patch_bodies` gives, per contact name, the body that carries its patches (the
+    pads of `compliant_shear.add_shear_pads`, whose frame is the contact frame at
+    rest); by default the sole or palm link.
+    """
     out = {}
     for c in scenario.contacts:
         spec = CONTACTS[c.name]
@@ -89,7 +97,7 @@ def add_contacts(
             friction=c.friction,
             modulus_calibration=modulus_calibration,
         )
-        body = plant.GetBodyByName(spec.body)
+        body = (patch_bodies or {}).get(c.name) or plant.GetBodyByName(spec.body)
         patch_ids = []
         for k, patch in enumerate(patches):
             props = ProximityProperties()
