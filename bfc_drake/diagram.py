@@ -271,7 +271,8 @@ def set_initial_state(handles: DiagramHandles, diagram_context) -> None:
     """The plant starts at the IK posture, at rest."""
     plant_context = handles.plant.GetMyMutableContextFromRoot(diagram_context)
     handles.plant.SetPositions(plant_context, handles.robot, handles.q0)
-    handles.plant.SetVelocities(plant_context, handles.robot, np.zeros(handles.plant.num_velocities()))
+    handles.plant.SetVelocities(plant_context, handles.robot,
+                              np.zeros(handles.plant.num_velocities(handles.robot)))
 
 
 __all__ = ["build_diagram", "set_initial_state", "DiagramHandles", "CONTACTS"]
