@@ -47,6 +47,13 @@ class ContactPlant:
     scene_graph: object
     robot: object
     contacts: dict  # name -> environment.ContactGeometry
+    patch_bodies: dict | None = None  # name -> body carrying the patches; None = sole/palm
+
+    def patch_body(self, name: str):
+        """The body that carries contact `name`'s patches (the sole/palm or its pad)."""
+        if self.patch_bodies and name in self.patch_bodies:
+            return self.patch_bodies[name]
+        return self.plant.GetBodyByName(CONTACTS[name].body)
 
 
 def make_contact_plant(scenario: Scenario, time_step: float | None = None,
@@ -137,6 +144,7 @@ def measure_contact_stiffness(
     tilt: float = 2e-3,
     d_depth: float = 2e-4,
     with_supports: bool = True,
+    make_plant=None,
 ) -> dict:
     """Measured static stiffness of one contact, and the prediction of contact_model.py.
 
@@ -148,6 +156,10 @@ def measure_contact_stiffness(
             deflection of the scenario's stance (`static_depth`).
         tilt: ± tilt for the rotational central differences (rad).
         d_depth: ± depth step for the normal central difference (m).
+        make_plant: builds the plant, `make_plant(scenario, time_step=...,
+            with_supports=...) -> ContactPlant`; None = `make_contact_plant`. The
+            wrench is read on `ContactPlant.patch_body` (e.g. a compliant_shear pad,
+            at rest on the sole).
 
     Returns a dict with `requested` (the scenario's k_z), `measured` and
     `predicted` (each {k_z, k_roll, k_pitch}; `measured` also `k_roll_pitch`, the
@@ -157,10 +169,9 @@ def measure_contact_stiffness(
     single = _single_contact_scenario(scenario, contact_name)
     if depth is None:
         depth = static_depth(scenario, contact_name)
-    cp = make_contact_plant(single, time_step=0.0, with_supports=with_supports)
+    cp = (make_plant or make_contact_plant)(single, time_step=0.0, with_supports=with_supports)
     plant, contact = cp.plant, cp.contacts[contact_name]
-    spec = CONTACTS[contact_name]
-    body = plant.GetBodyByName(spec.body)
+    body = cp.patch_body(contact_name)
     base = plant.GetBodyByName(BASE_BODY)
     root = cp.diagram.CreateDefaultContext()
     ctx = plant.GetMyMutableContextFromRoot(root)
@@ -207,7 +218,7 @@ def _rigid_kick_response(scenario: Scenario, cp: ContactPlant, q0, kick, duratio
     plant = cp.plant
     sim = Simulator(cp.diagram)
     ctx = plant.GetMyMutableContextFromRoot(sim.get_mutable_context())
-    plant.get_actuation_input_port(cp.robot).FixValue(ctx, np.zeros(plant.num_actuated_dofs()))
+    plant.get_actuation_input_port(cp.robot).FixValue(ctx, np.zeros(plant.num_actuated_dofs(cp.robot)))
     plant.SetPositions(ctx, cp.robot, q0)
     for i in plant.GetJointIndices(cp.robot):
         joint = plant.get_joint(i)
@@ -220,7 +231,7 @@ def _rigid_kick_response(scenario: Scenario, cp: ContactPlant, q0, kick, duratio
     v[iv + 5] = kick[2]
     plant.SetVelocities(ctx, v)
     names = [c.name for c in scenario.contacts]
-    bodies = {n: plant.GetBodyByName(CONTACTS[n].body) for n in names}
+    bodies = {n: cp.patch_body(n) for n in names}
     dt = plant.time_step()
     steps = int(round(duration / dt))
     pos = {n: np.zeros((steps + 1, 3)) for n in names}
@@ -247,7 +258,7 @@ def _rigid_kick_response(scenario: Scenario, cp: ContactPlant, q0, kick, duratio
 
 
 def measure_contact_damping(scenario: Scenario, duration: float = 0.3, omega: float = 0.05,
-                            v_z: float = 0.02) -> dict:
+                            v_z: float = 0.02, make_plant=None) -> dict:
     """Stiffness and damping of each contact (normal, roll, pitch), fitted in the SAP plant.
 
     The robot stands rigid (all its joints locked) in the scenario's initial posture
@@ -266,10 +277,13 @@ def measure_contact_damping(scenario: Scenario, duration: float = 0.3, omega: fl
     contacts the statically indeterminate stance moves by < 0.1 mm and the fit is
     poor.
 
+    `make_plant(scenario) -> ContactPlant` replaces `make_contact_plant` (e.g. with
+    compliant_shear pads; the wrench and pose are read on `ContactPlant.patch_body`).
+
     Returns per contact {requested, measured, predicted}, each with k_z and c_z
     (measured and predicted also k_roll, c_roll, k_pitch, c_pitch).
     """
-    cp = make_contact_plant(scenario)
+    cp = (make_plant or make_contact_plant)(scenario)
     q0 = initial_posture(scenario, make_controller_plant()).q
     roll = _rigid_kick_response(scenario, cp, q0, (omega, 0.0, v_z), duration)
     pitch = _rigid_kick_response(scenario, cp, q0, (0.0, omega, v_z), duration)
