@@ -152,6 +152,7 @@ def apply_collision_filters(
         others = all_ids - set(g.patch_ids) - {g.half_space_id}
         decl.ExcludeBetween(_set(g.half_space_id), _set(*others))
     decl.ExcludeBetween(_set(*patches), _set(*(all_ids - patches - half_spaces)))
+    decl.ExcludeWithin(_set(*patches))  # also when they are not the robot's (shear pads)
     decl.ExcludeWithin(_set(*robot_ids))
     manager.Apply(decl)
 
