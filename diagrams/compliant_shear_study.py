@@ -14,8 +14,12 @@ stiction, issue 7 §2), and reports for each:
   deflection) and, with pads, the pads' own slip on the support.
 
     python diagrams/compliant_shear_study.py [SCENARIO] [--duration 3] [--plant-steps 300]
+    python diagrams/compliant_shear_study.py [SCENARIO] --bench 3   # `bfc-drake bench`, alternated
 
-Prints one JSON line per plant and a ratio line.
+Prints one JSON line per plant and a ratio line. With `--bench N` it runs the
+project's `bfc-drake bench` N times per plant instead, alternating stiction and
+pads (the pads patched into `diagram.add_plant` and `identify.make_contact_plant`),
+and prints the best of each.
 """
 
 import argparse
@@ -133,31 +137,76 @@ def plant_step_ms(scenario, q0, tau, steps: int, rounds: int = 3) -> dict:
 
 
 def replay_step_ms(scenario, xs, taus, rounds: int = 3) -> dict:
-    """Mean wall time (ms) of one plant step evaluated at recorded robot states.
+    """CPU time (ms) of one plant step at recorded robot states, both plants interleaved.
 
     Each plant (stiction, pads with the pads at rest) takes one step (geometry,
-    contact, SAP) from each recorded state and torque: the same states for both, so
-    the ratio is the pads' cost.
+    contact, SAP) from each recorded state and torque, the two plants alternating
+    state by state so that a busy machine slows both alike; process CPU time, the
+    sum over `rounds` passes. Same states for both: the ratio is the pads' cost.
     """
     cp, p = compliant_shear.make_shear_contact_plant(scenario)
     plants = {"stiction": (make_contact_plant(scenario), None), "compliant_shear": (cp, p.instance)}
-    best = {k: np.inf for k in plants}
+    runs = {}
+    for name, (cp, pads) in plants.items():
+        plant = cp.plant
+        sim = Simulator(cp.diagram)
+        ctx = plant.GetMyMutableContextFromRoot(sim.get_mutable_context())
+        rest = np.zeros(plant.num_multibody_states(pads)) if pads is not None else None
+        sim.Initialize()
+        runs[name] = (plant, cp.robot, pads, sim, ctx, plant.get_actuation_input_port(cp.robot), rest)
+    cpu = {k: 0.0 for k in plants}
+    wall = {k: 0.0 for k in plants}
     for _ in range(rounds):
-        for name, (cp, pads) in plants.items():
-            plant = cp.plant
-            sim = Simulator(cp.diagram)
-            ctx = plant.GetMyMutableContextFromRoot(sim.get_mutable_context())
-            port = plant.get_actuation_input_port(cp.robot)
-            rest = np.zeros(plant.num_multibody_states(pads)) if pads is not None else None
-            sim.Initialize()
-            t0 = time.perf_counter()
-            for x, tau in zip(xs, taus, strict=True):
-                plant.SetPositionsAndVelocities(ctx, cp.robot, x)
+        for x, tau in zip(xs, taus, strict=True):
+            for name, (plant, robot, pads, sim, ctx, port, rest) in runs.items():
+                plant.SetPositionsAndVelocities(ctx, robot, x)
                 if pads is not None:
                     plant.SetPositionsAndVelocities(ctx, pads, rest)
                 port.FixValue(ctx, tau)
+                c0, w0 = time.process_time(), time.perf_counter()
                 sim.AdvanceTo(ctx.get_time() + scenario.time_step)
-            best[name] = min(best[name], 1e3 * (time.perf_counter() - t0) / len(xs))
+                cpu[name] += time.process_time() - c0
+                wall[name] += time.perf_counter() - w0
+    n = rounds * len(xs)
+    return {"cpu_ms": {k: 1e3 * v / n for k, v in cpu.items()},
+            "wall_ms": {k: 1e3 * v / n for k, v in wall.items()}}
+
+
+def with_pads(fn, *args, **kwargs):
+    """Call `fn` with `diagram.add_plant` and `identify.make_contact_plant` giving pads."""
+    from bfc_drake import identify
+
+    saved = diagram.add_plant, identify.make_contact_plant
+    diagram.add_plant = lambda b, sc: compliant_shear.add_plant_with_shear_pads(b, sc)[:4]
+    identify.make_contact_plant = lambda sc, time_step=None, with_supports=True: (
+        compliant_shear.make_shear_contact_plant(sc, time_step=time_step,
+                                                 with_supports=with_supports)[0])
+    try:
+        return fn(*args, **kwargs)
+    finally:
+        diagram.add_plant, identify.make_contact_plant = saved
+
+
+def bench(scenario_path: str, rounds: int, duration: float) -> dict:
+    """`bfc-drake bench` per plant, alternated; the fastest run of each."""
+    import contextlib
+    import io
+
+    from bfc_drake.cli import main as cli_main
+
+    def once():
+        buf = io.StringIO()
+        with contextlib.redirect_stdout(buf):
+            cli_main(["bench", scenario_path, "--duration", str(duration)])
+        return json.loads(buf.getvalue().strip().splitlines()[-1])["bench"]
+
+    best = {}
+    for _ in range(rounds):
+        for name in ("stiction", "compliant_shear"):
+            r = once() if name == "stiction" else with_pads(once)
+            print(json.dumps({name: r}), flush=True)
+            if name not in best or r["plant_step_ms"] < best[name]["plant_step_ms"]:
+                best[name] = r
     return best
 
 
@@ -169,7 +218,17 @@ def main(argv=None) -> int:
     ap.add_argument("--replay-every", type=int, default=3,
                     help="replay every n-th recorded state of the stiction run (plant cost)")
     ap.add_argument("--no-closed-loop", dest="closed_loop", action="store_false")
+    ap.add_argument("--bench", type=int, default=0, metavar="N",
+                    help="run `bfc-drake bench` N times per plant instead")
     args = ap.parse_args(argv)
+    if args.bench:
+        best = bench(args.scenario, args.bench, args.duration)
+        a, b = best["stiction"], best["compliant_shear"]
+        print(json.dumps({"best_plant_step_ms": {k: v["plant_step_ms"] for k, v in best.items()},
+                          "plant_ratio": b["plant_step_ms"] / a["plant_step_ms"],
+                          "best_step_ms": {k: v["step_ms"] for k, v in best.items()},
+                          "step_ratio": b["step_ms"] / a["step_ms"]}))
+        return 0
     scenario = dc.replace(load_scenario(args.scenario), duration=args.duration, record=False)
     results = {}
     q0, tau = None, None
@@ -193,8 +252,9 @@ def main(argv=None) -> int:
     print(json.dumps({"plant_step_ms": cost, "ratio": cost["compliant_shear"] / cost["stiction"]}))
     if args.closed_loop:
         cost = replay_step_ms(scenario, *replay)
-        print(json.dumps({"replayed_step_ms": cost, "states": len(replay[0]),
-                          "ratio": cost["compliant_shear"] / cost["stiction"]}))
+        print(json.dumps({"replayed_step": cost, "states": len(replay[0]),
+                          "cpu_ratio": cost["cpu_ms"]["compliant_shear"] / cost["cpu_ms"]["stiction"],
+                          "wall_ratio": cost["wall_ms"]["compliant_shear"] / cost["wall_ms"]["stiction"]}))
     if results:
         a, b = results["stiction"], results["compliant_shear"]
         print(json.dumps({"closed_loop_step_ratio": b["step_ms"] / a["step_ms"]}))
