@@ -14,6 +14,7 @@ from pydrake.multibody.meshcat import ContactVisualizer, ContactVisualizerParams
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.systems.framework import DiagramBuilder
 
+from bfc_drake.compliant_shear import add_plant_with_shear_pads
 from bfc_drake.contact_model import static_normal_forces
 from bfc_drake.environment import add_contacts, add_supports, apply_collision_filters
 from bfc_drake.robot import (
@@ -60,7 +61,8 @@ class DiagramHandles:
 def make_plant_config(scenario: Scenario) -> MultibodyPlantConfig:
     """The plant's configuration; `scenario.plant.friction_model` picks the solver.
 
-    `stiction`: SAP (near-rigid stiction, linear dissipation). `regularized`:
+    `stiction` and `compliant_shear`: SAP (near-rigid stiction, linear dissipation;
+    the second with its pads, `compliant_shear.py`). `regularized`:
     Drake's `lagged` convex approximation, regularized friction with the stiction
     tolerance and Hunt–Crossley dissipation (set per half space in `add_contacts`).
     """
@@ -128,6 +130,9 @@ def add_plant(builder, scenario: Scenario):
     Returns (plant, scene_graph, robot instance, {name: ContactGeometry}); the plant is
     finalized.
     """
+    if scenario.plant.friction_model == "compliant_shear":
+        plant, scene_graph, robot, contacts, _ = add_plant_with_shear_pads(builder, scenario)
+        return plant, scene_graph, robot, contacts
     plant, scene_graph = AddMultibodyPlant(make_plant_config(scenario), builder)
     plant.set_name("plant")
     robot = add_robot(plant)

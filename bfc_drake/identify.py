@@ -63,6 +63,10 @@ def make_contact_plant(scenario: Scenario, time_step: float | None = None,
     `time_step=0` gives a continuous plant, whose contact results depend on the
     state alone.
     """
+    if scenario.plant.friction_model == "compliant_shear":
+        from bfc_drake.compliant_shear import make_shear_contact_plant  # it imports this module
+
+        return make_shear_contact_plant(scenario, time_step=time_step, with_supports=with_supports)[0]
     config = make_plant_config(scenario)
     if time_step is not None:
         config.time_step = time_step
@@ -398,3 +402,11 @@ def measure_creep(scenario: Scenario, load_ratio: float = 0.3, direction=(1.0, 0
         "expected_m_s": None if v_s is None else v_s * r / np.sqrt(1 - r * r),
         "expected_linear_m_s": None if v_s is None else v_s * r,
     }
+
+
+def measure_shear_stiffness(scenario: Scenario, **kwargs) -> dict:
+    """k_x, c_x, k_y, c_y, k_yaw, c_yaw of each contact under `compliant_shear`, fitted in the
+    SAP plant: `compliant_shear.measure_shear_stiffness` (the pads live in that module)."""
+    from bfc_drake.compliant_shear import measure_shear_stiffness as measure  # it imports this module
+
+    return measure(scenario, **kwargs)

@@ -22,7 +22,7 @@ from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 CONTACT_NAMES = ("RF", "LF", "RH", "LH")
 SUPPORT_KINDS = ("floor", "table", "panel")
 LAYOUTS = ("corners", "flat")
-FRICTION_MODELS = ("stiction", "regularized")
+FRICTION_MODELS = ("stiction", "regularized", "compliant_shear")
 # v_s of the regularized friction when a scenario gives none (m/s); docs/results.md.
 DEFAULT_STICTION_TOLERANCE = 1.0e-4
 
@@ -184,6 +184,11 @@ class PlantConfig:
             v_t = v_s·s with s/√(1 + s²) = ‖f_t‖/(μ f_n)) and Hunt–Crossley normal
             dissipation calibrated per contact so that the linearized damping at
             its static load is Table I's K_f,d (`contact_model.py`).
+            `compliant_shear`: the reduced model's isotropic spring made physical, a
+            rubber sole: SAP stiction in series with a tangential spring-damper in x, y
+            (Table I's K_f,p, K_f,d) and yaw (the mean of the plant's roll and pitch
+            values), a 0.1 kg pad on implicit PD joints under each sole or palm
+            (`compliant_shear.py`).
         stiction_tolerance: v_s (m/s) of the regularized friction; `regularized`
             only; None = DEFAULT_STICTION_TOLERANCE.
     """

@@ -184,10 +184,10 @@ def test_stand_still_on_pads(monkeypatch):
     for n in names:
         assert sole_max[n] < 2e-3, (n, sole_max)  # 0.23 mm measured
         assert slip_max[n] < 2e-4, (n, slip_max)  # 6 µm measured
-    # The F/T reading (weld reaction) carries the pad: its weight, at rest.
+    # The F/T reading (weld reaction) carries the pad; the sensors tare its weight with the
+    # link's (ForceTorqueSensors._child_weight), so at rest it reads the contact wrench.
     w = h.sensors.GetOutputPort("true_wrenches").Eval(h.sensors.GetMyContextFromRoot(root))
-    g = 9.81 * pads.pad.mass
     for k, n in enumerate(names):
         contact = contact_wrench(plant, pc, h.contacts[n], pads.pads[n])
-        assert w[6 * k + 2] - contact[2] == pytest.approx(-g, abs=0.05), (n, w, contact)
+        assert w[6 * k + 2] - contact[2] == pytest.approx(0.0, abs=0.05), (n, w, contact)
         assert np.allclose(w[6 * k:6 * k + 2], contact[:2], atol=0.05), (n, w, contact)

@@ -68,3 +68,19 @@ def test_hunt_crossley_calibration_errors():
         hunt_crossley_dissipation(3e4, 1e3, 1e-3, 0.0)
     with pytest.raises(ValueError, match="below what the implicit step adds"):
         hunt_crossley_dissipation(3e4, 20.0, 1e-3, 377.0)
+
+
+def test_compliant_shear_keeps_the_robot_ports_and_tares_the_pads():
+    """`compliant_shear` adds the pads in their own model instance: the robot's state is
+    the same size, the F/T sensors tare the pad with the link, and the plant is SAP."""
+    path = ROOT / "scenarios" / "stand_two_feet.yaml"
+    plain = build_diagram(load_scenario(path))
+    shear = build_diagram(load_scenario(path, ["plant.friction_model=compliant_shear"]))
+    assert make_plant_config(load_scenario(path, ["plant.friction_model=compliant_shear"])
+                             ).discrete_contact_approximation == "sap"
+    assert shear.plant.HasModelInstanceNamed("shear_pads")
+    assert not plain.plant.HasModelInstanceNamed("shear_pads")
+    assert (shear.plant.get_state_output_port(shear.robot).size()
+            == plain.plant.get_state_output_port(plain.robot).size())
+    for (mg_shear, _), (mg_plain, _) in zip(shear.sensors._weight, plain.sensors._weight, strict=True):
+        assert mg_shear[2] - mg_plain[2] == pytest.approx(-0.1 * 9.81)  # the 0.1 kg pad

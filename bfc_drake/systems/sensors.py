@@ -129,8 +129,9 @@ class ForceTorqueSensors(LeafSystem):
 
     Output wrenches are (f, τ) per contact, applied by the environment on the robot,
     at the contact frame origin, in the contact frame. The weld's reaction wrench is
-    the one on its child (sole/palm) at the weld frame; the child's weight is
-    removed statically, so the reading is the contact wrench itself.
+    the one on its child (sole/palm) at the weld frame; the child's weight (and that
+    of anything below it, such as a compliant_shear pad) is removed statically, so
+    the reading is the contact wrench itself.
     """
 
     def __init__(self, plant, contact_names, period, force_std=0.0, torque_std=0.0, seed=0):
@@ -140,11 +141,7 @@ class ForceTorqueSensors(LeafSystem):
         self._joint_index = [int(plant.GetJointByName(CONTACTS[c].weld).index()) for c in self._names]
         self._body_index = [int(plant.GetBodyByName(CONTACTS[c].body).index()) for c in self._names]
         g = plant.gravity_field().gravity_vector()
-        self._weight = []
-        for c in self._names:
-            body = plant.GetBodyByName(CONTACTS[c].body)
-            M = body.default_spatial_inertia()
-            self._weight.append((body.default_mass() * g, M.get_com()))
+        self._weight = [self._child_weight(plant, c, g) for c in self._names]
         self._std = np.concatenate([np.full(3, force_std), np.full(3, torque_std)] * n)
         self._noisy = bool(np.any(self._std > 0))
         self._seed = seed
@@ -169,6 +166,28 @@ class ForceTorqueSensors(LeafSystem):
             "measured_wrenches", 6 * n, self._calc_measured,
             prerequisites_of_calc={self._true.ticket(), self.time_ticket()},
         )
+
+    @staticmethod
+    def _child_weight(plant, name, g):
+        """(m·g in world, CoM in the link frame) of everything below the sensor weld.
+
+        The sole or palm link, and whatever hangs from it (the pads of
+        `compliant_shear`, at rest): a real sensor is tared with its foot attached.
+        """
+        link = plant.GetBodyByName(CONTACTS[name].body)
+        joints = [plant.get_joint(j) for j in plant.GetJointIndices()]
+        below, frontier = [], [link.index()]
+        while frontier:  # the subtree of the link: bodies whose parent joint hangs from it
+            parent = frontier.pop()
+            children = [j.child_body().index() for j in joints if j.parent_body().index() == parent]
+            below += children
+            frontier += children
+        M = link.default_spatial_inertia()
+        if not below:
+            return link.default_mass() * g, M.get_com()
+        ctx = plant.CreateDefaultContext()
+        M_all = plant.CalcSpatialInertia(ctx, link.body_frame(), [link.index(), *below])
+        return M_all.get_mass() * g, M_all.get_com()
 
     def noise(self, time: float) -> np.ndarray:
         """The noise of the sample at `time`: white, seeded, a pure function of the tick.
