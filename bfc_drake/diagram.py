@@ -28,6 +28,7 @@ from bfc_drake.scenario import BalanceForceConfig, FeetDampingConfig, HoldConfig
 from bfc_drake.systems.balance_force import BalanceForceController, single_rigid_body
 from bfc_drake.systems.feet_damping import FeetDampingStabilizer
 from bfc_drake.systems.hold import HoldStabilizer
+from bfc_drake.systems.internal_force_regulator import InternalForceRegulator
 from bfc_drake.systems.logger import RunLogger
 from bfc_drake.systems.passivity import PassivityTorqueController
 from bfc_drake.systems.push import PushGenerator
@@ -56,6 +57,7 @@ class DiagramHandles:
     logger: object
     meshcat: object = None
     info: dict = dc.field(default_factory=dict)
+    regulator: object = None  # InternalForceRegulator, with internal_forces.mode: regulated
 
 
 def make_plant_config(scenario: Scenario) -> MultibodyPlantConfig:
@@ -166,6 +168,7 @@ def build_diagram(scenario: Scenario, meshcat: Meshcat | None = None) -> Diagram
         "stabilizer", make_stabilizer(scenario, controller_plant, posture.q, contacts)
     )
     force_mode = isinstance(scenario.stabilizer, FeetDampingConfig)
+    regulator = None
     limits = [(*CONTACTS[c.name].half_size, c.friction) for c in scenario.contacts]
     qp = builder.AddNamedSystem(
         "whole_body_qp",
@@ -206,6 +209,16 @@ def build_diagram(scenario: Scenario, meshcat: Meshcat | None = None) -> Diagram
                         qp.GetInputPort("desired_com_acceleration"))
         builder.Connect(stabilizer.GetOutputPort("desired_wrenches"), qp.GetInputPort("desired_wrenches"))
         builder.Connect(qp.GetOutputPort("contact_wrenches"), torque.GetInputPort("contact_wrenches"))
+    elif scenario.internal_forces.mode == "regulated":
+        # Beyond the paper: eq. (2) with the measured net wrench and a distributed
+        # internal wrench (InternalForceRegulator).
+        regulator = builder.AddNamedSystem("internal_force_regulator", InternalForceRegulator(
+            names, {c.name: c.friction for c in scenario.contacts}, scenario.control_period,
+            scenario.internal_forces))
+        builder.Connect(measured, regulator.GetInputPort("measured_wrenches"))
+        builder.Connect(estimator.GetOutputPort("contact_states"), regulator.GetInputPort("contact_states"))
+        builder.Connect(regulator.GetOutputPort("regulated_wrenches"),
+                        torque.GetInputPort("contact_wrenches"))
     else:
         builder.Connect(measured, torque.GetInputPort("contact_wrenches"))
     builder.Connect(qp.GetOutputPort("reference_acceleration"),
@@ -227,6 +240,8 @@ def build_diagram(scenario: Scenario, meshcat: Meshcat | None = None) -> Diagram
     }
     if force_mode:
         logged["qp_wrenches"] = qp.GetOutputPort("contact_wrenches")
+    if regulator is not None:
+        logged["regulated_wrenches"] = regulator.GetOutputPort("regulated_wrenches")
     for name in _extra_log_ports(stabilizer):
         logged[f"stabilizer_{name}"] = stabilizer.GetOutputPort(name)
     logger = builder.AddNamedSystem("logger", RunLogger({k: p.size() for k, p in logged.items()}, period))
@@ -253,7 +268,7 @@ def build_diagram(scenario: Scenario, meshcat: Meshcat | None = None) -> Diagram
         diagram=diagram, plant=plant, scene_graph=scene_graph, controller_plant=controller_plant,
         robot=robot, contact_names=names, contacts=contacts, q0=posture.q, estimator=estimator,
         sensors=sensors, stabilizer=stabilizer, qp=qp, torque=torque, push=push, logger=logger,
-        meshcat=meshcat, info=info,
+        meshcat=meshcat, info=info, regulator=regulator,
     )
 
 

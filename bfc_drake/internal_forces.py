@@ -23,9 +23,44 @@ norm of the stacked vector: two feet squeezing each other with ±100 N along the
 line between them give 100·√2 N).
 """
 
+import dataclasses as dc
+
+import daqp
 import numpy as np
 
+from bfc_drake.wrench_distribution import contact_wrench_cone
+
 INTERNAL_WRENCH_LENGTH = 0.1  # m, ℓ: torques are weighed as τ/ℓ against forces
+INTERNAL_FORCE_MODES = ("measured", "regulated")
+
+
+@dc.dataclass
+class InternalForceConfig:
+    """What the torque layer's −Jᵀ F term (eq. 2) uses for the internal wrenches.
+
+    Args:
+        mode: `measured`: the paper's eq. (2), F = F_measured whole (its internal part
+            then does a random walk with the sensor noise under stiction, and closes
+            an unstable loop with regularized friction: docs/results.md).
+            `regulated`: F = (I − P) F_measured + P F_d, the net part as measured and
+            the internal part P F_d from a friction- and CoP-aware distribution of the
+            measured net wrench (`InternalForceRegulator`), plus a bounded integral
+            of the internal error.
+        friction_margin: the distribution keeps |f_x|, |f_y| ≤ (1 − margin)·μ·f_z.
+        cop_margin: the CoP region is the sole or palm shrunk by this on every side (m).
+        min_normal_force: f_z ≥ this in the distribution (N).
+        integral_gain: k_i (1/s) of z ← z + k_i·δt·P (F_d − F_measured), z added to
+            the internal part; 0 = none (the internal force is set open loop).
+        integral_limit: |z| ≤ this per component, forces in N and torques in N·m·(1/ℓ)
+            (the scaled metric of this module).
+    """
+
+    mode: str = "measured"
+    friction_margin: float = 0.3
+    cop_margin: float = 0.02
+    min_normal_force: float = 15.0
+    integral_gain: float = 0.0
+    integral_limit: float = 50.0
 
 
 def skew(v: np.ndarray) -> np.ndarray:
@@ -57,6 +92,19 @@ def _scaling(n: int, length: float) -> np.ndarray:
     return np.tile(np.r_[np.ones(3), np.full(3, 1.0 / length)], n)
 
 
+def internal_projector(positions, rotations, length: float = INTERNAL_WRENCH_LENGTH) -> np.ndarray:
+    """P (6n × 6n) with P F the internal part of F (contact-frame wrenches, N and N·m).
+
+    P = S⁻¹ (I − G̃⁺G̃) S: an orthogonal projector in the scaled metric (S: torques / ℓ),
+    idempotent, with G P = 0 and P F = F for F in null(G).
+    """
+    n = len(positions)
+    s = _scaling(n, length)
+    G_scaled = grasp_matrix(positions, rotations) / s
+    P_scaled = np.eye(6 * n) - np.linalg.pinv(G_scaled) @ G_scaled
+    return P_scaled * s[None, :] / s[:, None]
+
+
 def internal_wrenches(wrenches, positions, rotations, length: float = INTERNAL_WRENCH_LENGTH):
     """The internal part of each sample's contact wrenches, and its norm.
 
@@ -86,3 +134,45 @@ def internal_wrenches(wrenches, positions, rotations, length: float = INTERNAL_W
     if single:
         return out[0], norms[0]
     return out, norms
+
+
+def least_internal_distribution(wrenches, positions, rotations, limits, min_normal_force: float,
+                                length: float = INTERNAL_WRENCH_LENGTH):
+    """The wrenches with the same net wrench as `wrenches` and the least internal part that
+    keeps every contact inside its limits; None if no such wrenches exist.
+
+        min ‖S F‖²   s.t.   G F = G F_m,   C_i F_i ≤ 0,   f_z,i ≥ f_min      (DAQP)
+
+    S weighs torques as τ/ℓ. Without active limits the solution is (I − P) F_m, the
+    net part alone (its internal part is zero in this metric); the limits (C_i the
+    wrench cone of a rectangle: friction pyramid, CoP, yaw, `contact_wrench_cone`)
+    add the least internal wrench that brings every contact inside.
+
+    Args:
+        wrenches: (n, 6) or (6n,) measured contact wrenches (f, τ) in their frames.
+        positions, rotations: (n, 3), (n, 3, 3) contact frame poses (any common frame).
+        limits: per contact (μ, half_x, half_y) of the region to stay in (margins applied).
+        min_normal_force: f_min (N).
+    """
+    F_m = np.asarray(wrenches, float).reshape(-1)
+    n = len(positions)
+    s = _scaling(n, length)
+    G = grasp_matrix(positions, rotations, reference=np.zeros(3))
+    rows, upper, lower = [G / s], [G @ F_m], [G @ F_m]
+    for i, (mu, hx, hy) in enumerate(limits):
+        C = contact_wrench_cone(mu, hx, hy)
+        C = C / np.linalg.norm(C, axis=1, keepdims=True)
+        block = np.zeros((C.shape[0] + 1, 6 * n))
+        block[:C.shape[0], 6 * i:6 * i + 6] = C
+        block[C.shape[0], 6 * i + 2] = 1.0
+        rows.append(block / s)
+        upper.append(np.r_[np.zeros(C.shape[0]), 1e30])
+        lower.append(np.r_[np.full(C.shape[0], -1e30), min_normal_force])
+    A = np.vstack(rows)
+    sense = np.zeros(A.shape[0], dtype=np.int32)
+    sense[:6] = 5  # the net wrench: equality
+    x, _, exitflag, _ = daqp.solve(np.eye(6 * n), np.zeros(6 * n), A, np.concatenate(upper),
+                                   np.concatenate(lower), sense)
+    if exitflag != 1 or x is None or not np.all(np.isfinite(x)):
+        return None
+    return np.asarray(x) / s

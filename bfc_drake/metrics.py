@@ -42,6 +42,7 @@ LOG_DOC = {
 # Present only for some stabilizers.
 LOG_DOC_OPTIONAL = {
     "qp_wrenches": "baseline: the contact wrenches of the contact-force QP, (f, τ) per contact",
+    "regulated_wrenches": "internal_forces.mode regulated: the wrenches eq. (2) used, (f, τ) per contact",
     "stabilizer_log_y_delta": "BFC: y^Δ = (I − W) x^Δ + W z^Δ (eq. 16)",
     "stabilizer_log_zmp": "baseline: measured and desired ZMP, world (m)",
     "stabilizer_log_dcm_error": "baseline: DCM error ξ_ref − ξ, world (m)",
@@ -94,8 +95,12 @@ def collect_log(handles, context) -> dict:
         "contact_names": np.array(handles.contact_names),
     }
     for name in handles.logger._samples:
-        if name.startswith("stabilizer_") or name == "qp_wrenches":
-            log[name] = data(name).reshape(len(t), -1) if name == "qp_wrenches" else data(name)
+        if name.startswith("stabilizer_"):
+            log[name] = data(name)
+        elif name == "qp_wrenches":
+            log[name] = data(name).reshape(len(t), -1)
+        elif name == "regulated_wrenches":
+            log[name] = data(name).reshape(len(t), n, 6)
     return log
 
 

@@ -19,6 +19,8 @@ from pathlib import Path
 import yaml
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
+from bfc_drake.internal_forces import INTERNAL_FORCE_MODES, InternalForceConfig
+
 CONTACT_NAMES = ("RF", "LF", "RH", "LH")
 SUPPORT_KINDS = ("floor", "table", "panel")
 LAYOUTS = ("corners", "flat")
@@ -340,6 +342,9 @@ class Scenario:
         record: record to Meshcat and write recording.html.
         baseline: the feet-damping baseline that `bfc-drake compare` runs in place
             of the scenario's stabilizer (its tuned gains).
+        internal_forces: what eq. (2)'s −Jᵀ F uses for the internal contact wrenches
+            (`internal_forces.InternalForceConfig`; not used by the baseline, whose
+            torque layer takes its QP's wrenches).
     """
 
     name: str = "stand_two_feet"
@@ -366,6 +371,7 @@ class Scenario:
     baseline: FeetDampingConfig = dc.field(default_factory=FeetDampingConfig)
     qp: WholeBodyQpConfig = dc.field(default_factory=WholeBodyQpConfig)
     torque: TorqueConfig = dc.field(default_factory=TorqueConfig)
+    internal_forces: InternalForceConfig = dc.field(default_factory=InternalForceConfig)
     monitor: MonitorConfig = dc.field(default_factory=MonitorConfig)
     static_stability_note: str = ""
     record: bool = True
@@ -683,6 +689,16 @@ def validate(s: Scenario, label: str = "<scenario>") -> None:
     _vec(err, "initial.com", s.initial.com)
     _vec(err, "initial.base_rpy_deg", s.initial.base_rpy_deg)
     positive("torque.passivity_lambda", s.torque.passivity_lambda, strict=False)
+    fc = s.internal_forces
+    if fc.mode not in INTERNAL_FORCE_MODES:
+        err("internal_forces.mode", f"unknown mode '{fc.mode}', allowed: {list(INTERNAL_FORCE_MODES)}")
+    if not 0.0 <= fc.friction_margin < 1.0:
+        err("internal_forces.friction_margin", f"must lie in [0, 1), got {fc.friction_margin}")
+    if not 0.0 <= fc.cop_margin < 0.05:
+        err("internal_forces.cop_margin", f"must lie in [0, 0.05) m (the palm's half-length is "
+            f"0.0525 m), got {fc.cop_margin}")
+    for field in ("min_normal_force", "integral_gain", "integral_limit"):
+        positive(f"internal_forces.{field}", getattr(fc, field), strict=False)
     positive("monitor.com_height_min", s.monitor.com_height_min, strict=False)
     positive("monitor.com_error_max", s.monitor.com_error_max)
     for field in ("contact_weight", "posture_weight", "posture_kp", "posture_kd", "regularization"):

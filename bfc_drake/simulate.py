@@ -166,7 +166,7 @@ def run(
         return Run(scenario, out, metrics, {}, None)
     ctx = sim.get_context()
     log = metrics_mod.collect_log(handles, ctx)
-    for sys_ in (handles.qp, handles.torque, handles.stabilizer):
+    for sys_ in (handles.qp, handles.torque, handles.stabilizer, handles.regulator):
         events.extend(getattr(sys_, "events", []))
     metrics = metrics_mod.compute_metrics(
         scenario, handles, log,

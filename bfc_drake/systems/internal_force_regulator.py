@@ -1,0 +1,139 @@
+"""`InternalForceRegulator`: an explicit handle on the internal contact wrenches (beyond the paper).
+
+The torque layer (eq. 2) feeds −Jᵀ F back. With F = F_measured, the internal part of
+the measured wrenches (the part the net wrench cannot see, `internal_forces.py`) is
+re-applied every tick: in a closed chain on stiction the next internal wrench is the
+last one plus the controller's and the sensor noise's increments, an integrator
+that random-walks (±240 N between the feet of scenario (a)); with regularized
+friction the creep closes that integrator into an unstable loop (docs/results.md,
+"Tangential contact models"). This system replaces the internal part:
+
+    F = (I − P) F_m + P F_d + P z,      z ← sat(z + k_i·δt·P (F_d − F_m)),
+
+with P = `internal_projector` of the current contact poses (null(G), torques weighed
+as τ/ℓ), F_m the measured wrenches and F_d a distribution of the *measured* net
+wrench G F_m over the contacts with the least internal wrench that keeps each
+contact inside shrunk limits (friction pyramid with a margin, CoP region shrunk by a
+margin, yaw, f_z ≥ f_min): `internal_forces.least_internal_distribution`, a DAQP QP
+with the net wrench as an equality. Without active limits P F_d = 0: the joints
+squeeze nothing. The net part is the measured one, so the floating-base rows of
+eq. (2) and the base acceleration the QP derives from them are unchanged; only the
+squeeze the joints apply changes. z, a bounded integral of the internal error,
+corrects what the other torque terms add to the internal wrench.
+
+Inputs: `measured_wrenches` (6n, (f, τ) per contact in its contact frame),
+`contact_states` (the estimator's, 18n: poses in the CoM frame; null(G) does not
+depend on the frame or the moment point). Output: `regulated_wrenches` (6n), for the
+torque layer's `contact_wrenches`. A failed distribution falls back to F_m (the
+paper's eq. 2) for that tick, with a logged event; so do unloaded contacts (Σ f_z
+below n·f_min: before the first plant step, or in the air), without one.
+"""
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import LeafSystem, ValueProducer
+
+from bfc_drake.internal_forces import (
+    INTERNAL_WRENCH_LENGTH,
+    InternalForceConfig,
+    internal_projector,
+    least_internal_distribution,
+)
+from bfc_drake.robot import CONTACTS
+from bfc_drake.systems.sensors import CONTACT_STATE_SIZE
+
+
+class InternalForceRegulator(LeafSystem):
+    """Measured net wrench, distributed internal wrench: the F of eq. (2)."""
+
+    def __init__(self, contact_names, contact_friction: dict, period: float,
+                 config: InternalForceConfig, length: float = INTERNAL_WRENCH_LENGTH):
+        super().__init__()
+        self._names = list(contact_names)
+        n = len(self._names)
+        self._n = n
+        self._config = config
+        self._period = period
+        self._length = length
+        self._limits = []
+        for name in self._names:
+            hx, hy = CONTACTS[name].half_size
+            self._limits.append((contact_friction[name] * (1.0 - config.friction_margin),
+                                 max(hx - config.cop_margin, 1e-3), max(hy - config.cop_margin, 1e-3)))
+        lim = config.integral_limit
+        self._z_max = np.tile(np.r_[np.full(3, lim), np.full(3, lim * length)], n)
+        self.events = []
+        self._wrench_in = self.DeclareVectorInputPort("measured_wrenches", 6 * n)
+        self._contacts_in = self.DeclareVectorInputPort("contact_states", CONTACT_STATE_SIZE * n)
+        self._z = self.DeclareDiscreteState(6 * n)
+        # F_m + P (F_d − F_m) and P (F_d − F_m), once per tick for the output and the update.
+        self._target = self.DeclareCacheEntry(
+            "internal_target",
+            ValueProducer(
+                allocate=lambda: AbstractValue.Make((np.zeros(6 * n), np.zeros(6 * n), np.eye(6 * n))),
+                calc=lambda c, v: v.set_value(self._calc_target(c))),
+            prerequisites_of_calc={self.all_input_ports_ticket()},
+        )
+        if config.integral_gain > 0:
+            self.DeclarePeriodicUnrestrictedUpdateEvent(
+                period, 0.0,
+                lambda context, state: self._integrate(context, state.get_mutable_discrete_state()))
+        self.DeclareVectorOutputPort(
+            "regulated_wrenches", 6 * n, self._calc,
+            prerequisites_of_calc={self.all_input_ports_ticket(), self.xd_ticket()},
+        )
+
+    def _poses(self, context):
+        x = self._contacts_in.Eval(context)
+        p, R = [], []
+        for k in range(self._n):
+            s = x[k * CONTACT_STATE_SIZE:(k + 1) * CONTACT_STATE_SIZE]
+            p.append(s[0:3])
+            R.append(s[3:12].reshape(3, 3))
+        return np.array(p), np.array(R)
+
+    def split(self, F_m: np.ndarray, positions, rotations, time: float = 0.0):
+        """F_d: the measured net wrench with the least internal wrench inside the limits
+        (`least_internal_distribution`); None if the limits cannot hold it."""
+        F_d = least_internal_distribution(F_m, positions, rotations, self._limits,
+                                          self._config.min_normal_force, self._length)
+        if F_d is None:
+            self._event(time, "distribution_infeasible",
+                        "the measured net wrench fits no distribution inside the limits; eq. (2) "
+                        "with F_measured")
+        return F_d
+
+    def target(self, F_m: np.ndarray, positions, rotations, time: float = 0.0):
+        """(F_m + P (F_d − F_m), P (F_d − F_m), P): the regulated wrenches before the
+        integral, the internal error, the projector. On a failed distribution (or no
+        reading yet) F_m itself and a zero error."""
+        P = internal_projector(positions, rotations, self._length)
+        if not np.all(np.isfinite(F_m)) or F_m[2::6].sum() < self._n * self._config.min_normal_force:
+            # Unloaded contacts (the reaction port reads zero, plus noise, before the
+            # first plant step; a robot in the air): no distribution has f_z ≥ f_min.
+            return F_m.copy(), np.zeros_like(F_m), P
+        F_d = self.split(F_m, positions, rotations, time)
+        if F_d is None:
+            return F_m.copy(), np.zeros_like(F_m), P
+        error = P @ (F_d - F_m)
+        return F_m + error, error, P
+
+    def _event(self, time, kind, detail):
+        if len(self.events) < 1000:
+            self.events.append({"time": time, "system": "InternalForceRegulator", "kind": kind,
+                                "detail": detail})
+
+    def _calc_target(self, context):
+        p, R = self._poses(context)
+        return self.target(self._wrench_in.Eval(context), p, R, context.get_time())
+
+    def _calc(self, context, output):
+        F, _, P = self._target.Eval(context)
+        z = context.get_discrete_state(self._z).value()
+        output.SetFromVector(F + P @ z)
+
+    def _integrate(self, context, discrete_state):
+        _, error, _ = self._target.Eval(context)
+        z = context.get_discrete_state(self._z).value()
+        z_new = np.clip(z + self._config.integral_gain * self._period * error, -self._z_max, self._z_max)
+        discrete_state.set_value(self._z, z_new)
