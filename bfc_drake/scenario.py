@@ -19,6 +19,8 @@ from pathlib import Path
 import yaml
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
+from bfc_drake import scenario_files
+
 CONTACT_NAMES = ("RF", "LF", "RH", "LH")
 SUPPORT_KINDS = ("floor", "table", "panel")
 LAYOUTS = ("corners", "flat")
@@ -519,24 +521,11 @@ def load_scenario(path=None, overrides=None) -> Scenario:
         p = Path(path)
         if not p.is_file():
             raise ScenarioError(f"{label}: file not found")
-        try:
-            raw = yaml.load(p.read_text(), Loader=_Loader)
-        except yaml.YAMLError as e:
-            raise ScenarioError(f"{label}: invalid YAML: {str(e).splitlines()[0]}") from None
-        if raw is None:
-            raw = {}
-        if not isinstance(raw, dict):
-            raise ScenarioError(f"{label}: the top level must be a mapping of Scenario fields")
+        raw = scenario_files.read_scenario_file(p, label, _Loader)
     for item in overrides or []:
-        if "=" not in item:
-            raise ScenarioError(f"{label}: override '{item}' is not of the form key.path=value")
-        key, text = item.split("=", 1)
+        key, value = scenario_files.parse_override(item, label, _Loader)
         try:
-            value = yaml.load(text, Loader=_Loader)
-        except yaml.YAMLError:
-            raise ScenarioError(f"{label}: field '{key}': cannot parse value {text!r}") from None
-        try:
-            _set_path(raw, key.strip(), value)
+            _set_path(raw, key, value)
         except (KeyError, IndexError, TypeError):
             err(key, "no such field to override")
     _check(raw, Scenario, "", err)
@@ -645,6 +634,9 @@ def validate(s: Scenario, label: str = "<scenario>") -> None:
         positive(f"qp.{field}", getattr(s.qp, field), strict=False)
     positive("qp.max_joint_acceleration", s.qp.max_joint_acceleration)
     _validate_stabilizer(s, err)
+    from bfc_drake.validation import check_values  # noqa: PLC0415 - it imports this module
+
+    check_values(s, err)
 
 
 def _validate_stabilizer(s: Scenario, err) -> None:

@@ -169,5 +169,8 @@ def test_untagged_union_is_its_first_member(tmp_path):
     assert load_scenario(path).stabilizer == HoldConfig(kp=12.0)
 
 
-def test_empty_file_gives_defaults(tmp_path):
-    assert load_scenario(_write(tmp_path, "empty", "")) == Scenario()
+@pytest.mark.parametrize("text", ["", "# only a comment\n", "---\n"])
+def test_empty_file_is_refused(tmp_path, text):
+    """An empty file is a mistake (a truncated copy, the wrong file), not "all defaults"."""
+    with pytest.raises(ScenarioError, match=r"empty\.yaml: the file is empty"):
+        load_scenario(_write(tmp_path, "empty", text))

@@ -1,0 +1,283 @@
+"""Value checks of every scenario field, called at the end of `scenario.validate`.
+
+Types, finiteness and the checks of `validate` come first; here: the length and
+range of every stabilizer field (the `baseline` block included), the QP, torque,
+estimation and initial fields, the run name (a safe file name), push bodies (the
+robot's links, read from `models/humanoid.sdf`), and each contact against its
+support: on its surface (within `SURFACE_TOLERANCE`), inside its extent and with its
+normal. Each failure calls `err(field, message)`, which raises a `ScenarioError`.
+
+Also the command-line values (`check_out_dir`, `check_cli_number`) and the mapping of
+a controller design failure at build time to the fields that caused it
+(`DesignError`, `design_error_fields`).
+"""
+
+import dataclasses as dc
+import functools
+import math
+import os
+import re
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+
+from bfc_drake.scenario import (
+    BalanceForceConfig,
+    FeetDampingConfig,
+    HoldConfig,
+    Scenario,
+    ScenarioError,
+)
+
+MODELS = Path(__file__).resolve().parent.parent / "models"
+SURFACE_TOLERANCE = 0.005  # m: a contact this far off its support's surface is refused
+EXTENT_TOLERANCE = 0.005  # m: beyond the edge of the support
+NORMAL_TOLERANCE_DEG = 2.0  # contact z axis against the support's outward normal
+NAME_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,99}")
+GAINS_MODES = ("explicit", "pole_placement")
+
+
+class DesignError(ScenarioError):
+    """A controller design that failed at build time, with the fields that caused it."""
+
+    def __init__(self, fields: list[str], message: str):
+        super().__init__(message)
+        self.fields = list(fields)
+        self.message = message
+
+    def with_label(self, label: str, prefix: str | None = None) -> str:
+        fields = self.fields if prefix is None else [
+            prefix + f.split(".", 1)[1] if f.startswith("stabilizer.") else f for f in self.fields]
+        return f"{label}: field '{', '.join(fields)}': controller design failed: {self.message}"
+
+
+@functools.cache
+def robot_bodies() -> tuple[str, ...]:
+    """The humanoid's link names (the bodies a push may act on), from its SDFormat file."""
+    root = ET.parse(MODELS / "humanoid.sdf").getroot()
+    return tuple(link.get("name") for link in root.iter("link"))
+
+
+@functools.cache
+def support_half_extents(kind: str) -> tuple[float, float]:
+    """(x, y) half sizes of a support's top surface, from its first collision box."""
+    root = ET.parse(MODELS / "environment" / f"{kind}.sdf").getroot()
+    size = next(root.iter("collision")).find("geometry/box/size").text.split()
+    return float(size[0]) / 2, float(size[1]) / 2
+
+
+def _rotation(rpy_deg) -> np.ndarray:
+    """R = Rz(y) Ry(p) Rx(r), Drake's RollPitchYaw convention."""
+    r, p, y = np.radians(rpy_deg)
+    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
+    Rx = np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
+    Ry = np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
+    Rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
+    return Rz @ Ry @ Rx
+
+
+def check_values(s: Scenario, err) -> None:
+    """Every check `validate` does not do itself; `err(field, msg)` raises."""
+    check_name(s.name, err)
+    if s.time_step > 0.1:
+        err("time_step", f"must be at most 0.1 s, got {s.time_step}")
+    if s.time_step < 1e-5:
+        err("time_step", f"must be at least 1e-5 s, got {s.time_step}")
+    if s.duration < s.time_step:
+        err("duration", f"must be at least one time_step ({s.time_step} s), got {s.duration}")
+    for i, sup in enumerate(s.supports):
+        if not sup.name.strip():
+            err(f"supports[{i}].name", "must not be empty")
+    _check_contacts_on_supports(s, err)
+    bodies = robot_bodies()
+    for i, p in enumerate(s.pushes):
+        if p.body not in bodies:
+            err(f"pushes[{i}].body", f"unknown body '{p.body}'; valid bodies: {', '.join(bodies)}")
+    for field in ("base_rpy_bias_deg",):
+        _each(err, f"estimation.{field}", getattr(s.estimation, field), -180, 180)
+    _each(err, "initial.base_rpy_deg", s.initial.base_rpy_deg, -180, 180)
+    if s.initial.com[2] <= 0:
+        err("initial.com[2]", f"must be above the floor (positive), got {s.initial.com[2]}")
+    for field in ("com_weight", "wrench_weight", "base_weight", "base_kp", "base_kd",
+                  "min_normal_force"):
+        _nonneg(err, f"qp.{field}", getattr(s.qp, field))
+    _nonneg(err, "torque.reference_leak", s.torque.reference_leak)
+    _check_stabilizer(s.stabilizer, "stabilizer", s, err)
+    _check_feet_damping(s.baseline, "baseline", s, err)
+
+
+def check_name(name: str, err) -> None:
+    if not NAME_PATTERN.fullmatch(name) or ".." in name:
+        shown = name if len(name) <= 40 else name[:40] + "..."
+        err("name", f"must be a safe file name (letters, digits, '_', '-', '.'; starting with a "
+            f"letter or digit; at most 100 characters; no '..'), got {shown!r} ({len(name)} characters)")
+
+
+def _check_contacts_on_supports(s: Scenario, err) -> None:
+    supports = {sup.name: sup for sup in s.supports}
+    for i, c in enumerate(s.contacts):
+        sup = supports[c.support]
+        R = _rotation(sup.rpy_deg)
+        p = R.T @ (np.asarray(c.position, float) - np.asarray(sup.position, float))
+        if abs(p[2]) > SURFACE_TOLERANCE:
+            err(f"contacts[{i}].position", f"{1000 * p[2]:+.1f} mm off the surface of support "
+                f"'{sup.name}' (tolerance {1000 * SURFACE_TOLERANCE:.0f} mm)")
+        hx, hy = support_half_extents(sup.kind)
+        if abs(p[0]) > hx + EXTENT_TOLERANCE or abs(p[1]) > hy + EXTENT_TOLERANCE:
+            err(f"contacts[{i}].position", f"outside support '{sup.name}': at ({p[0]:.3f}, "
+                f"{p[1]:.3f}) m in its frame, the {sup.kind} spans ±{hx:g} × ±{hy:g} m")
+        n_c = _rotation(c.rpy_deg)[:, 2]
+        angle = math.degrees(math.acos(float(np.clip(n_c @ R[:, 2], -1.0, 1.0))))
+        if angle > NORMAL_TOLERANCE_DEG:
+            err(f"contacts[{i}].rpy_deg", f"the contact normal is {angle:.1f}° from the outward "
+                f"normal of support '{sup.name}' (tolerance {NORMAL_TOLERANCE_DEG:g}°)")
+
+
+def _check_stabilizer(st, prefix: str, s: Scenario, err) -> None:
+    if isinstance(st, HoldConfig):
+        for f in dc.fields(st):
+            _nonneg(err, f"{prefix}.{f.name}", getattr(st, f.name))
+    elif isinstance(st, BalanceForceConfig):
+        # The LQR (eq. 22): Q ⪰ 0 and P ≻ 0. The contacts' deflections are double
+        # integrators seen only through their own position and orientation weights:
+        # with q_contact[0] or [1] = 0 the closed loop keeps poles at 0.
+        _length(err, f"{prefix}.q_com", st.q_com, 4)
+        _length(err, f"{prefix}.q_contact", st.q_contact, 4)
+        for k, v in enumerate(st.q_com):
+            _nonneg(err, f"{prefix}.q_com[{k}]", v)
+        for k, v in enumerate(st.q_contact):
+            if k < 2 and v <= 0:
+                err(f"{prefix}.q_contact[{k}]", f"must be positive (the contact's "
+                    f"{'position' if k == 0 else 'orientation'} weight makes its deflection "
+                    f"observable to the LQR), got {v}")
+            _nonneg(err, f"{prefix}.q_contact[{k}]", v)
+        if st.p_contact <= 0:
+            err(f"{prefix}.p_contact", f"must be positive (P = p_contact·I must be positive "
+                f"definite), got {st.p_contact}")
+        for name in ("w_f", "w_t"):
+            v = getattr(st, name)
+            _length(err, f"{prefix}.{name}", v, 3)
+            _each(err, f"{prefix}.{name}", v, 0.0, 1.0)
+        if st.tangential_stiffness_ratio <= 0:
+            err(f"{prefix}.tangential_stiffness_ratio",
+                f"must be positive, got {st.tangential_stiffness_ratio}")
+    elif isinstance(st, FeetDampingConfig):
+        _check_feet_damping(st, prefix, s, err)
+
+
+def _check_feet_damping(st: FeetDampingConfig, prefix: str, s: Scenario, err) -> None:
+    if st.gains_mode not in GAINS_MODES:
+        err(f"{prefix}.gains_mode", f"unknown mode '{st.gains_mode}', allowed: {list(GAINS_MODES)}")
+    for name in ("k_p", "k_i", "k_d", "k_cdot", "integral_saturation", "kp_z", "kd_z",
+                 "max_angular_velocity", "max_linear_velocity", "A_dfz", "D_dfz", "f_vdc",
+                 "min_normal_force", "w_net", "w_ankle", "w_pressure", "contact_task_stiffness",
+                 "contact_task_damping"):
+        _nonneg(err, f"{prefix}.{name}", getattr(st, name))
+    for name in ("alpha", "beta", "gamma"):
+        v = getattr(st, name)
+        if v >= 0:
+            err(f"{prefix}.{name}", f"must be negative (a closed-loop pole, rad/s), got {v}")
+    for name in ("T_i", "T_d"):
+        v = getattr(st, name)
+        if v <= 0:
+            err(f"{prefix}.{name}", f"must be positive (a time constant, s), got {v}")
+    if st.zmp_height >= s.initial.com[2]:
+        err(f"{prefix}.zmp_height", f"must lie below the CoM (initial.com[2] = "
+            f"{s.initial.com[2]}), got {st.zmp_height}")
+    _length(err, f"{prefix}.A_cop", st.A_cop, 2)
+    for k, v in enumerate(st.A_cop):
+        if v <= 0:
+            err(f"{prefix}.A_cop[{k}]", f"must be positive (without foot damping the CoP is not "
+                f"controlled), got {v}")
+    if not 0.0 <= st.vel_filter_gain < 1.0:
+        err(f"{prefix}.vel_filter_gain", f"must lie in [0, 1), got {st.vel_filter_gain}")
+    _length(err, f"{prefix}.com_task_stiffness", st.com_task_stiffness, 3)
+    for k, v in enumerate(st.com_task_stiffness):
+        _nonneg(err, f"{prefix}.com_task_stiffness[{k}]", v)
+    if st.passivity_lambda is not None:
+        _nonneg(err, f"{prefix}.passivity_lambda", st.passivity_lambda)
+
+
+def _nonneg(err, field, v) -> None:
+    if isinstance(v, bool) or not isinstance(v, int | float):
+        return
+    if v < 0:
+        err(field, f"must be non-negative, got {v}")
+
+
+def _length(err, field, v, n) -> None:
+    if len(v) != n:
+        err(field, f"expected {n} entries, got {len(v)}")
+
+
+def _each(err, field, values, lo, hi) -> None:
+    for k, v in enumerate(values):
+        if not lo <= v <= hi:
+            err(f"{field}[{k}]", f"must lie in [{lo:g}, {hi:g}], got {v}")
+
+
+# --------------------------------------------------------------------------- command line
+
+def check_cli_number(label: str, option: str, value, minimum=None, integer=False) -> None:
+    """A command-line number: finite, and > `minimum` (float) or >= `minimum` (integer)."""
+    def bad(what):
+        raise ScenarioError(f"{label}: field '{option}': {what}, got {value!r}")
+
+    if integer:
+        if minimum is not None and value < minimum:
+            bad(f"must be at least {minimum}")
+        return
+    if not math.isfinite(value):
+        bad("must be finite")
+    if minimum is not None and value <= minimum:
+        bad(f"must be greater than {minimum:g}")
+
+
+def check_out_dir(out: Path, label: str) -> None:
+    """Refuse an output folder that cannot be one, before any work: a file, under a file,
+    or not writable. Creates the folder (a probe write proves it writable)."""
+    def bad(what):
+        raise ScenarioError(f"{label}: field '--out': {what}: {out}")
+
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        bad("is a file, not a folder")
+    for parent in out.parents:
+        if parent.exists():
+            if not parent.is_dir():
+                bad(f"lies under the file {parent}")
+            break
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / f".bfc_write_probe_{os.getpid()}"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as e:
+        bad(f"not writable ({e.strerror or e})")
+
+
+# --------------------------------------------------------------------------- design failures
+
+def design_error_fields(exc: Exception, stabilizer) -> list[str] | None:
+    """The scenario fields a controller design failure comes from; None if it is not one."""
+    from bfc_drake.lqr import LqrError, WeightMatrixError  # noqa: PLC0415 - numpy/scipy only
+    from bfc_drake.reduced_model import (  # noqa: PLC0415
+        EquilibriumError,
+        InfeasibleWrenchError,
+        SingularBlendError,
+    )
+
+    if isinstance(exc, WeightMatrixError):
+        if str(exc).startswith("P"):
+            return ["stabilizer.p_contact"]
+        return ["stabilizer.q_com", "stabilizer.q_contact"]
+    if isinstance(exc, SingularBlendError):
+        return ["stabilizer.w_f", "stabilizer.w_t"]
+    if isinstance(exc, LqrError):
+        return ["stabilizer.q_com", "stabilizer.q_contact", "stabilizer.p_contact"]
+    if isinstance(exc, EquilibriumError | InfeasibleWrenchError):
+        return ["initial.com", "contacts[*].position", "contacts[*].friction"]
+    if isinstance(stabilizer, FeetDampingConfig) and isinstance(exc, ValueError):
+        return ["stabilizer"]
+    return None
