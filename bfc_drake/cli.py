@@ -5,13 +5,16 @@
     bfc-drake tune [SCENARIO] [--out DIR] [--set ...]
     bfc-drake bench [SCENARIO] [--duration S] [--set key.path=value ...]
 
-Exit codes (design.md "Run outputs"): 0 when the run completed, whether or not the
+Exit codes (README "Exit codes"): 0 when the run completed, whether or not the
 robot fell; 2 for bad input (one line `error: <file>: field '<field>': ...`, no
-traceback); 1 for an internal error, after writing what could be written.
+traceback, before any work); 1 for an internal error or a failure to write the run
+folder, after writing what could be written; 130 / 143 after SIGINT / SIGTERM, once
+the interrupted run's folder is written.
 """
 
 import argparse
 import json
+import re
 import sys
 import time
 import traceback
@@ -47,7 +50,51 @@ def _one_line(text: str) -> str:
 def _load(args):
     from bfc_drake.scenario import load_scenario
 
-    return load_scenario(resolve_scenario_path(args.scenario), args.set)
+    path = resolve_scenario_path(args.scenario)
+    args.label = str(path)
+    return load_scenario(path, args.set)
+
+
+def _out_dir(args, default: Path, subfolders=()) -> Path:
+    """`--out` (or `default`), checked before any work: a folder, writable. Records the
+    folders it created in `args.created`, removed again if the input is refused later."""
+    from bfc_drake.validation import check_out_dir
+
+    out = Path(args.out) if args.out else default
+    for folder in (out, *(out / f for f in subfolders)):
+        missing = next((p for p in (folder, *folder.parents) if p.exists()), None)
+        top = None
+        for p in (folder, *folder.parents):
+            if p == missing:
+                break
+            top = p
+        check_out_dir(folder, args.label)
+        if top is not None:
+            args.created.append(top)
+    return out
+
+
+def _remove_created(args) -> None:
+    """Remove the folders `_out_dir` created, if they are still empty."""
+    import os
+
+    for top in reversed(args.created):
+        for dirpath, _, _ in sorted(os.walk(top), key=lambda w: -len(w[0])):
+            try:
+                os.rmdir(dirpath)
+            except OSError:
+                pass
+
+
+def _interrupted(metrics_or_none) -> int | None:
+    from bfc_drake import interrupt
+
+    signum = interrupt.requested()
+    if signum is None:
+        return None
+    print(f"error: interrupted by {interrupt.name(signum)}; the run folder holds the run up to "
+          "then (metrics.json: interrupted: true)", file=sys.stderr, flush=True)
+    return interrupt.exit_code(signum)
 
 
 def _mm(x) -> str:
@@ -58,14 +105,26 @@ def verdict(metrics: dict, out_dir) -> str:
     """One line: STOOD / FELL / ERROR with the run's headline numbers."""
     name = metrics.get("scenario", "?")
     duration = metrics.get("duration_s")
+    contacts = metrics.get("contacts") or {}
+    lost = [n for n, c in contacts.items() if c.get("lost_contact")]
+    slid = [n for n, c in contacts.items() if c.get("slid")]
     if metrics.get("error"):
         head = f"ERROR ({_one_line(metrics['error'])})"
+        if duration is not None:
+            head += f" at {duration:.2f} s"
+    elif metrics.get("interrupted"):
+        head = f"INTERRUPTED ({metrics.get('signal', 'signal')})"
         if duration is not None:
             head += f" at {duration:.2f} s"
     elif metrics.get("fell"):
         t = metrics.get("fall_time_s")
         reason = metrics.get("fall_reason") or "fall"
         head = f"FELL at {t:.2f} s ({reason})" if t is not None else f"FELL ({reason})"
+    elif lost or slid:
+        # Standing on a lost or sliding contact is not standing (metrics.verdict_key).
+        why = "; ".join(([f"lost contact {','.join(lost)}"] if lost else [])
+                        + ([f"slid {','.join(slid)}"] if slid else []))
+        head = f"FAILED {duration:.2f} s ({why})" if duration is not None else f"FAILED ({why})"
     elif metrics.get("completed"):
         head = f"STOOD {duration:.2f} s"
     else:
@@ -74,16 +133,18 @@ def verdict(metrics: dict, out_dir) -> str:
     if metrics.get("com_error_max_m") is not None:
         parts.append(f"CoM error max {_mm(metrics['com_error_max_m'])}, "
                      f"final {_mm(metrics.get('com_error_final_m'))}")
-    contacts = metrics.get("contacts") or {}
-    margins = [c["cop_margin_min_m"] for c in contacts.values() if c.get("cop_margin_min_m") is not None]
-    ratios = [c["friction_ratio_max"] for c in contacts.values() if c.get("friction_ratio_max") is not None]
+    def known(key):  # None in metrics.json, NaN in memory: unknown
+        return [c[key] for c in contacts.values() if c.get(key) is not None and c[key] == c[key]]
+
+    margins, ratios = known("cop_margin_min_m"), known("friction_ratio_max")
     if margins:
         parts.append(f"min CoP margin {1000 * min(margins):.0f} mm")
     if ratios:
         parts.append(f"max friction ratio {max(ratios):.2f}")
-    lost = [n for n, c in contacts.items() if c.get("lost_contact")]
     if lost:
         parts.append(f"lost contact {','.join(lost)}")
+    if slid:
+        parts.append(f"slid {','.join(slid)}")
     wall, rtf = metrics.get("wall_time_s"), metrics.get("realtime_factor")
     if wall is not None:
         parts.append(f"wall {wall:.1f} s" + (f" (RTF {rtf:.2f})" if rtf is not None else ""))
@@ -97,10 +158,13 @@ def cmd_run(args) -> int:
     from bfc_drake import simulate
 
     scenario = _load(args)
-    out = Path(args.out) if args.out else Path("runs") / scenario.name
+    out = _out_dir(args, Path("runs") / scenario.name)
     record = False if args.no_record else None
     result = simulate.run(scenario, out, record=record)
     print(verdict(result.metrics, out), flush=True)
+    code = _interrupted(result.metrics)
+    if code is not None:
+        return code
     if result.metrics.get("error"):
         print(f"error: {_one_line(result.metrics['error'])}", file=sys.stderr)
         return EXIT_INTERNAL
@@ -108,21 +172,27 @@ def cmd_run(args) -> int:
 
 
 def cmd_compare(args) -> int:
-    from bfc_drake.compare import LABELS, compare
+    from bfc_drake.compare import LABELS, compare, controller_variants
+    from bfc_drake.scenario import ScenarioError
 
     scenario = _load(args)
     if args.no_record:
         scenario.record = False
-    out = Path(args.out) if args.out else Path("runs") / f"compare_{scenario.name}"
     try:
-        result = compare(scenario, out)
+        controller_variants(scenario)
     except ValueError as e:  # not a BFC scenario
-        print(f"error: {resolve_scenario_path(args.scenario)}: field 'stabilizer': {e}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+        raise ScenarioError(f"{args.label}: field 'stabilizer': {e}") from None
+    out = _out_dir(args, Path("runs") / f"compare_{scenario.name}", subfolders=LABELS)
+    result = compare(scenario, out)
     for key, r in result["runs"].items():
         print(f"{LABELS[key]}: " + verdict(r.metrics, out / key), flush=True)
+    code = _interrupted(None)
+    if code is not None:
+        return code
     print(f"comparison: {out / 'comparison.md'}", flush=True)
     failed = [k for k, r in result["runs"].items() if r.metrics.get("error")]
+    for k in failed:
+        print(f"error: {LABELS[k]}: {_one_line(result['runs'][k].metrics['error'])}", file=sys.stderr)
     return EXIT_INTERNAL if failed else EXIT_OK
 
 
@@ -130,8 +200,11 @@ def cmd_tune(args) -> int:
     from bfc_drake.tuning import tune_baseline
 
     scenario = _load(args)
-    out = Path(args.out) if args.out else Path("runs") / f"tune_{scenario.name}"
+    out = _out_dir(args, Path("runs") / f"tune_{scenario.name}")
     result = tune_baseline(scenario, out, progress=False)
+    code = _interrupted(None)
+    if code is not None:
+        return code
     print((out / "tuning.md").read_text(), flush=True)
     print(f"best: {result['best_row']}", flush=True)
     return EXIT_OK
@@ -188,9 +261,19 @@ def cmd_bench(args) -> int:
 
     from bfc_drake import simulate
     from bfc_drake.diagram import set_initial_state
+    from bfc_drake.scenario import validate
+    from bfc_drake.validation import check_cli_number
 
-    scenario = dc.replace(_load(args), duration=args.duration, record=False)
+    loaded = _load(args)
+    check_cli_number(args.label, "--duration", args.duration, minimum=0.0)
+    check_cli_number(args.label, "--repeats", args.repeats, minimum=1, integer=True)
+    check_cli_number(args.label, "--plant-steps", args.plant_steps, minimum=1, integer=True)
+    scenario = dc.replace(loaded, duration=args.duration, record=False)
+    validate(scenario, args.label)
     result = simulate.run(scenario, None, record=False, progress=False)
+    code = _interrupted(None)
+    if code is not None:
+        return code
     m = result.metrics
     if m.get("error") or result.handles is None:
         print(f"error: {_one_line(m.get('error'))}", file=sys.stderr)
@@ -239,12 +322,22 @@ def cmd_bench(args) -> int:
     return EXIT_OK
 
 
+class _Parser(argparse.ArgumentParser):
+    """Bad command-line arguments: one line `error: bfc-drake ...: field '--opt': ...`, exit 2."""
+
+    def error(self, message):
+        m = re.match(r"argument ([^:]+): (.*)", message)
+        text = f"field '{m.group(1).split('/')[0]}': {m.group(2)}" if m else message
+        print(f"error: {self.prog}: {_one_line(text)} (see {self.prog} --help)", file=sys.stderr)
+        raise SystemExit(EXIT_BAD_INPUT)
+
+
 def make_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="bfc-drake",
         description="Balance-force controller for a humanoid on compliant contacts (Drake).",
     )
-    sub = parser.add_subparsers(dest="command", required=True)
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     def common(p):
         p.add_argument("scenario", nargs="?", default=None,
@@ -284,17 +377,38 @@ def make_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
+    """The command line. SIGINT/SIGTERM: see `bfc_drake.interrupt` (exit 128 + signal)."""
+    from bfc_drake import interrupt
+
+    restore = interrupt.install()
+    try:
+        try:
+            return _main(argv)
+        except interrupt.Interrupted as e:
+            print(f"error: interrupted by {interrupt.name(e.signum)} before a run started",
+                  file=sys.stderr, flush=True)
+            return interrupt.exit_code(e.signum)
+    finally:
+        restore()
+
+
+def _main(argv) -> int:
     args = make_parser().parse_args(argv)
+    args.label, args.created = "<command line>", []
     from bfc_drake.scenario import ScenarioError
+    from bfc_drake.validation import DesignError
 
     try:
         return args.func(args)
+    except DesignError as e:
+        _remove_created(args)
+        print(f"error: {_one_line(e.with_label(args.label, getattr(e, 'prefix', None)))}",
+              file=sys.stderr)
+        return EXIT_BAD_INPUT
     except ScenarioError as e:
+        _remove_created(args)
         print(f"error: {_one_line(e)}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    except KeyboardInterrupt:
-        print("error: interrupted", file=sys.stderr)
-        return 130
     except Exception as e:  # noqa: BLE001 - an internal error: report it, exit 1
         traceback.print_exc()
         print(f"error: internal error: {_one_line(f'{type(e).__name__}: {e}')}", file=sys.stderr)

@@ -11,10 +11,11 @@ import copy
 import json
 from pathlib import Path
 
-from bfc_drake import plots
+from bfc_drake import interrupt, plots
 from bfc_drake.robot import CONTACTS
 from bfc_drake.scenario import BalanceForceConfig, Scenario
 from bfc_drake.simulate import run
+from bfc_drake.validation import DesignError
 
 LABELS = {"bfc": "balance-force (BFC)", "feet_damping": "feet damping (baseline)"}
 
@@ -89,7 +90,14 @@ def compare(scenario: Scenario, out_dir: Path, progress: bool = True) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     runs = {}
     for key, variant in controller_variants(scenario).items():
-        runs[key] = run(variant, out / key, progress=progress, controller_label=LABELS[key])
+        if interrupt.requested() is not None:
+            break  # an interrupted run stops the comparison; its folder says so
+        try:
+            runs[key] = run(variant, out / key, progress=progress, controller_label=LABELS[key])
+        except DesignError as e:
+            if key == "feet_damping":
+                e.prefix = "baseline."  # the baseline's fields are the scenario's `baseline`
+            raise
     logs = {LABELS[k]: r.log for k, r in runs.items() if r.log}
     plots.com_error_plot(logs, out / "com_error_x.png", scenario.pushes,
                          title=f"{scenario.name}: CoM position error (x), cf. Fig. 3")

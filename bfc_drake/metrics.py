@@ -6,11 +6,15 @@ sole or palm (negative outside), friction ratio = ‖f_xy‖/f_z.
 """
 
 import json
+import os
 from pathlib import Path
 
 import numpy as np
 
 from bfc_drake.robot import CONTACTS
+
+LOADED_FORCE = 1.0  # N: below this normal force a contact is lost
+SLIDE_FRACTION = 0.99  # a loaded contact whose friction ratio reaches 0.99 μ slides
 
 LOG_DOC = {
     "t": "sample times (s)",
@@ -80,6 +84,13 @@ def collect_log(handles, context) -> dict:
     return log
 
 
+def _nanmax(a, axis=None):
+    """np.nanmax, NaN (no warning) where every entry is NaN."""
+    a = np.asarray(a, float)
+    return np.where(np.all(np.isnan(a), axis=axis), np.nan,
+                    np.nanmax(np.where(np.isnan(a), -np.inf, a), axis=axis))
+
+
 def settling_time(t, err, band, after):
     """First time after `after` from which |err| stays inside `band`; None if never."""
     mask = t >= after
@@ -105,16 +116,22 @@ def compute_metrics(scenario, handles, log, fell, fall_time, fall_reason, comple
         cop = log["cop"][:, k]
         fz = log["wrench_true"][:, k, 2]
         valid = (t > 2 * scenario.time_step) & np.isfinite(cop[:, 0])
-        c = cop[valid] if np.any(valid) else np.zeros((1, 2))
+        # No sample after the first two steps (a fall at t = 0, a very coarse step):
+        # the CoP statistics are unknown (null in metrics.json), not zero.
+        c = cop[valid] if np.any(valid) else np.full((1, 2), np.nan)
         margin = np.minimum(hx - np.abs(c[:, 0]), hy - np.abs(c[:, 1]))
-        ratio = log["friction_ratio"][valid, k] if np.any(valid) else np.zeros(1)
+        ratio = log["friction_ratio"][valid, k] if np.any(valid) else np.full(1, np.nan)
+        mu = scenario.contacts[k].friction
+        loaded = valid & (fz >= LOADED_FORCE)
         contacts[name] = {
-            "cop_max_abs_m": np.nanmax(np.abs(c), axis=0).tolist(),
-            "cop_margin_min_m": float(np.nanmin(margin)),
-            "friction_ratio_max": float(np.nanmax(ratio)),
+            "cop_max_abs_m": _nanmax(np.abs(c), axis=0).tolist(),
+            "cop_margin_min_m": float(-_nanmax(-margin)),
+            "friction_ratio_max": float(_nanmax(ratio)),
             "normal_force_min_n": float(np.min(fz[t > 2 * scenario.time_step]))
-            if np.any(t > 2 * scenario.time_step) else 0.0,
-            "lost_contact": bool(np.any(fz[t > 2 * scenario.time_step] < 1.0)),
+            if np.any(t > 2 * scenario.time_step) else None,
+            "lost_contact": bool(np.any(fz[t > 2 * scenario.time_step] < LOADED_FORCE)),
+            "friction": mu,
+            "slid": bool(np.any(log["friction_ratio"][loaded, k] >= SLIDE_FRACTION * mu)),
         }
     push_end = max((p.start + p.duration for p in scenario.pushes), default=0.0)
     ex = log["com_error"][:, 0] if len(t) else np.zeros(0)
@@ -143,10 +160,47 @@ def compute_metrics(scenario, handles, log, fell, fall_time, fall_reason, comple
     return metrics
 
 
-def write_outputs(out: Path, metrics: dict, log: dict) -> None:
+def verdict_key(metrics: dict) -> str:
+    """The run's outcome in one word (metrics.json `verdict`, README "Verdict").
+
+    error, interrupted, fell, lost_contact (a contact's normal force below 1 N),
+    slid (a loaded contact's friction ratio reached its μ: the Coulomb limit, where
+    the contact slides), stood (simulated to the end with none of these), stopped.
+    """
+    contacts = (metrics.get("contacts") or {}).values()
+    if metrics.get("error"):
+        return "error"
+    if metrics.get("interrupted"):
+        return "interrupted"
+    if metrics.get("fell"):
+        return "fell"
+    if any(c.get("lost_contact") for c in contacts):
+        return "lost_contact"
+    if any(c.get("slid") for c in contacts):
+        return "slid"
+    return "stood" if metrics.get("completed") else "stopped"
+
+
+def write_log(out: Path, log: dict) -> None:
+    np.savez_compressed(Path(out) / "log.npz", **log)
+
+
+def write_metrics(out: Path, metrics: dict) -> None:
+    """metrics.json, atomically: a temporary file in the same folder, then a rename."""
     out = Path(out)
-    (out / "metrics.json").write_text(json.dumps(_jsonable(metrics), indent=2))
-    np.savez_compressed(out / "log.npz", **log)
+    tmp = out / f".metrics.json.{os.getpid()}.tmp"
+    try:
+        tmp.write_text(json.dumps(_jsonable(metrics), indent=2))
+        os.replace(tmp, out / "metrics.json")
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+def write_outputs(out: Path, metrics: dict, log: dict) -> None:
+    """log.npz, then metrics.json (atomically, last)."""
+    write_log(out, log)
+    write_metrics(out, metrics)
 
 
 def _jsonable(x):

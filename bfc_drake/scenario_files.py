@@ -69,7 +69,7 @@ def _duplicate_key(node, path=""):
     return None
 
 
-def parse_yaml(text: str, label: str, base_loader, what: str = "invalid YAML"):
+def parse_yaml(text: str, label: str, base_loader, what: str = "invalid YAML", path: str = ""):
     """Parse YAML `text` with a depth-bounded `base_loader`; refuse duplicated keys."""
     ScenarioError = _ScenarioError()
     loader = strict_loader(base_loader)(text)
@@ -77,7 +77,7 @@ def parse_yaml(text: str, label: str, base_loader, what: str = "invalid YAML"):
         node = loader.get_single_node()
         if node is None:
             return None
-        dup = _duplicate_key(node)
+        dup = _duplicate_key(node, path)
         if dup:
             path, key_node, first = dup
             raise ScenarioError(f"{label}: field '{path}': key given twice ({_where(key_node.start_mark)};"
@@ -133,5 +133,6 @@ def parse_override(item: str, label: str, base_loader):
     if not _OVERRIDE_PATH.fullmatch(key):
         raise ScenarioError(f"{label}: field '{key}': malformed override path (expected "
                             "name, name.sub or name[index], e.g. contacts[0].stiffness)")
-    value = parse_yaml(text, label, base_loader, what=f"field '{key}': cannot parse value {text!r}")
+    value = parse_yaml(text, label, base_loader, what=f"field '{key}': cannot parse value {text!r}",
+                       path=key)
     return key, value

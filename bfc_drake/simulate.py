@@ -7,7 +7,7 @@ exception ends the run early; every file is still written.
 """
 
 import dataclasses as dc
-import json
+import shutil
 import sys
 import time
 import traceback
@@ -18,11 +18,12 @@ from pydrake.geometry import Meshcat, MeshcatParams
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import EventStatus
 
+from bfc_drake import interrupt, plots
 from bfc_drake import metrics as metrics_mod
-from bfc_drake import plots
 from bfc_drake.diagram import DiagramHandles, build_diagram, set_initial_state
 from bfc_drake.robot import CONTACTS
 from bfc_drake.scenario import Scenario, dump_scenario
+from bfc_drake.validation import DesignError, design_error_fields
 
 
 @dc.dataclass
@@ -61,6 +62,8 @@ class FallMonitor:
         self._inspector = inspector
 
     def __call__(self, root_context):
+        if interrupt.requested() is not None:
+            return EventStatus.ReachedTermination(None, "interrupted")
         h = self.h
         plant_ctx = h.plant.GetMyContextFromRoot(root_context)
         x = h.plant.GetPositionsAndVelocities(plant_ctx, h.robot)
@@ -106,6 +109,32 @@ class FallMonitor:
         return EventStatus.ReachedTermination(None, reason)
 
 
+# What a run writes into its folder; a rerun removes these first (README "Run outputs").
+OWNED_FILES = ("scenario.yaml", "metrics.json", "log.npz", "recording.html")
+OWNED_DIRS = ("plots",)
+
+
+def prepare_run_folder(out: Path) -> None:
+    """Create `out` and remove what an earlier run wrote there (its files and `plots/`).
+
+    Only those names, and only as the kind the run writes them (a file, a folder):
+    anything else is left alone, and a write that it blocks then fails the run.
+    """
+    out.mkdir(parents=True, exist_ok=True)
+    for name in OWNED_FILES:
+        p = out / name
+        if p.is_symlink() or p.is_file():
+            p.unlink()
+    for name in OWNED_DIRS:
+        p = out / name
+        if p.is_dir() and not p.is_symlink():
+            shutil.rmtree(p)
+
+
+def _one_line(text) -> str:
+    return " ".join(str(text).split())
+
+
 def run(
     scenario: Scenario,
     out_dir: Path | str | None = None,
@@ -113,12 +142,19 @@ def run(
     progress: bool = True,
     controller_label: str | None = None,
 ) -> Run:
-    """Simulate `scenario`; write its files into `out_dir` (if given)."""
+    """Simulate `scenario`; write its files into `out_dir` (if given).
+
+    Raises `validation.DesignError` (before writing anything) when the controller's
+    design fails for the scenario's values. A signal (`bfc_drake.interrupt`) stops
+    the simulation at the next step; the folder is then written as interrupted.
+    """
+    with interrupt.protected():
+        return _run(scenario, out_dir, record, progress, controller_label)
+
+
+def _run(scenario, out_dir, record, progress, controller_label) -> Run:
     record = scenario.record if record is None else record
     out = Path(out_dir) if out_dir is not None else None
-    if out is not None:
-        out.mkdir(parents=True, exist_ok=True)
-        (out / "scenario.yaml").write_text(dump_scenario(scenario))
     events: list[dict] = []
     meshcat = Meshcat(MeshcatParams(host="localhost", port=0, show_stats_plot=False)) if record else None
     handles = None
@@ -130,6 +166,23 @@ def run(
     try:
         handles = build_diagram(scenario, meshcat)
         build_s = time.perf_counter() - wall0
+    except Exception as e:  # noqa: BLE001 - a design failure is bad input; others are reported
+        fields = design_error_fields(e, scenario.stabilizer)
+        if fields is not None:
+            raise DesignError(fields, _one_line(e)) from None
+        error = f"{type(e).__name__}: {e}"
+        events.append({"time": 0.0, "system": "build_diagram", "kind": "exception", "detail": error,
+                       "traceback": traceback.format_exc(limit=5)})
+    if out is not None:
+        prepare_run_folder(out)
+        (out / "scenario.yaml").write_text(dump_scenario(scenario))
+    if handles is None:
+        metrics = {"scenario": scenario.name, "completed": False, "interrupted": False,
+                   "verdict": "error", "error": error, "events": events}
+        if out is not None:
+            metrics_mod.write_metrics(out, metrics)
+        return Run(scenario, out, metrics, {}, None)
+    try:
         sim = Simulator(handles.diagram)
         ctx = sim.get_mutable_context()
         set_initial_state(handles, ctx)
@@ -141,7 +194,8 @@ def run(
         wall0 = time.perf_counter()
         step = max(scenario.duration / 10, 0.1)
         t = 0.0
-        while t < scenario.duration - 1e-9 and monitor.reason is None:
+        while (t < scenario.duration - 1e-9 and monitor.reason is None
+               and interrupt.requested() is None):
             t = min(t + step, scenario.duration)
             sim.AdvanceTo(t)
             if progress:
@@ -153,40 +207,68 @@ def run(
                     f"wall {time.perf_counter() - wall0:6.1f} s",
                     file=sys.stderr, flush=True,
                 )
+        # The sample at the final time (the simulator stops before its events).
+        handles.logger.sample_final(handles.logger.GetMyContextFromRoot(sim.get_context()))
     except Exception as e:  # noqa: BLE001 - a run fault is reported, never lost
         error = f"{type(e).__name__}: {e}"
         events.append({"time": sim.get_context().get_time() if sim else 0.0, "system": "simulator",
                        "kind": "exception", "detail": error,
                        "traceback": traceback.format_exc(limit=5)})
     wall = time.perf_counter() - wall0
-    if handles is None:
-        metrics = {"scenario": scenario.name, "completed": False, "error": error, "events": events}
-        if out is not None:
-            (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
-        return Run(scenario, out, metrics, {}, None)
     ctx = sim.get_context()
     log = metrics_mod.collect_log(handles, ctx)
     for sys_ in (handles.qp, handles.torque, handles.stabilizer):
         events.extend(getattr(sys_, "events", []))
+    signum = interrupt.requested()
     metrics = metrics_mod.compute_metrics(
         scenario, handles, log,
         fell=monitor is not None and monitor.reason is not None,
         fall_time=monitor.time if monitor else None,
         fall_reason=monitor.reason if monitor else None,
-        completed=error is None,
+        completed=error is None and signum is None,
         wall_time=wall, build_time=build_s, events=events,
         controller=controller_label or type(scenario.stabilizer).__name__,
         sim_time=ctx.get_time(),
     )
+    metrics["interrupted"] = signum is not None
+    if signum is not None:
+        metrics["signal"] = interrupt.name(signum)
     if error is not None:
         metrics["error"] = error
     if out is not None:
-        metrics_mod.write_outputs(out, metrics, log)
-        if len(log.get("t", [])) > 1:
-            halves = {n: CONTACTS[n].half_size for n in handles.contact_names}
-            plots.run_plots(log, out, scenario.pushes, halves)
-        if meshcat is not None:
+        _write_run_folder(out, scenario, handles, metrics, log, meshcat)
+    metrics["verdict"] = metrics_mod.verdict_key(metrics)
+    return Run(scenario, out, metrics, log, handles)
+
+
+def _write_run_folder(out, scenario, handles, metrics, log, meshcat) -> None:
+    """log.npz, plots/, recording.html, then metrics.json last (atomically), with any
+    failure to write the others in it: `completed: false` and an `error`."""
+    failures = []
+
+    def attempt(what, write):
+        try:
+            write()
+        except Exception as e:  # noqa: BLE001 - reported in metrics.json and the exit code
+            failures.append(f"writing {what}: {type(e).__name__}: {e}")
+
+    attempt("log.npz", lambda: metrics_mod.write_log(out, log))
+    if len(log.get("t", [])) >= 1:
+        halves = {n: CONTACTS[n].half_size for n in handles.contact_names}
+        attempt("plots", lambda: plots.run_plots(log, out, scenario.pushes, halves))
+    if meshcat is not None:
+        def recording():
             meshcat.StopRecording()
             meshcat.PublishRecording()
             (out / "recording.html").write_text(meshcat.StaticHtml())
-    return Run(scenario, out, metrics, log, handles)
+        attempt("recording.html", recording)
+    if failures:
+        metrics["completed"] = False
+        metrics["error"] = "; ".join(([metrics["error"]] if metrics.get("error") else []) + failures)
+    metrics["verdict"] = metrics_mod.verdict_key(metrics)
+    try:
+        metrics_mod.write_metrics(out, metrics)
+    except Exception as e:  # noqa: BLE001 - nothing on disk can say it: the caller reports it
+        metrics["completed"] = False
+        msg = f"writing metrics.json: {type(e).__name__}: {e}"
+        metrics["error"] = f"{metrics['error']}; {msg}" if metrics.get("error") else msg

@@ -17,6 +17,7 @@ import itertools
 import json
 from pathlib import Path
 
+from bfc_drake import interrupt
 from bfc_drake.compare import baseline_variant
 from bfc_drake.simulate import run
 
@@ -47,6 +48,8 @@ def tune_baseline(scenario, out_dir: Path, grid: list[dict] | None = None, progr
     rows = []
     best = None
     for point in grid:
+        if interrupt.requested() is not None:
+            break  # SIGINT/SIGTERM: keep the table of the points done so far
         cfg = dc.replace(copy.deepcopy(scenario.baseline), **point)
         variant = baseline_variant(scenario, cfg)
         variant.record = False
@@ -61,6 +64,8 @@ def tune_baseline(scenario, out_dir: Path, grid: list[dict] | None = None, progr
         rows.append(row)
         if best is None or _score(m) < _score(best[1]):
             best = (cfg, m, row)
+    if best is None:  # interrupted before the first point ended
+        return {"best_config": None, "best_row": None, "rows": rows}
     (out / "tuning.json").write_text(json.dumps({"scenario": scenario.name, "grid": rows,
                                                  "best": best[2]}, indent=2, default=str))
     (out / "tuning.md").write_text(tuning_markdown(scenario.name, keys, rows, best[2]))

@@ -29,6 +29,19 @@ class RunLogger(LeafSystem):
         for name, port in self._ports.items():
             self._samples[name].append(np.array(port.Eval(context), copy=True))
 
+    def sample_final(self, context) -> bool:
+        """Log the state at the end of a run (`context`: this system's context).
+
+        The periodic sample at the final time is never taken: the simulator stops
+        before handling the events at that time. This takes it, with the values that
+        sample would have read; nothing is logged twice.
+        """
+        t = context.get_time()
+        if self._times and t <= self._times[-1] + 1e-12:
+            return False
+        self._sample(context, None)
+        return True
+
     def clear(self) -> None:
         self._times.clear()
         for v in self._samples.values():
