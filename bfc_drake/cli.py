@@ -12,13 +12,19 @@ folder, after writing what could be written; 130 / 143 after SIGINT / SIGTERM, o
 the interrupted run's folder is written.
 """
 
-import argparse
-import json
-import re
 import sys
-import time
-import traceback
-from pathlib import Path
+
+from bfc_drake import interrupt
+
+if __name__ == "__main__" or sys.argv[0].endswith("bfc-drake"):
+    interrupt.install()  # as early as possible: a signal from here on is handled
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import re  # noqa: E402
+import time  # noqa: E402
+import traceback  # noqa: E402
+from pathlib import Path  # noqa: E402
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_SCENARIO = "scenarios/stand_two_feet.yaml"
@@ -48,11 +54,14 @@ def _one_line(text: str) -> str:
 
 
 def _load(args):
+    from bfc_drake import interrupt
     from bfc_drake.scenario import load_scenario
 
     path = resolve_scenario_path(args.scenario)
     args.label = str(path)
-    return load_scenario(path, args.set)
+    scenario = load_scenario(path, args.set)
+    interrupt.check()  # a signal during the imports (pydrake: the first ~0.3 s)
+    return scenario
 
 
 def _out_dir(args, default: Path, subfolders=()) -> Path:
@@ -78,7 +87,7 @@ def _remove_created(args) -> None:
     """Remove the folders `_out_dir` created, if they are still empty."""
     import os
 
-    for top in reversed(args.created):
+    for top in reversed(getattr(args, "created", [])):
         for dirpath, _, _ in sorted(os.walk(top), key=lambda w: -len(w[0])):
             try:
                 os.rmdir(dirpath)
@@ -387,14 +396,19 @@ def main(argv=None) -> int:
         except interrupt.Interrupted as e:
             print(f"error: interrupted by {interrupt.name(e.signum)} before a run started",
                   file=sys.stderr, flush=True)
+            _remove_created(getattr(main, "_args", None))
             return interrupt.exit_code(e.signum)
     finally:
         restore()
 
 
 def _main(argv) -> int:
-    args = make_parser().parse_args(argv)
+    try:
+        args = make_parser().parse_args(argv)
+    except SystemExit as e:  # --help (0) or a bad argument (2, one line already printed)
+        return e.code if isinstance(e.code, int) else EXIT_BAD_INPUT
     args.label, args.created = "<command line>", []
+    main._args = args
     from bfc_drake.scenario import ScenarioError
     from bfc_drake.validation import DesignError
 
@@ -410,6 +424,10 @@ def _main(argv) -> int:
         print(f"error: {_one_line(e)}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except Exception as e:  # noqa: BLE001 - an internal error: report it, exit 1
+        from bfc_drake import interrupt
+
+        if interrupt.requested() is not None:  # e.g. an import broken by a second signal
+            raise interrupt.Interrupted(interrupt.requested()) from None
         traceback.print_exc()
         print(f"error: internal error: {_one_line(f'{type(e).__name__}: {e}')}", file=sys.stderr)
         return EXIT_INTERNAL

@@ -1,17 +1,21 @@
 """SIGINT and SIGTERM: stop a run at the next step and keep everything it did.
 
-`install()` (the command line does it first thing) replaces both handlers. Outside a
-`protected()` block a signal raises `Interrupted` at once (e.g. during the pydrake
-import, or between runs); inside one (a run: build, simulation, writing its folder)
-it is only recorded: the simulator's monitor sees `requested()` at the next step and
-ends the run, which then writes its folder as interrupted. The exit code is
-128 + the signal number (130 for SIGINT, 143 for SIGTERM), the shell's convention.
+`install()` (the command line does it first thing) replaces both handlers. A first
+signal is only recorded: the command line checks `requested()` once its imports
+are done and between runs (`check()`), and during a run the simulator's monitor sees
+it at the next step and ends the run, which then writes its folder as interrupted.
+Raising from the handler instead would surface inside whatever runs at that moment
+(the pydrake import turns it into an ImportError with a traceback). A second signal
+raises `Interrupted` at once, except inside a `protected()` block (a run, which the
+first signal already stops). The exit code is 128 + the signal number (130 for
+SIGINT, 143 for SIGTERM), the shell's convention.
 """
 
 import contextlib
 import signal
 
 _received: int | None = None
+_count = 0
 _depth = 0
 
 
@@ -24,17 +28,23 @@ class Interrupted(BaseException):
 
 
 def _handler(signum, frame):
-    global _received
+    global _received, _count
+    _count += 1
     if _received is None:
         _received = signum
-    if _depth == 0:
+    if _count > 1 and _depth == 0:
         raise Interrupted(signum)
 
 
 def install():
-    """Install the handlers; returns a function that restores the previous ones."""
-    global _received
-    _received = None
+    """Install the handlers; returns a function that restores the previous ones.
+
+    Installed already (the command line's module does it at import): a signal
+    received since then is kept.
+    """
+    global _received, _count
+    if signal.getsignal(signal.SIGINT) is not _handler:
+        _received, _count = None, 0
     previous = {s: signal.signal(s, _handler) for s in (signal.SIGINT, signal.SIGTERM)}
 
     def restore():
@@ -47,6 +57,12 @@ def install():
 def requested() -> int | None:
     """The signal received since `install()`, if any."""
     return _received
+
+
+def check() -> None:
+    """Raise `Interrupted` if a signal was received."""
+    if _received is not None:
+        raise Interrupted(_received)
 
 
 def name(signum: int | None) -> str:

@@ -1,0 +1,328 @@
+"""The bad-input corpus of issue 10, and truthful run folders, as tests.
+
+Each bad input is refused by name: exit 2, exactly one `error:` line on stderr naming
+the field (or, for a file that cannot be read as YAML, the place), no traceback, and
+no output folder. The command line runs in-process (`cli.main(argv)`), except where
+a real process is the point (signals, the pydrake import).
+"""
+
+import json
+import math
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from bfc_drake import cli, metrics
+
+ROOT = Path(__file__).resolve().parents[1]
+STAND = str(ROOT / "scenarios" / "stand_two_feet.yaml")
+BFC = str(ROOT / "scenarios" / "a_two_feet_push.yaml")
+TABLE = str(ROOT / "scenarios" / "b_four_table_push.yaml")
+
+# Bad files: name -> bytes of the file
+FILES = {
+    "latin1.yaml": "name: caf\xe9\n".encode("latin-1"),
+    "binary.yaml": b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR",
+    "deep.yaml": b"name: " + b"[" * 5000 + b"]" * 5000 + b"\n",
+    "invalid.yaml": b"name: x\nduration: [1, 2\n",
+    "duplicate.yaml": b"name: x\nduration: 1\nduration: 2\n",
+    "duplicate_nested.yaml": b"contacts:\n- {name: RF, support: floor, support: floor}\n",
+    "empty.yaml": b"",
+    "comment_only.yaml": b"# nothing here\n",
+}
+
+# (id, command, scenario (a FILES name or a path), extra arguments, text the error line
+# must contain). The field is always given as it appears in the message.
+CASES = [
+    # -- stabilizer and baseline fields
+    ("bfc_q_com_length", "run", BFC, ["--set", "stabilizer.q_com=[1, 2]"],
+     "field 'stabilizer.q_com': expected 4 entries"),
+    ("bfc_q_com_negative", "run", BFC, ["--set", "stabilizer.q_com[0]=-1e4"],
+     "field 'stabilizer.q_com[0]': must be non-negative"),
+    ("bfc_q_contact_zero", "run", BFC, ["--set", "stabilizer.q_contact[0]=0"],
+     "field 'stabilizer.q_contact[0]': must be positive"),
+    ("bfc_q_contact_orientation_zero", "run", BFC, ["--set", "stabilizer.q_contact[1]=0"],
+     "field 'stabilizer.q_contact[1]': must be positive"),
+    ("bfc_p_contact", "run", BFC, ["--set", "stabilizer.p_contact=-1"],
+     "field 'stabilizer.p_contact': must be positive"),
+    ("bfc_w_f_above_1", "run", BFC, ["--set", "stabilizer.w_f=[2, 2, 2]"],
+     "field 'stabilizer.w_f[0]': must lie in [0, 1]"),
+    ("bfc_w_f_negative", "run", BFC, ["--set", "stabilizer.w_f=[-1, 0, 0.5]"],
+     "field 'stabilizer.w_f[0]': must lie in [0, 1]"),
+    ("bfc_w_f_broadcast", "run", BFC, ["--set", "stabilizer.w_f=[0.5]"],
+     "field 'stabilizer.w_f': expected 3 entries"),
+    ("bfc_w_t_length", "run", BFC, ["--set", "stabilizer.w_t=[0, 0, 0, 0]"],
+     "field 'stabilizer.w_t': expected 3 entries"),
+    ("bfc_tangential_ratio", "run", BFC, ["--set", "stabilizer.tangential_stiffness_ratio=-1"],
+     "field 'stabilizer.tangential_stiffness_ratio': must be positive"),
+    ("baseline_gains_mode", "run", BFC, ["--set", "baseline.gains_mode=bogus"],
+     "field 'baseline.gains_mode': unknown mode 'bogus'"),
+    ("baseline_A_cop_length", "run", BFC, ["--set", "baseline.A_cop=[0.01]"],
+     "field 'baseline.A_cop': expected 2 entries"),
+    ("baseline_A_cop_zero", "run", BFC, ["--set", "baseline.A_cop=[0, 0.01]"],
+     "field 'baseline.A_cop[0]': must be positive"),
+    ("baseline_T_i", "run", BFC, ["--set", "baseline.T_i=0"], "field 'baseline.T_i': must be positive"),
+    ("baseline_T_d", "run", BFC, ["--set", "baseline.T_d=0"], "field 'baseline.T_d': must be positive"),
+    ("baseline_pole", "run", BFC, ["--set", "baseline.alpha=1"], "field 'baseline.alpha': must be negative"),
+    ("baseline_vel_filter", "run", BFC, ["--set", "baseline.vel_filter_gain=1"],
+     "field 'baseline.vel_filter_gain': must lie in [0, 1)"),
+    ("feet_damping_k_p", "run", STAND, ["--set", "stabilizer=!FeetDampingConfig {k_p: -1}"],
+     "field 'stabilizer.k_p': must be non-negative"),
+    ("hold_kd", "run", STAND, ["--set", "stabilizer.kd=-1"], "field 'stabilizer.kd': must be non-negative"),
+    ("qp_base_kp", "run", STAND, ["--set", "qp.base_kp=-1"], "field 'qp.base_kp': must be non-negative"),
+    ("torque_leak", "run", STAND, ["--set", "torque.reference_leak=-1"],
+     "field 'torque.reference_leak': must be non-negative"),
+    ("initial_com_below_floor", "run", STAND, ["--set", "initial.com[2]=-0.1"],
+     "field 'initial.com[2]': must be above the floor"),
+    ("base_bias_range", "run", STAND, ["--set", "estimation.base_rpy_bias_deg[1]=400"],
+     "field 'estimation.base_rpy_bias_deg[1]': must lie in [-180, 180]"),
+    ("time_step_too_small", "run", STAND, ["--set", "time_step=1e-6"],
+     "field 'time_step': must be at least 1e-5 s"),
+    # -- the environment against the supports; pushes
+    ("foot_above_floor", "run", STAND, ["--set", "contacts[0].position=[0.02, -0.1, 0.5]"],
+     "field 'contacts[0].position': +500.0 mm off the surface of support 'floor'"),
+    ("foot_below_floor", "run", STAND, ["--set", "contacts[1].position=[0.02, 0.1, -0.01]"],
+     "field 'contacts[1].position': -10.0 mm off the surface"),
+    ("hand_off_table", "run", TABLE, ["--set", "contacts[2].position=[0.1, -0.25, 0.75]"],
+     "field 'contacts[2].position': outside support 'table'"),
+    ("foot_off_floor_extent", "run", STAND, ["--set", "contacts[0].position=[5, 0, 0]"],
+     "field 'contacts[0].position': outside support 'floor'"),
+    ("foot_tilted", "run", STAND, ["--set", "contacts[0].rpy_deg=[10, 0, 0]"],
+     "field 'contacts[0].rpy_deg': the contact normal is 10.0°"),
+    ("push_unknown_body", "run", BFC, ["--set", "pushes[0].body=nose"],
+     "field 'pushes[0].body': unknown body 'nose'; valid bodies: pelvis, torso"),
+    # -- files and --set
+    ("file_not_utf8", "run", "latin1.yaml", [], "latin1.yaml: not UTF-8 text (byte 0xe9 at line 1"),
+    ("file_binary", "run", "binary.yaml", [], "binary.yaml: not a text file"),
+    ("file_deep", "run", "deep.yaml", [], "deep.yaml: invalid YAML at line 1, column"),
+    ("file_invalid_yaml", "run", "invalid.yaml", [], "invalid.yaml: invalid YAML at line 3, column 1"),
+    ("file_duplicate_key", "run", "duplicate.yaml", [],
+     "field 'duration': key given twice (line 3, column 1; first at line 2, column 1)"),
+    ("file_duplicate_nested", "run", "duplicate_nested.yaml", [],
+     "field 'contacts[0].support': key given twice"),
+    ("file_empty", "run", "empty.yaml", [], "empty.yaml: the file is empty"),
+    ("file_comment_only", "run", "comment_only.yaml", [], "comment_only.yaml: the file is empty"),
+    ("set_malformed_path", "run", STAND, ["--set", "contacts[0.stiffness=1e4"],
+     "field 'contacts[0.stiffness': malformed override path"),
+    ("set_trailing_dot", "run", STAND, ["--set", "initial.=1"], "field 'initial.': malformed override path"),
+    ("set_duplicate_key", "run", BFC, ["--set", "stabilizer={p_contact: 1, p_contact: 2}"],
+     "field 'stabilizer.p_contact': key given twice"),
+    # -- names and output folders
+    ("name_300_chars", "run", STAND, ["--set", "name=" + "a" * 300],
+     "field 'name': must be a safe file name"),
+    ("name_parent", "run", STAND, ["--set", "name=../x"], "field 'name': must be a safe file name"),
+    ("name_absolute", "run", STAND, ["--set", "name=/tmp/x"], "field 'name': must be a safe file name"),
+    ("name_empty", "run", STAND, ["--set", "name=''"], "field 'name': must be a safe file name"),
+    ("out_is_file", "run", STAND, ["--out", "{tmp}/a_file"], "field '--out': is a file"),
+    ("out_under_file", "run", STAND, ["--out", "{tmp}/a_file/run"], "field '--out': lies under the file"),
+    ("out_unwritable", "run", STAND, ["--out", "/proc/bfc_drake_no/run"], "field '--out': not writable"),
+    ("compare_out_subfolder_is_file", "compare", BFC, ["--out", "{tmp}/cmp"],
+     "field '--out': is a file"),
+    # -- bench and the command line's own arguments
+    ("bench_duration_negative", "bench", STAND, ["--duration", "-1"],
+     "field '--duration': must be greater than 0"),
+    ("bench_duration_zero", "bench", STAND, ["--duration", "0"],
+     "field '--duration': must be greater than 0"),
+    ("bench_duration_nan", "bench", STAND, ["--duration", "nan"], "field '--duration': must be finite"),
+    ("bench_duration_inf", "bench", STAND, ["--duration", "inf"], "field '--duration': must be finite"),
+    ("bench_repeats_zero", "bench", STAND, ["--repeats", "0"], "field '--repeats': must be at least 1"),
+    ("bench_plant_steps_zero", "bench", STAND, ["--plant-steps", "0"],
+     "field '--plant-steps': must be at least 1"),
+    ("bench_repeats_not_int", "bench", STAND, ["--repeats", "x"], "field '--repeats': invalid int value"),
+    ("run_unknown_option", "run", STAND, ["--bogus"], "unrecognized arguments: --bogus"),
+    # -- compare: its errors on stderr
+    ("compare_bad_baseline", "compare", BFC, ["--set", "baseline.gains_mode=bogus"],
+     "field 'baseline.gains_mode': unknown mode"),
+    ("compare_not_bfc", "compare", STAND, [], "field 'stabilizer': compare needs"),
+]
+
+
+def _main(capsys, argv):
+    code = cli.main([str(a) for a in argv])
+    captured = capsys.readouterr()
+    return code, captured.out, captured.err
+
+
+def _one_error_line(err: str) -> str:
+    lines = [line for line in err.splitlines() if line.startswith("error:")]
+    assert len(lines) == 1, err
+    assert "Traceback" not in err, err
+    return lines[0]
+
+
+def test_corpus_is_large_and_distinct():
+    assert len(CASES) >= 40
+    assert len({c[0] for c in CASES}) == len(CASES)
+    assert len({(c[1], c[2], tuple(c[3])) for c in CASES}) == len(CASES)
+
+
+@pytest.mark.parametrize("case", CASES, ids=[c[0] for c in CASES])
+def test_bad_input_is_refused_by_name(case, tmp_path, capsys, monkeypatch):
+    name, command, scenario, extra, words = case
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "a_file").write_text("not a folder\n")
+    (tmp_path / "cmp").mkdir()
+    (tmp_path / "cmp" / "bfc").write_text("a file where compare writes a folder\n")
+    if scenario in FILES:
+        (tmp_path / scenario).write_bytes(FILES[scenario])
+        scenario = tmp_path / scenario
+    argv = [command, scenario, *[a.replace("{tmp}", str(tmp_path)) for a in extra]]
+    if command != "bench" and "--out" not in extra:
+        argv += ["--out", tmp_path / "out"]
+    before = sorted(p.name for p in tmp_path.iterdir())
+    code, out, err = _main(capsys, argv)
+    assert code == 2, (out, err)
+    line = _one_error_line(err)
+    assert words in line, line
+    assert str(scenario) in line or "bfc-drake" in line, line
+    assert "error" not in out.lower(), out  # stdout carries no error
+    assert sorted(p.name for p in tmp_path.iterdir()) == before, "bad input must not start a run"
+    assert not (tmp_path / "cmp" / "feet_damping").exists()
+
+
+def test_design_failure_names_fields(tmp_path, capsys):
+    """The BFC's equilibrium needs the CoM over the feet: the design fails at build time."""
+    out = tmp_path / "out"
+    code, stdout, err = _main(capsys, ["run", BFC, "--no-record", "--set", "initial.com=[0.2, 0, 0.78]",
+                                       "--out", out])
+    assert code == 2, err
+    line = _one_error_line(err)
+    assert f"{BFC}: field 'initial.com, contacts[*].position, contacts[*].friction'" in line
+    assert "controller design failed" in line
+    assert not out.exists(), "a refused design leaves no run folder"
+
+
+def _check_truthful(out: Path) -> dict:
+    m = json.loads((out / "metrics.json").read_text())
+    assert not list(out.glob(".metrics.json*")), "temporary file left behind"
+    with np.load(out / "log.npz") as log:
+        assert log["t"][-1] == pytest.approx(m["duration_s"], abs=1e-9), "log must reach the end"
+    assert (out / "plots" / "com_error_x.png").is_file()
+    assert m["verdict"] == metrics.verdict_key(m)
+    return m
+
+
+def test_output_failure_is_exit_1_and_not_completed(tmp_path, capsys):
+    out = tmp_path / "out"
+    (out / "log.npz").mkdir(parents=True)  # blocks log.npz
+    code, stdout, err = _main(capsys, ["run", STAND, "--no-record", "--set", "duration=0.02",
+                                       "--out", out])
+    assert code == 1, err
+    assert "log.npz" in _one_error_line(err)
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["completed"] is False and "writing log.npz" in m["error"] and m["verdict"] == "error"
+    assert "ERROR (writing log.npz" in stdout
+
+
+def test_rerun_cleans_what_the_run_owns_and_logs_the_final_state(tmp_path, capsys):
+    out = tmp_path / "out"
+    (out / "plots").mkdir(parents=True)
+    (out / "plots" / "old.png").write_bytes(b"old")
+    for stale in ("recording.html", "metrics.json", "log.npz"):
+        (out / stale).write_text("stale")
+    (out / "notes.txt").write_text("mine")
+    code, stdout, err = _main(capsys, ["run", STAND, "--no-record", "--set", "duration=0.2",
+                                       "--out", out])
+    assert code == 0, err
+    assert not (out / "recording.html").exists() and not (out / "plots" / "old.png").exists()
+    assert (out / "notes.txt").read_text() == "mine", "only what the run owns is removed"
+    m = _check_truthful(out)
+    assert m["completed"] and m["duration_s"] == pytest.approx(0.2)
+    with np.load(out / "log.npz") as log:
+        assert len(log["t"]) == 201 and log["t"][-1] == pytest.approx(0.2)
+        final = np.linalg.norm(log["com_error"][-1])
+    assert m["com_error_final_m"] == pytest.approx(final)
+    assert stdout.startswith("stand_two_feet: STOOD 0.20 s")
+
+
+def test_coarse_step_logs_the_final_state(tmp_path, capsys):
+    """time_step = control_period = 0.1: the final CoM error is the one at t = 0.2."""
+    out = tmp_path / "out"
+    code, _, err = _main(capsys, [
+        "run", STAND, "--no-record", "--out", out, "--set", "duration=0.2", "--set", "time_step=0.1",
+        "--set", "control_period=0.1", "--set", "contacts[0].damping=4000",
+        "--set", "contacts[1].damping=4000"])
+    assert code == 0, err
+    m = _check_truthful(out)
+    with np.load(out / "log.npz") as log:
+        np.testing.assert_allclose(log["t"], [0.0, 0.1, 0.2])
+        assert m["com_error_final_m"] == pytest.approx(np.linalg.norm(log["com_error"][2]))
+    # no sample after the first two steps: the CoP statistics are unknown, not zero
+    assert m["contacts"]["RF"]["cop_margin_min_m"] is None
+
+
+def test_fall_at_t0_writes_plots(tmp_path, capsys):
+    out = tmp_path / "out"
+    code, stdout, _ = _main(capsys, ["run", STAND, "--no-record", "--set", "duration=0.1",
+                                     "--set", "monitor.com_height_min=10", "--out", out])
+    assert code == 0
+    m = _check_truthful(out)
+    assert m["fell"] and m["fall_time_s"] == 0.0 and m["verdict"] == "fell"
+    assert "FELL at 0.00 s" in stdout
+
+
+def test_verdict_counts_lost_contact_and_sliding_as_failures():
+    base = {"scenario": "s", "completed": True, "fell": False, "duration_s": 5.0,
+            "com_error_max_m": 0.001, "com_error_final_m": 0.0005}
+    ok = {"cop_margin_min_m": 0.05, "friction_ratio_max": 0.1, "lost_contact": False, "slid": False}
+    stood = dict(base, contacts={"RF": ok, "LF": ok})
+    assert metrics.verdict_key(stood) == "stood" and "STOOD 5.00 s" in cli.verdict(stood, None)
+    lost = dict(base, contacts={"RF": dict(ok, lost_contact=True), "LF": dict(ok, lost_contact=True)})
+    assert metrics.verdict_key(lost) == "lost_contact"
+    assert cli.verdict(lost, None).startswith("s: FAILED 5.00 s (lost contact RF,LF)")
+    slid = dict(base, contacts={"RF": dict(ok, slid=True, friction_ratio_max=2013.0), "LF": ok})
+    assert metrics.verdict_key(slid) == "slid"
+    assert cli.verdict(slid, None).startswith("s: FAILED 5.00 s (slid RF)")
+    assert "STOOD" not in cli.verdict(slid, None)
+    interrupted = dict(base, completed=False, interrupted=True, signal="SIGINT", duration_s=0.5)
+    assert metrics.verdict_key(interrupted) == "interrupted"
+    assert cli.verdict(interrupted, None).startswith("s: INTERRUPTED (SIGINT) at 0.50 s")
+    nan = dict(stood, contacts={"RF": dict(ok, cop_margin_min_m=math.nan, friction_ratio_max=None)})
+    assert "nan" not in cli.verdict(nan, None)
+
+
+# --------------------------------------------------------------------------- signals
+
+def _start(tmp_path, *args):
+    return subprocess.Popen([sys.executable, "-m", "bfc_drake.cli", *map(str, args)], cwd=tmp_path,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_signal_during_run_writes_everything(tmp_path, sig):
+    out = tmp_path / "out"
+    p = _start(tmp_path, "run", STAND, "--no-record", "--set", "duration=5", "--out", out)
+    try:
+        for line in p.stderr:  # the first progress line: the simulation has started
+            if line.startswith("  t ="):
+                break
+        p.send_signal(sig)
+        stdout, rest = p.communicate(timeout=60)
+    finally:
+        p.kill()
+    assert p.returncode == 128 + sig, rest
+    assert "Traceback" not in rest
+    assert len([line for line in rest.splitlines() if line.startswith("error:")]) == 1, rest
+    m = _check_truthful(out)
+    assert m["completed"] is False and m["interrupted"] is True and m["verdict"] == "interrupted"
+    assert m["signal"] == sig.name and 0 < m["duration_s"] < 5
+    assert (out / "scenario.yaml").is_file()
+    assert f"INTERRUPTED ({sig.name})" in stdout
+
+
+def test_sigint_during_import_has_no_traceback(tmp_path):
+    out = tmp_path / "out"
+    p = _start(tmp_path, "run", STAND, "--no-record", "--set", "duration=5", "--out", out)
+    time.sleep(0.15)  # importing pydrake
+    p.send_signal(signal.SIGINT)
+    _, err = p.communicate(timeout=60)
+    assert p.returncode == 130, err
+    assert "Traceback" not in err, err
+    assert [line for line in err.splitlines() if line.startswith("error:")] == [
+        "error: interrupted by SIGINT before a run started"], err
+    assert not out.exists()
