@@ -98,6 +98,8 @@ def compare(scenario: Scenario, out_dir: Path, progress: bool = True) -> dict:
             if key == "feet_damping":
                 e.prefix = "baseline."  # the baseline's fields are the scenario's `baseline`
             raise
+    if interrupt.requested() is not None:
+        return {"runs": runs, "rows": {}}  # no comparison of a run cut short
     logs = {LABELS[k]: r.log for k, r in runs.items() if r.log}
     plots.com_error_plot(logs, out / "com_error_x.png", scenario.pushes,
                          title=f"{scenario.name}: CoM position error (x), cf. Fig. 3")
