@@ -59,6 +59,10 @@ def _load(args):
 
     path = resolve_scenario_path(args.scenario)
     args.label = str(path)
+    if path.is_dir():
+        from bfc_drake.scenario import ScenarioError
+
+        raise ScenarioError(f"{path}: is a folder, not a scenario file")
     scenario = load_scenario(path, args.set)
     interrupt.check()  # a signal during the imports (pydrake: the first ~0.3 s)
     return scenario
@@ -275,8 +279,9 @@ def cmd_bench(args) -> int:
 
     loaded = _load(args)
     check_cli_number(args.label, "--duration", args.duration, minimum=0.0)
-    check_cli_number(args.label, "--repeats", args.repeats, minimum=1, integer=True)
-    check_cli_number(args.label, "--plant-steps", args.plant_steps, minimum=1, integer=True)
+    check_cli_number(args.label, "--repeats", args.repeats, minimum=1, integer=True, maximum=100_000)
+    check_cli_number(args.label, "--plant-steps", args.plant_steps, minimum=1, integer=True,
+                     maximum=100_000)
     scenario = dc.replace(loaded, duration=args.duration, record=False)
     validate(scenario, args.label)
     result = simulate.run(scenario, None, record=False, progress=False)

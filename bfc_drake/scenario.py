@@ -354,7 +354,7 @@ def _tagged_constructor(loader, tag_suffix, node):
         return _TaggedMap(tag_suffix, loader.construct_mapping(node, deep=True))
     if isinstance(node, yaml.ScalarNode) and loader.construct_scalar(node) in ("", None):
         return _TaggedMap(tag_suffix, {})
-    raise yaml.constructor.ConstructorError(None, None, f"tag !{tag_suffix} needs a mapping")
+    raise yaml.constructor.ConstructorError(None, None, f"tag !{tag_suffix} needs a mapping", node.start_mark)
 
 
 class _Loader(yaml.SafeLoader):

@@ -13,6 +13,7 @@ import yaml
 
 MAX_DEPTH = 64  # a scenario nests 4 levels deep; 64 is far beyond any real one
 MAX_BYTES = 1 << 20  # 1 MiB: a scenario is a few kB
+MAX_NODES = 100_000  # values in the document, aliases expanded (a scenario has a few hundred)
 _OVERRIDE_PATH = re.compile(r"[A-Za-z_]\w*(\[\d+\])*(\.[A-Za-z_]\w*(\[\d+\])*)*")
 
 
@@ -47,8 +48,31 @@ def strict_loader(base):
     return StrictLoader
 
 
-def _duplicate_key(node, path=""):
+def _expanded_size(node, memo, active) -> int:
+    """Number of nodes once aliases are expanded (memoized: linear in the file)."""
+    key = id(node)
+    if key in memo:
+        return memo[key]
+    if key in active:
+        raise ValueError("an alias refers to the node that contains it (a cycle)")
+    active.add(key)
+    children = []
+    if isinstance(node, yaml.MappingNode):
+        children = [n for pair in node.value for n in pair]
+    elif isinstance(node, yaml.SequenceNode):
+        children = node.value
+    size = 1 + sum(_expanded_size(c, memo, active) for c in children)
+    active.discard(key)
+    memo[key] = min(size, MAX_NODES + 1)
+    return memo[key]
+
+
+def _duplicate_key(node, path="", seen_nodes=None):
     """(path of the duplicated key, its node, the first one's node) or None."""
+    seen_nodes = set() if seen_nodes is None else seen_nodes
+    if id(node) in seen_nodes:  # an alias of a node checked already
+        return None
+    seen_nodes.add(id(node))
     if isinstance(node, yaml.MappingNode):
         seen = {}
         for key_node, value_node in node.value:
@@ -58,12 +82,12 @@ def _duplicate_key(node, path=""):
                 if key in seen:
                     return sub, key_node, seen[key]
                 seen[key] = key_node
-            found = _duplicate_key(value_node, sub)
+            found = _duplicate_key(value_node, sub, seen_nodes)
             if found:
                 return found
     elif isinstance(node, yaml.SequenceNode):
         for i, item in enumerate(node.value):
-            found = _duplicate_key(item, f"{path}[{i}]")
+            found = _duplicate_key(item, f"{path}[{i}]", seen_nodes)
             if found:
                 return found
     return None
@@ -77,6 +101,13 @@ def parse_yaml(text: str, label: str, base_loader, what: str = "invalid YAML", p
         node = loader.get_single_node()
         if node is None:
             return None
+        try:
+            size = _expanded_size(node, {}, set())
+        except ValueError as e:
+            raise ScenarioError(f"{label}: {what}: {e}") from None
+        if size > MAX_NODES:
+            raise ScenarioError(f"{label}: {what}: more than {MAX_NODES} values once its aliases "
+                                "are expanded")
         dup = _duplicate_key(node, path)
         if dup:
             path, key_node, first = dup

@@ -36,6 +36,7 @@ EXTENT_TOLERANCE = 0.005  # m: beyond the edge of the support
 NORMAL_TOLERANCE_DEG = 2.0  # contact z axis against the support's outward normal
 NAME_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,99}")
 GAINS_MODES = ("explicit", "pole_placement")
+MAX_DURATION = 3600.0  # s of simulated time (about three hours of wall time)
 
 
 class DesignError(ScenarioError):
@@ -84,6 +85,8 @@ def check_values(s: Scenario, err) -> None:
         err("time_step", f"must be at most 0.1 s, got {s.time_step}")
     if s.time_step < 1e-5:
         err("time_step", f"must be at least 1e-5 s, got {s.time_step}")
+    if s.duration > MAX_DURATION:
+        err("duration", f"must be at most {MAX_DURATION:g} s, got {s.duration}")
     if s.duration < s.time_step:
         err("duration", f"must be at least one time_step ({s.time_step} s), got {s.duration}")
     for i, sup in enumerate(s.supports):
@@ -219,11 +222,15 @@ def _each(err, field, values, lo, hi) -> None:
 
 # --------------------------------------------------------------------------- command line
 
-def check_cli_number(label: str, option: str, value, minimum=None, integer=False) -> None:
-    """A command-line number: finite, and > `minimum` (float) or >= `minimum` (integer)."""
+def check_cli_number(label: str, option: str, value, minimum=None, integer=False,
+                     maximum=None) -> None:
+    """A command-line number: finite, > `minimum` (float) or >= `minimum` (integer),
+    and <= `maximum`."""
     def bad(what):
         raise ScenarioError(f"{label}: field '{option}': {what}, got {value!r}")
 
+    if maximum is not None and value > maximum:
+        bad(f"must be at most {maximum:g}")
     if integer:
         if minimum is not None and value < minimum:
             bad(f"must be at least {minimum}")

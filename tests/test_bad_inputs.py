@@ -34,6 +34,11 @@ FILES = {
     "duplicate_nested.yaml": b"contacts:\n- {name: RF, support: floor, support: floor}\n",
     "empty.yaml": b"",
     "comment_only.yaml": b"# nothing here\n",
+    # 9**7 values once expanded ("billion laughs")
+    "alias_bomb.yaml": ("name: x\na: &a [1, 2, 3, 4, 5, 6, 7, 8, 9]\n" + "".join(
+        f"{n}: &{n} [{', '.join([f'*{p}'] * 9)}]\n"
+        for p, n in zip("abcdef", "bcdefg", strict=True))).encode(),
+    "alias_cycle.yaml": b"name: &a [*a]\n",
 }
 
 # (id, command, scenario (a FILES name or a path), extra arguments, text the error line
@@ -107,6 +112,13 @@ CASES = [
      "field 'contacts[0].support': key given twice"),
     ("file_empty", "run", "empty.yaml", [], "empty.yaml: the file is empty"),
     ("file_comment_only", "run", "comment_only.yaml", [], "comment_only.yaml: the file is empty"),
+    ("file_alias_bomb", "run", "alias_bomb.yaml", [], "alias_bomb.yaml: invalid YAML: more than 100000"),
+    ("file_alias_cycle", "run", "alias_cycle.yaml", [], "alias_cycle.yaml: invalid YAML: an alias"),
+    ("file_is_a_folder", "run", str(ROOT / "scenarios"), [], "scenarios: is a folder"),
+    ("set_tag_on_scalar", "run", STAND, ["--set", "duration=!Foo 1"],
+     "field 'duration': cannot parse value '!Foo 1' at line 1, column 1"),
+    ("duration_too_long", "run", STAND, ["--set", "duration=4000"],
+     "field 'duration': must be at most 3600 s"),
     ("set_malformed_path", "run", STAND, ["--set", "contacts[0.stiffness=1e4"],
      "field 'contacts[0.stiffness': malformed override path"),
     ("set_trailing_dot", "run", STAND, ["--set", "initial.=1"], "field 'initial.': malformed override path"),
@@ -133,6 +145,8 @@ CASES = [
     ("bench_repeats_zero", "bench", STAND, ["--repeats", "0"], "field '--repeats': must be at least 1"),
     ("bench_plant_steps_zero", "bench", STAND, ["--plant-steps", "0"],
      "field '--plant-steps': must be at least 1"),
+    ("bench_repeats_too_many", "bench", STAND, ["--repeats", "1000000"],
+     "field '--repeats': must be at most 100000"),
     ("bench_repeats_not_int", "bench", STAND, ["--repeats", "x"], "field '--repeats': invalid int value"),
     ("run_unknown_option", "run", STAND, ["--bogus"], "unrecognized arguments: --bogus"),
     # -- compare: its errors on stderr
