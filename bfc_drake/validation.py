@@ -266,7 +266,7 @@ def check_out_dir(out: Path, label: str) -> None:
 
 # --------------------------------------------------------------------------- design failures
 
-def design_error_fields(exc: Exception, stabilizer) -> list[str] | None:
+def design_error_fields(exc: Exception, stabilizer=None) -> list[str] | None:
     """The scenario fields a controller design failure comes from; None if it is not one."""
     from bfc_drake.lqr import LqrError, WeightMatrixError  # noqa: PLC0415 - numpy/scipy only
     from bfc_drake.reduced_model import (  # noqa: PLC0415
@@ -285,6 +285,4 @@ def design_error_fields(exc: Exception, stabilizer) -> list[str] | None:
         return ["stabilizer.q_com", "stabilizer.q_contact", "stabilizer.p_contact"]
     if isinstance(exc, EquilibriumError | InfeasibleWrenchError):
         return ["initial.com", "contacts[*].position", "contacts[*].friction"]
-    if isinstance(stabilizer, FeetDampingConfig) and isinstance(exc, ValueError):
-        return ["stabilizer"]
-    return None
+    return None  # not a design failure: an internal error
