@@ -173,14 +173,18 @@ def _run(scenario, out_dir, record, progress, controller_label) -> Run:
         error = f"{type(e).__name__}: {e}"
         events.append({"time": 0.0, "system": "build_diagram", "kind": "exception", "detail": error,
                        "traceback": traceback.format_exc(limit=5)})
+    failures = []  # writes that failed: in metrics.json's error, and exit 1
     if out is not None:
         prepare_run_folder(out)
-        (out / "scenario.yaml").write_text(dump_scenario(scenario))
+        try:
+            (out / "scenario.yaml").write_text(dump_scenario(scenario))
+        except OSError as e:
+            failures.append(f"writing scenario.yaml: {type(e).__name__}: {e}")
     if handles is None:
         metrics = {"scenario": scenario.name, "completed": False, "interrupted": False,
-                   "verdict": "error", "error": error, "events": events}
+                   "verdict": "error", "error": "; ".join([error, *failures]), "events": events}
         if out is not None:
-            metrics_mod.write_metrics(out, metrics)
+            _write_metrics_last(out, metrics)
         return Run(scenario, out, metrics, {}, None)
     try:
         sim = Simulator(handles.diagram)
@@ -236,15 +240,15 @@ def _run(scenario, out_dir, record, progress, controller_label) -> Run:
     if error is not None:
         metrics["error"] = error
     if out is not None:
-        _write_run_folder(out, scenario, handles, metrics, log, meshcat)
+        _write_run_folder(out, scenario, handles, metrics, log, meshcat, failures)
     metrics["verdict"] = metrics_mod.verdict_key(metrics)
     return Run(scenario, out, metrics, log, handles)
 
 
-def _write_run_folder(out, scenario, handles, metrics, log, meshcat) -> None:
+def _write_run_folder(out, scenario, handles, metrics, log, meshcat, failures) -> None:
     """log.npz, plots/, recording.html, then metrics.json last (atomically), with any
-    failure to write the others in it: `completed: false` and an `error`."""
-    failures = []
+    failure to write the others in it (`failures`, and these): `completed: false` and
+    an `error`."""
 
     def attempt(what, write):
         try:
@@ -265,6 +269,10 @@ def _write_run_folder(out, scenario, handles, metrics, log, meshcat) -> None:
     if failures:
         metrics["completed"] = False
         metrics["error"] = "; ".join(([metrics["error"]] if metrics.get("error") else []) + failures)
+    _write_metrics_last(out, metrics)
+
+
+def _write_metrics_last(out, metrics) -> None:
     metrics["verdict"] = metrics_mod.verdict_key(metrics)
     try:
         metrics_mod.write_metrics(out, metrics)

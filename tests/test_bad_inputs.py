@@ -221,16 +221,26 @@ def _check_truthful(out: Path) -> dict:
     return m
 
 
-def test_output_failure_is_exit_1_and_not_completed(tmp_path, capsys):
+@pytest.mark.parametrize("blocked, kind", [("log.npz", "dir"), ("plots", "file"),
+                                            ("scenario.yaml", "dir"), ("metrics.json", "dir")])
+def test_output_failure_is_exit_1_and_not_completed(tmp_path, capsys, blocked, kind):
+    """A name the run writes, taken by something else: exit 1, and metrics.json says so."""
     out = tmp_path / "out"
-    (out / "log.npz").mkdir(parents=True)  # blocks log.npz
+    out.mkdir()
+    if kind == "dir":
+        (out / blocked).mkdir()
+    else:
+        (out / blocked).write_text("in the way")
     code, stdout, err = _main(capsys, ["run", STAND, "--no-record", "--set", "duration=0.02",
                                        "--out", out])
     assert code == 1, err
-    assert "log.npz" in _one_error_line(err)
-    m = json.loads((out / "metrics.json").read_text())
-    assert m["completed"] is False and "writing log.npz" in m["error"] and m["verdict"] == "error"
-    assert "ERROR (writing log.npz" in stdout
+    assert f"writing {blocked}" in _one_error_line(err)
+    assert f"ERROR (writing {blocked}" in stdout
+    assert not list(out.glob(".metrics.json*")), "temporary file left behind"
+    if blocked != "metrics.json":
+        m = json.loads((out / "metrics.json").read_text())
+        assert m["completed"] is False and f"writing {blocked}" in m["error"]
+        assert m["verdict"] == "error"
 
 
 def test_rerun_cleans_what_the_run_owns_and_logs_the_final_state(tmp_path, capsys):
