@@ -99,14 +99,16 @@ def _remove_created(args) -> None:
                 pass
 
 
-def _interrupted(metrics_or_none) -> int | None:
+def _interrupted(what: str | None = "the run folder holds the run up to then (metrics.json: "
+                                    "interrupted: true)") -> int | None:
+    """After a signal: one line on stderr, and the exit code (128 + the signal); else None."""
     from bfc_drake import interrupt
 
     signum = interrupt.requested()
     if signum is None:
         return None
-    print(f"error: interrupted by {interrupt.name(signum)}; the run folder holds the run up to "
-          "then (metrics.json: interrupted: true)", file=sys.stderr, flush=True)
+    print(f"error: interrupted by {interrupt.name(signum)}" + (f"; {what}" if what else ""),
+          file=sys.stderr, flush=True)
     return interrupt.exit_code(signum)
 
 
@@ -175,7 +177,7 @@ def cmd_run(args) -> int:
     record = False if args.no_record else None
     result = simulate.run(scenario, out, record=record)
     print(verdict(result.metrics, out), flush=True)
-    code = _interrupted(result.metrics)
+    code = _interrupted()
     if code is not None:
         return code
     if result.metrics.get("error"):
@@ -199,7 +201,7 @@ def cmd_compare(args) -> int:
     result = compare(scenario, out)
     for key, r in result["runs"].items():
         print(f"{LABELS[key]}: " + verdict(r.metrics, out / key), flush=True)
-    code = _interrupted(None)
+    code = _interrupted("the run folders hold the runs up to then; no comparison written")
     if code is not None:
         return code
     print(f"comparison: {out / 'comparison.md'}", flush=True)
@@ -215,7 +217,7 @@ def cmd_tune(args) -> int:
     scenario = _load(args)
     out = _out_dir(args, Path("runs") / f"tune_{scenario.name}")
     result = tune_baseline(scenario, out, progress=False)
-    code = _interrupted(None)
+    code = _interrupted("no tuning table written")
     if code is not None:
         return code
     print((out / "tuning.md").read_text(), flush=True)
@@ -285,7 +287,7 @@ def cmd_bench(args) -> int:
     scenario = dc.replace(loaded, duration=args.duration, record=False)
     validate(scenario, args.label)
     result = simulate.run(scenario, None, record=False, progress=False)
-    code = _interrupted(None)
+    code = _interrupted("no benchmark")
     if code is not None:
         return code
     m = result.metrics
@@ -326,6 +328,9 @@ def cmd_bench(args) -> int:
           f"{report['duration_s']:.2f} s in {report['wall_time_s']:.2f} s "
           f"(RTF {report['realtime_factor']:.2f}, {report['step_ms']:.3f} ms per "
           f"{1000 * scenario.time_step:g} ms step){' FELL' if report['fell'] else ''}")
+    code = _interrupted("no benchmark")  # during the breakdown
+    if code is not None:
+        return code
     if args.breakdown:
         print(f"  plant alone {report['plant_step_ms']:.3f} ms per step; controller tick "
               f"{report['controller_tick_ms']:.3f} ms:")

@@ -64,7 +64,7 @@ def tune_baseline(scenario, out_dir: Path, grid: list[dict] | None = None, progr
         rows.append(row)
         if best is None or _score(m) < _score(best[1]):
             best = (cfg, m, row)
-    if best is None:  # interrupted before the first point ended
+    if best is None or interrupt.requested() is not None:  # no table of a grid cut short
         return {"best_config": None, "best_row": None, "rows": rows}
     (out / "tuning.json").write_text(json.dumps({"scenario": scenario.name, "grid": rows,
                                                  "best": best[2]}, indent=2, default=str))

@@ -85,6 +85,8 @@ def check_values(s: Scenario, err) -> None:
         err("time_step", f"must be at most 0.1 s, got {s.time_step}")
     if s.time_step < 1e-5:
         err("time_step", f"must be at least 1e-5 s, got {s.time_step}")
+    if s.control_period > 0.1:
+        err("control_period", f"must be at most 0.1 s, got {s.control_period}")
     if s.duration > MAX_DURATION:
         err("duration", f"must be at most {MAX_DURATION:g} s, got {s.duration}")
     if s.duration < s.time_step:
@@ -92,6 +94,9 @@ def check_values(s: Scenario, err) -> None:
     for i, sup in enumerate(s.supports):
         if not sup.name.strip():
             err(f"supports[{i}].name", "must not be empty")
+        _each(err, f"supports[{i}].rpy_deg", sup.rpy_deg, -360, 360)
+    for i, c in enumerate(s.contacts):
+        _each(err, f"contacts[{i}].rpy_deg", c.rpy_deg, -360, 360)
     _check_contacts_on_supports(s, err)
     bodies = robot_bodies()
     for i, p in enumerate(s.pushes):
