@@ -339,10 +339,22 @@ def test_signal_during_run_writes_everything(tmp_path, sig):
     assert f"INTERRUPTED ({sig.name})" in stdout
 
 
+def _handles_sigterm(pid: int) -> bool:
+    """Whether the process catches SIGTERM (Python alone does not: `interrupt.install()` does)."""
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("SigCgt:"):
+            return bool(int(line.split()[1], 16) >> (signal.SIGTERM - 1) & 1)
+    return False
+
+
+@pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="needs Linux /proc")
 def test_sigint_during_import_has_no_traceback(tmp_path):
     out = tmp_path / "out"
     p = _start(tmp_path, "run", STAND, "--no-record", "--set", "duration=5", "--out", out)
-    time.sleep(0.15)  # importing pydrake
+    deadline = time.monotonic() + 30
+    while not _handles_sigterm(p.pid):  # the handlers are in: the pydrake import follows
+        assert p.poll() is None and time.monotonic() < deadline
+        time.sleep(0.002)
     p.send_signal(signal.SIGINT)
     _, err = p.communicate(timeout=60)
     assert p.returncode == 130, err
