@@ -48,8 +48,11 @@ def install():
     previous = {s: signal.signal(s, _handler) for s in (signal.SIGINT, signal.SIGTERM)}
 
     def restore():
+        global _received, _count
         for s, h in previous.items():
             signal.signal(s, h)
+        if previous[signal.SIGINT] is not _handler:  # the outermost install: forget the signal
+            _received, _count = None, 0
 
     return restore
 

@@ -362,3 +362,26 @@ def test_sigint_during_import_has_no_traceback(tmp_path):
     assert [line for line in err.splitlines() if line.startswith("error:")] == [
         "error: interrupted by SIGINT before a run started"], err
     assert not out.exists()
+
+
+def test_first_signal_is_recorded_second_raises_outside_a_run():
+    import os
+
+    from bfc_drake import interrupt
+
+    restore = interrupt.install()
+    try:
+        os.kill(os.getpid(), signal.SIGTERM)  # handled at the next bytecode: recorded only
+        time.sleep(0.01)
+        assert interrupt.requested() == signal.SIGTERM
+        with interrupt.protected():
+            os.kill(os.getpid(), signal.SIGINT)  # inside a run: still only recorded
+            time.sleep(0.01)
+        with pytest.raises(interrupt.Interrupted):
+            os.kill(os.getpid(), signal.SIGINT)  # a further one outside a run: at once
+            time.sleep(0.01)
+        assert interrupt.requested() == signal.SIGTERM  # the first one decides the exit code
+    finally:
+        restore()
+    assert interrupt.requested() is None, "restore() forgets the signal"
+    assert signal.getsignal(signal.SIGINT) is not interrupt._handler
