@@ -167,9 +167,11 @@ def _check_stabilizer(st, prefix: str, s: Scenario, err) -> None:
             v = getattr(st, name)
             _length(err, f"{prefix}.{name}", v, 3)
             _each(err, f"{prefix}.{name}", v, 0.0, 1.0)
-        if st.tangential_stiffness_ratio <= 0:
-            err(f"{prefix}.tangential_stiffness_ratio",
-                f"must be positive, got {st.tangential_stiffness_ratio}")
+        r = st.tangential_stiffness_ratio
+        if r <= 0:
+            err(f"{prefix}.tangential_stiffness_ratio", f"must be positive, got {r}")
+        if not 1e-3 <= r <= 1e3:  # the model's tangential stiffness must stay invertible
+            err(f"{prefix}.tangential_stiffness_ratio", f"must lie in [1e-3, 1e3], got {r}")
     elif isinstance(st, FeetDampingConfig):
         _check_feet_damping(st, prefix, s, err)
 

@@ -65,6 +65,8 @@ CASES = [
      "field 'stabilizer.w_t': expected 3 entries"),
     ("bfc_tangential_ratio", "run", BFC, ["--set", "stabilizer.tangential_stiffness_ratio=-1"],
      "field 'stabilizer.tangential_stiffness_ratio': must be positive"),
+    ("bfc_tangential_ratio_tiny", "run", BFC, ["--set", "stabilizer.tangential_stiffness_ratio=1e-300"],
+     "field 'stabilizer.tangential_stiffness_ratio': must lie in [1e-3, 1e3]"),
     ("baseline_gains_mode", "run", BFC, ["--set", "baseline.gains_mode=bogus"],
      "field 'baseline.gains_mode': unknown mode 'bogus'"),
     ("baseline_A_cop_length", "run", BFC, ["--set", "baseline.A_cop=[0.01]"],
@@ -199,15 +201,21 @@ def test_bad_input_is_refused_by_name(case, tmp_path, capsys, monkeypatch):
     assert not (tmp_path / "cmp" / "feet_damping").exists()
 
 
-def test_design_failure_names_fields(tmp_path, capsys):
-    """The BFC's equilibrium needs the CoM over the feet: the design fails at build time."""
+@pytest.mark.parametrize("override, words", [
+    # the BFC's equilibrium needs the CoM over the feet
+    ("initial.com=[0.2, 0, 0.78]",
+     "field 'initial.com, contacts[*].position, contacts[*].friction': controller design failed: "
+     "no contact wrench distribution"),
+    # positive, but not positive definite to the LQR's tolerance
+    ("stabilizer.p_contact=1e-300",
+     "field 'stabilizer.p_contact': controller design failed: P is not positive definite"),
+], ids=["no_equilibrium", "P_not_positive_definite"])
+def test_design_failure_names_fields(tmp_path, capsys, override, words):
     out = tmp_path / "out"
-    code, stdout, err = _main(capsys, ["run", BFC, "--no-record", "--set", "initial.com=[0.2, 0, 0.78]",
-                                       "--out", out])
+    code, stdout, err = _main(capsys, ["run", BFC, "--no-record", "--set", override, "--out", out])
     assert code == 2, err
     line = _one_error_line(err)
-    assert f"{BFC}: field 'initial.com, contacts[*].position, contacts[*].friction'" in line
-    assert "controller design failed" in line
+    assert f"error: {BFC}: {words}" in line, line
     assert not out.exists(), "a refused design leaves no run folder"
 
 
