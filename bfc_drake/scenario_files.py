@@ -96,7 +96,13 @@ def _duplicate_key(node, path="", seen_nodes=None):
 def parse_yaml(text: str, label: str, base_loader, what: str = "invalid YAML", path: str = ""):
     """Parse YAML `text` with a depth-bounded `base_loader`; refuse duplicated keys."""
     ScenarioError = _ScenarioError()
-    loader = strict_loader(base_loader)(text)
+    try:
+        loader = strict_loader(base_loader)(text)
+    except yaml.reader.ReaderError as e:  # a control character: the reader checks it first
+        line = text[:e.position].count("\n") + 1
+        column = e.position - (text.rfind("\n", 0, e.position) + 1) + 1
+        raise ScenarioError(f"{label}: {what} at line {line}, column {column}: character "
+                            f"#x{e.character:04x} is not allowed in YAML") from None
     try:
         node = loader.get_single_node()
         if node is None:

@@ -39,6 +39,8 @@ FILES = {
         f"{n}: &{n} [{', '.join([f'*{p}'] * 9)}]\n"
         for p, n in zip("abcdef", "bcdefg", strict=True))).encode(),
     "alias_cycle.yaml": b"name: &a [*a]\n",
+    "control_char.yaml": b"name: x\nduration: 1\x07\n",
+    "two_documents.yaml": b"name: a\n---\nname: b\n",
 }
 
 # (id, command, scenario (a FILES name or a path), extra arguments, text the error line
@@ -116,6 +118,10 @@ CASES = [
     ("file_comment_only", "run", "comment_only.yaml", [], "comment_only.yaml: the file is empty"),
     ("file_alias_bomb", "run", "alias_bomb.yaml", [], "alias_bomb.yaml: invalid YAML: more than 100000"),
     ("file_alias_cycle", "run", "alias_cycle.yaml", [], "alias_cycle.yaml: invalid YAML: an alias"),
+    ("file_control_char", "run", "control_char.yaml", [],
+     "control_char.yaml: invalid YAML at line 2, column 12: character #x0007"),
+    ("file_two_documents", "run", "two_documents.yaml", [],
+     "two_documents.yaml: invalid YAML at line 2, column 1: but found another document"),
     ("file_is_a_folder", "run", str(ROOT / "scenarios"), [], "scenarios: is a folder"),
     ("set_tag_on_scalar", "run", STAND, ["--set", "duration=!Foo 1"],
      "field 'duration': cannot parse value '!Foo 1' at line 1, column 1"),
