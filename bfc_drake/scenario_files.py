@@ -164,7 +164,7 @@ def parse_override(item: str, label: str, base_loader):
     """`key.path=value` -> (key path, raw YAML value)."""
     ScenarioError = _ScenarioError()
     if "=" not in item:
-        raise ScenarioError(f"{label}: override '{item}' is not of the form key.path=value")
+        raise ScenarioError(f"{label}: field '{item.strip()}': override not of the form key.path=value")
     key, text = item.split("=", 1)
     key = key.strip()
     if not _OVERRIDE_PATH.fullmatch(key):
