@@ -399,3 +399,23 @@ def test_first_signal_is_recorded_second_raises_outside_a_run():
         restore()
     assert interrupt.requested() is None, "restore() forgets the signal"
     assert signal.getsignal(signal.SIGINT) is not interrupt._handler
+
+
+def test_signal_before_the_simulation_writes_an_interrupted_folder(tmp_path):
+    """A signal during the build: the run stops at t = 0, and its folder says so."""
+    import os
+
+    from bfc_drake import interrupt, simulate
+    from bfc_drake.scenario import load_scenario
+
+    scenario = load_scenario(STAND, ["duration=0.2", "record=false"])
+    restore = interrupt.install()
+    try:
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(0.01)
+        result = simulate.run(scenario, tmp_path / "out", progress=False)
+    finally:
+        restore()
+    m = _check_truthful(tmp_path / "out")
+    assert m["interrupted"] and not m["completed"] and m["duration_s"] == 0.0
+    assert result.metrics["verdict"] == "interrupted"
