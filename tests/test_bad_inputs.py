@@ -334,7 +334,7 @@ def _start(tmp_path, *args):
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_signal_during_run_writes_everything(tmp_path, sig):
     out = tmp_path / "out"
-    p = _start(tmp_path, "run", STAND, "--no-record", "--set", "duration=5", "--out", out)
+    p = _start(tmp_path, "run", STAND, "--no-record", "--set", "duration=2", "--out", out)
     try:
         for line in p.stderr:  # the first progress line: the simulation has started
             if line.startswith("  t ="):
@@ -348,7 +348,7 @@ def test_signal_during_run_writes_everything(tmp_path, sig):
     assert len([line for line in rest.splitlines() if line.startswith("error:")]) == 1, rest
     m = _check_truthful(out)
     assert m["completed"] is False and m["interrupted"] is True and m["verdict"] == "interrupted"
-    assert m["signal"] == sig.name and 0 < m["duration_s"] < 5
+    assert m["signal"] == sig.name and 0 < m["duration_s"] < 2
     assert (out / "scenario.yaml").is_file()
     assert f"INTERRUPTED ({sig.name})" in stdout
 
