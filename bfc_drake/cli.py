@@ -276,7 +276,7 @@ def cmd_bench(args) -> int:
 
     from bfc_drake import simulate
     from bfc_drake.diagram import set_initial_state
-    from bfc_drake.scenario import validate
+    from bfc_drake.scenario import ScenarioError, validate
     from bfc_drake.validation import check_cli_number
 
     loaded = _load(args)
@@ -285,7 +285,10 @@ def cmd_bench(args) -> int:
     check_cli_number(args.label, "--plant-steps", args.plant_steps, minimum=1, integer=True,
                      maximum=100_000)
     scenario = dc.replace(loaded, duration=args.duration, record=False)
-    validate(scenario, args.label)
+    try:
+        validate(scenario, args.label)
+    except ScenarioError as e:  # the duration is --duration's
+        raise ScenarioError(str(e).replace("field 'duration'", "field '--duration'")) from None
     result = simulate.run(scenario, None, record=False, progress=False)
     code = _interrupted("no benchmark")
     if code is not None:
