@@ -88,6 +88,11 @@ def compare(scenario: Scenario, out_dir: Path, progress: bool = True) -> dict:
     """Run both controllers; write plots, tables and both run folders into `out_dir`."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    # What an earlier comparison wrote here (each run folder cleans its own).
+    for old in [out / "comparison.md", out / "comparison.json", out / "com_error_x.png",
+                *out.glob("cop_x_*.png")]:
+        if old.is_file() or old.is_symlink():
+            old.unlink()
     runs = {}
     for key, variant in controller_variants(scenario).items():
         if interrupt.requested() is not None:

@@ -44,6 +44,9 @@ def tune_baseline(scenario, out_dir: Path, grid: list[dict] | None = None, progr
     grid = grid or default_grid()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    for old in (out / "tuning.md", out / "tuning.json"):  # an earlier grid's table
+        if old.is_file() or old.is_symlink():
+            old.unlink()
     keys = sorted({k for point in grid for k in point})
     rows = []
     best = None
