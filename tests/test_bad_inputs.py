@@ -423,3 +423,41 @@ def test_signal_before_the_simulation_writes_an_interrupted_folder(tmp_path):
     m = _check_truthful(tmp_path / "out")
     assert m["interrupted"] and not m["completed"] and m["duration_s"] == 0.0
     assert result.metrics["verdict"] == "interrupted"
+
+
+def test_slid_and_lost_contact_from_the_log():
+    """slid: a loaded contact's friction ratio reached 0.99 μ; an unloaded one does not count."""
+    from types import SimpleNamespace
+
+    from bfc_drake.scenario import Scenario
+
+    scenario = Scenario(duration=0.01)
+    scenario.contacts[0].friction = 0.5
+    t = np.arange(11) * 1e-3
+    wt = np.zeros((11, 2, 6))
+    wt[:, :, 2] = 380.0                  # both feet loaded
+    wt[:, 0, 0] = 0.2 * 380.0            # RF: ratio 0.2 < μ = 0.5
+    wt[5, 0, 0] = 0.496 * 380.0          # RF at t = 5 ms: 0.992 μ: slides
+    wt[:, 1, 0] = 0.3 * 380.0            # LF: ratio 0.3 < μ = 1
+    wt[7, 1, 2], wt[7, 1, 0] = 0.5, 10.0  # LF unloaded at 7 ms: ratio 20, but lost, not slid
+    fz = wt[:, :, 2]
+    log = {"t": t, "com_error": np.zeros((11, 3)), "wrench_true": wt,
+           "cop": np.stack([-wt[:, :, 4] / fz, wt[:, :, 3] / fz], axis=-1),
+           "friction_ratio": np.hypot(wt[:, :, 0], wt[:, :, 1]) / fz,
+           "slip": np.zeros((11, 2, 2)), "slip_velocity": np.zeros((11, 2)),
+           "internal_force": np.zeros(11)}
+    handles = SimpleNamespace(contact_names=["RF", "LF"], stabilizer=None, info={})
+    m = metrics.compute_metrics(scenario, handles, log, fell=False, fall_time=None, fall_reason=None,
+                                completed=True, wall_time=1.0, build_time=1.0, events=[],
+                                controller="test", sim_time=0.01)
+    rf, lf = m["contacts"]["RF"], m["contacts"]["LF"]
+    assert rf["slid"] and not rf["lost_contact"] and rf["friction"] == 0.5
+    assert lf["lost_contact"] and not lf["slid"] and lf["friction_ratio_max"] == pytest.approx(20.0)
+    assert metrics.verdict_key(m) == "lost_contact"
+    m["contacts"]["LF"]["lost_contact"] = False
+    assert metrics.verdict_key(m) == "slid"
+    wt[5, 0, 0] = 0.49 * 380.0  # 0.98 μ: sticks
+    m = metrics.compute_metrics(scenario, handles, dict(log, friction_ratio=np.hypot(
+        wt[:, :, 0], wt[:, :, 1]) / fz), fell=False, fall_time=None, fall_reason=None,
+        completed=True, wall_time=1.0, build_time=1.0, events=[], controller="test", sim_time=0.01)
+    assert not m["contacts"]["RF"]["slid"]
