@@ -54,7 +54,6 @@ def _one_line(text: str) -> str:
 
 
 def _load(args):
-    from bfc_drake import interrupt
     from bfc_drake.scenario import load_scenario
 
     path = resolve_scenario_path(args.scenario)
@@ -75,10 +74,10 @@ def _out_dir(args, default: Path, subfolders=()) -> Path:
 
     out = Path(args.out) if args.out else default
     for folder in (out, *(out / f for f in subfolders)):
-        missing = next((p for p in (folder, *folder.parents) if p.exists()), None)
-        top = None
+        existing = next((p for p in (folder, *folder.parents) if p.exists()), None)
+        top = None  # the outermost folder check_out_dir creates
         for p in (folder, *folder.parents):
-            if p == missing:
+            if p == existing:
                 break
             top = p
         check_out_dir(folder, args.label)
@@ -102,8 +101,6 @@ def _remove_created(args) -> None:
 def _interrupted(what: str | None = "the run folder holds the run up to then (metrics.json: "
                                     "interrupted: true)") -> int | None:
     """After a signal: one line on stderr, and the exit code (128 + the signal); else None."""
-    from bfc_drake import interrupt
-
     signum = interrupt.requested()
     if signum is None:
         return None
@@ -400,28 +397,29 @@ def make_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     """The command line. SIGINT/SIGTERM: see `bfc_drake.interrupt` (exit 128 + signal)."""
-    from bfc_drake import interrupt
-
     restore = interrupt.install()
+    state = {}
     try:
         try:
-            return _main(argv)
+            return _main(argv, state)
         except interrupt.Interrupted as e:
-            print(f"error: interrupted by {interrupt.name(e.signum)} before a run started",
-                  file=sys.stderr, flush=True)
-            _remove_created(getattr(main, "_args", None))
+            when = " before a run started" if interrupt.runs_started() == 0 else ""
+            print(f"error: interrupted by {interrupt.name(e.signum)}{when}", file=sys.stderr,
+                  flush=True)
+            if "args" in state and interrupt.runs_started() == 0:
+                _remove_created(state["args"])
             return interrupt.exit_code(e.signum)
     finally:
         restore()
 
 
-def _main(argv) -> int:
+def _main(argv, state: dict) -> int:
     try:
         args = make_parser().parse_args(argv)
     except SystemExit as e:  # --help (0) or a bad argument (2, one line already printed)
         return e.code if isinstance(e.code, int) else EXIT_BAD_INPUT
     args.label, args.created = "<command line>", []
-    main._args = args
+    state["args"] = args
     from bfc_drake.scenario import ScenarioError
     from bfc_drake.validation import DesignError
 
@@ -437,8 +435,6 @@ def _main(argv) -> int:
         print(f"error: {_one_line(e)}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except Exception as e:  # noqa: BLE001 - an internal error: report it, exit 1
-        from bfc_drake import interrupt
-
         if interrupt.requested() is not None:  # e.g. an import broken by a second signal
             raise interrupt.Interrupted(interrupt.requested()) from None
         traceback.print_exc()

@@ -17,6 +17,7 @@ import signal
 _received: int | None = None
 _count = 0
 _depth = 0
+_runs = 0  # protected blocks entered since install()
 
 
 class Interrupted(BaseException):
@@ -42,19 +43,24 @@ def install():
     Installed already (the command line's module does it at import): a signal
     received since then is kept.
     """
-    global _received, _count
+    global _received, _count, _runs
     if signal.getsignal(signal.SIGINT) is not _handler:
-        _received, _count = None, 0
+        _received, _count, _runs = None, 0, 0
     previous = {s: signal.signal(s, _handler) for s in (signal.SIGINT, signal.SIGTERM)}
 
     def restore():
-        global _received, _count
+        global _received, _count, _runs
         for s, h in previous.items():
             signal.signal(s, h)
         if previous[signal.SIGINT] is not _handler:  # the outermost install: forget the signal
-            _received, _count = None, 0
+            _received, _count, _runs = None, 0, 0
 
     return restore
+
+
+def runs_started() -> int:
+    """How many runs (`protected()` blocks) have started since `install()`."""
+    return _runs
 
 
 def requested() -> int | None:
@@ -79,8 +85,9 @@ def exit_code(signum: int) -> int:
 @contextlib.contextmanager
 def protected():
     """Within this block a signal is only recorded (see the module docstring)."""
-    global _depth
+    global _depth, _runs
     _depth += 1
+    _runs += 1
     try:
         yield
     finally:
