@@ -211,8 +211,13 @@ def _run(scenario, out_dir, record, progress, controller_label) -> Run:
                     f"wall {time.perf_counter() - wall0:6.1f} s",
                     file=sys.stderr, flush=True,
                 )
-        # The sample at the final time (the simulator stops before its events).
-        handles.logger.sample_final(handles.logger.GetMyContextFromRoot(sim.get_context()))
+        # The sample at the final time (the simulator stops before its events). After a
+        # non-finite state the controllers may fail on it: then the log ends a step early.
+        try:
+            handles.logger.sample_final(handles.logger.GetMyContextFromRoot(sim.get_context()))
+        except Exception as e:  # noqa: BLE001 - the run's outcome is the monitor's, not this
+            events.append({"time": sim.get_context().get_time(), "system": "logger",
+                           "kind": "final_sample_failed", "detail": f"{type(e).__name__}: {e}"})
     except Exception as e:  # noqa: BLE001 - a run fault is reported, never lost
         error = f"{type(e).__name__}: {e}"
         events.append({"time": sim.get_context().get_time() if sim else 0.0, "system": "simulator",

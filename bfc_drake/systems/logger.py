@@ -39,7 +39,10 @@ class RunLogger(LeafSystem):
         t = context.get_time()
         if self._times and t <= self._times[-1] + 1e-12:
             return False
-        self._sample(context, None)
+        values = {name: np.array(port.Eval(context), copy=True) for name, port in self._ports.items()}
+        self._times.append(t)  # all or nothing: a failed evaluation above logs nothing
+        for name, value in values.items():
+            self._samples[name].append(value)
         return True
 
     def clear(self) -> None:
