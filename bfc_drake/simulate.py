@@ -1,9 +1,13 @@
 """`run(scenario)`: simulate a scenario's diagram, monitor it, and write its files.
 
-The run folder gets `scenario.yaml` (resolved), `metrics.json`, `log.npz` and, when
-recording, `recording.html` (self-contained, `Meshcat.StaticHtml()`). A fall (CoM
-too low or too far, a non-contact body touching the environment), a NaN or an
-exception ends the run early; every file is still written.
+The run folder gets `scenario.yaml` (resolved), `log.npz` (up to and including the
+final time), `plots/`, when recording `recording.html` (self-contained,
+`Meshcat.StaticHtml()`), and last `metrics.json`, atomically, with the real outcome
+(a failure to write the others included). What an earlier run wrote there is removed
+first. A fall (CoM too low or too far, a non-contact body touching the environment),
+a NaN, an exception or a signal (`bfc_drake.interrupt`) ends the run early; every
+file is still written. A controller design that fails for the scenario's values is
+bad input (`validation.DesignError`), raised before anything is written.
 """
 
 import dataclasses as dc
