@@ -95,13 +95,20 @@ def static_contact_loads(scenario: Scenario) -> dict[str, float]:
 
 
 def add_contacts(
-    plant: MultibodyPlant, scenario: Scenario, modulus_calibration: float = 1.0
+    plant: MultibodyPlant,
+    scenario: Scenario,
+    modulus_calibration: float = 1.0,
+    patch_bodies: dict | None = None,
 ) -> dict[str, ContactGeometry]:
     """Register each contact's rigid patches and its own compliant half space.
 
     With `plant.friction_model: regularized` each half space also gets the
     Hunt–Crossley dissipation that gives Table I's damping at the contact's static
     load (`static_contact_loads`, at least MIN_CALIBRATION_LOAD).
+
+    `patch_bodies` gives, per contact name, the body that carries its patches (the
+    pads of `compliant_shear.add_shear_pads`, whose frame is the contact frame at
+    rest); by default the sole or palm link.
     """
     out = {}
     v_s = scenario.plant.resolved_stiction_tolerance()
@@ -119,7 +126,7 @@ def add_contacts(
             static_load=max(loads[c.name], MIN_CALIBRATION_LOAD) if v_s is not None else None,
             stiction_tolerance=v_s,
         )
-        body = plant.GetBodyByName(spec.body)
+        body = (patch_bodies or {}).get(c.name) or plant.GetBodyByName(spec.body)
         patch_ids = []
         for k, patch in enumerate(patches):
             props = ProximityProperties()
@@ -178,6 +185,7 @@ def apply_collision_filters(
         others = all_ids - set(g.patch_ids) - {g.half_space_id}
         decl.ExcludeBetween(_set(g.half_space_id), _set(*others))
     decl.ExcludeBetween(_set(*patches), _set(*(all_ids - patches - half_spaces)))
+    decl.ExcludeWithin(_set(*patches))  # also when they are not the robot's (shear pads)
     decl.ExcludeWithin(_set(*robot_ids))
     manager.Apply(decl)
 
