@@ -17,6 +17,7 @@ import itertools
 import json
 from pathlib import Path
 
+from bfc_drake import interrupt
 from bfc_drake.compare import baseline_variant
 from bfc_drake.simulate import run
 
@@ -43,10 +44,15 @@ def tune_baseline(scenario, out_dir: Path, grid: list[dict] | None = None, progr
     grid = grid or default_grid()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    for old in (out / "tuning.md", out / "tuning.json"):  # an earlier grid's table
+        if old.is_file() or old.is_symlink():
+            old.unlink()
     keys = sorted({k for point in grid for k in point})
     rows = []
     best = None
     for point in grid:
+        if interrupt.requested() is not None:
+            break  # SIGINT/SIGTERM: keep the table of the points done so far
         cfg = dc.replace(copy.deepcopy(scenario.baseline), **point)
         variant = baseline_variant(scenario, cfg)
         variant.record = False
@@ -61,6 +67,8 @@ def tune_baseline(scenario, out_dir: Path, grid: list[dict] | None = None, progr
         rows.append(row)
         if best is None or _score(m) < _score(best[1]):
             best = (cfg, m, row)
+    if best is None or interrupt.requested() is not None:  # no table of a grid cut short
+        return {"best_config": None, "best_row": None, "rows": rows}
     (out / "tuning.json").write_text(json.dumps({"scenario": scenario.name, "grid": rows,
                                                  "best": best[2]}, indent=2, default=str))
     (out / "tuning.md").write_text(tuning_markdown(scenario.name, keys, rows, best[2]))
