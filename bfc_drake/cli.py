@@ -3,7 +3,7 @@
     bfc-drake run [SCENARIO] [--out DIR] [--set key.path=value ...] [--no-record]
     bfc-drake compare [SCENARIO] [--out DIR] [--set ...] [--no-record]
     bfc-drake tune [SCENARIO] [--out DIR] [--set ...]
-    bfc-drake bench [SCENARIO] [--duration S] [--set key.path=value ...]
+    bfc-drake bench [SCENARIO | --all] [--duration S] [--set ...] [--compare-layout]
 
 Exit codes (README "Exit codes"): 0 when the run completed, whether or not the
 robot fell; 2 for bad input (one line `error: <file>: field '<field>': ...`, no
@@ -22,7 +22,6 @@ if __name__ == "__main__" or sys.argv[0].endswith("bfc-drake"):
 import argparse  # noqa: E402
 import json  # noqa: E402
 import re  # noqa: E402
-import time  # noqa: E402
 import traceback  # noqa: E402
 from pathlib import Path  # noqa: E402
 
@@ -222,122 +221,66 @@ def cmd_tune(args) -> int:
     return EXIT_OK
 
 
-def _time_system(system, root_context, repeats: int) -> float:
-    """Mean time (s) to evaluate all of `system`'s outputs from fixed inputs.
-
-    The system gets its own context, with the state of the diagram's and its
-    inputs fixed to their current values; each repeat re-fixes the first input,
-    which invalidates the cached outputs, so every evaluation computes afresh.
-    """
-    sub = system.GetMyContextFromRoot(root_context)
-    ctx = system.CreateDefaultContext()
-    ctx.SetTimeStateAndParametersFrom(sub)
-    values = []
-    for i in range(system.num_input_ports()):
-        port = system.get_input_port(i)
-        values.append(port.Eval(sub))
-        port.FixValue(ctx, values[-1])
-    outputs = [system.get_output_port(i) for i in range(system.num_output_ports())]
-    t0 = time.perf_counter()
-    for _ in range(repeats):
-        if values:
-            system.get_input_port(0).FixValue(ctx, values[0])
-        for port in outputs:
-            port.Eval(ctx)
-    return (time.perf_counter() - t0) / repeats
-
-
-def _plant_step_time(scenario, q0, tau, steps: int) -> float:
-    """Mean wall time (s) of one plant step alone (fixed actuation, no controller)."""
-    import numpy as np
-    from pydrake.systems.analysis import Simulator
-
-    from bfc_drake.identify import make_contact_plant
-
-    cp = make_contact_plant(scenario)
-    sim = Simulator(cp.diagram)
-    ctx = cp.plant.GetMyMutableContextFromRoot(sim.get_mutable_context())
-    cp.plant.SetPositions(ctx, cp.robot, q0)
-    cp.plant.get_actuation_input_port(cp.robot).FixValue(ctx, np.asarray(tau))
-    sim.Initialize()
-    t0 = time.perf_counter()
-    sim.AdvanceTo(steps * scenario.time_step)
-    return (time.perf_counter() - t0) / steps
+PAPER_SCENARIOS = ("a_two_feet_push", "b_four_table_push", "c_four_noncoplanar_push")
 
 
 def cmd_bench(args) -> int:
     import dataclasses as dc
 
-    import numpy as np
-    from pydrake.systems.analysis import Simulator
-
-    from bfc_drake import simulate
-    from bfc_drake.diagram import set_initial_state
+    from bfc_drake import bench
     from bfc_drake.scenario import ScenarioError, validate
-    from bfc_drake.validation import check_cli_number
+    from bfc_drake.validation import check_cli_number, check_out_file
 
-    loaded = _load(args)
-    check_cli_number(args.label, "--duration", args.duration, minimum=0.0)
-    check_cli_number(args.label, "--repeats", args.repeats, minimum=1, integer=True, maximum=100_000)
-    check_cli_number(args.label, "--plant-steps", args.plant_steps, minimum=1, integer=True,
-                     maximum=100_000)
-    scenario = dc.replace(loaded, duration=args.duration, record=False)
+    if args.all and args.scenario is not None:
+        raise ScenarioError(f"{args.scenario}: field '--all': runs the paper scenarios "
+                            f"{list(PAPER_SCENARIOS)}; give a SCENARIO or --all, not both")
+    names = [f"scenarios/{n}.yaml" for n in PAPER_SCENARIOS] if args.all else [args.scenario]
+    scenarios = []
+    for name in names:
+        args.scenario = name
+        loaded = _load(args)
+        check_cli_number(args.label, "--duration", args.duration, minimum=0.0)
+        check_cli_number(args.label, "--repeats", args.repeats, minimum=1, integer=True,
+                         maximum=100_000)
+        check_cli_number(args.label, "--plant-steps", args.plant_steps, minimum=1, integer=True,
+                         maximum=100_000)
+        scenario = dc.replace(loaded, duration=args.duration, record=False)
+        try:
+            validate(scenario, args.label)
+        except ScenarioError as e:  # the duration is --duration's
+            raise ScenarioError(str(e).replace("field 'duration'", "field '--duration'")) from None
+        scenarios.append(scenario)
+    json_path = Path(args.json)
+    check_out_file(json_path, "<command line>", "--json")
+    reports = []
+    for scenario in scenarios:
+        report = bench.bench_scenario(scenario, args.plant_steps, args.repeats,
+                                      compare_layout=args.compare_layout, breakdown=args.breakdown)
+        code = _interrupted("no benchmark")
+        if code is not None:
+            return code
+        if report.get("error"):
+            print(f"error: {scenario.name}: {_one_line(report['error'])}", file=sys.stderr)
+            return EXIT_INTERNAL
+        print(f"{scenario.name}: build {report['build_time_s']:.2f} s, simulated "
+              f"{report['duration_s']:.2f} s in {report['wall_time_s']:.2f} s "
+              f"(RTF {report['realtime_factor']:.2f}, {report['step_ms']:.3f} ms per "
+              f"{1000 * scenario.time_step:g} ms step){' FELL' if report['fell'] else ''}",
+              flush=True)
+        if args.breakdown:
+            print("", bench.markdown(report), "", sep="\n", flush=True)
+        reports.append(report)
+    out = reports[0] if len(reports) == 1 else {"scenarios": reports}
     try:
-        validate(scenario, args.label)
-    except ScenarioError as e:  # the duration is --duration's
-        raise ScenarioError(str(e).replace("field 'duration'", "field '--duration'")) from None
-    result = simulate.run(scenario, None, record=False, progress=False)
-    code = _interrupted("no benchmark")
-    if code is not None:
-        return code
-    m = result.metrics
-    if m.get("error") or result.handles is None:
-        print(f"error: {_one_line(m.get('error'))}", file=sys.stderr)
+        json_path.write_text(json.dumps(out, indent=2) + "\n")
+    except OSError as e:
+        print(f"error: writing {json_path}: {type(e).__name__}: {e}", file=sys.stderr)
         return EXIT_INTERNAL
-    h = result.handles
-    steps_done = max(1, int(round(m["duration_s"] / scenario.time_step)))
-    report = {
-        "scenario": scenario.name,
-        "duration_s": m["duration_s"],
-        "fell": m["fell"],
-        "build_time_s": m["build_time_s"],
-        "wall_time_s": m["wall_time_s"],
-        "realtime_factor": m["realtime_factor"],
-        "step_ms": 1000 * m["wall_time_s"] / steps_done,
-    }
-    if args.breakdown:
-        tau0 = result.log["tau"][0] if len(result.log.get("tau", [])) else np.zeros(
-            h.plant.num_actuated_dofs())
-        report["plant_step_ms"] = 1000 * _plant_step_time(scenario, h.q0, tau0, args.plant_steps)
-        sim = Simulator(h.diagram)
-        root = sim.get_mutable_context()
-        set_initial_state(h, root)
-        sim.Initialize()
-        sim.AdvanceTo(10 * scenario.time_step)  # sampled ports hold real values
-        report["system_ms"] = {
-            name: 1000 * _time_system(system, root, args.repeats)
-            for name, system in (("state_estimator", h.estimator), ("ft_sensors", h.sensors),
-                                 ("stabilizer", h.stabilizer), ("whole_body_qp", h.qp),
-                                 ("passivity_torque", h.torque))
-        }
-        ticks_per_step = scenario.time_step / scenario.control_period
-        report["controller_tick_ms"] = sum(report["system_ms"].values())
-        report["other_step_ms"] = (report["step_ms"] - report["plant_step_ms"]
-                                   - ticks_per_step * report["controller_tick_ms"])
-    print(f"{scenario.name}: build {report['build_time_s']:.2f} s, simulated "
-          f"{report['duration_s']:.2f} s in {report['wall_time_s']:.2f} s "
-          f"(RTF {report['realtime_factor']:.2f}, {report['step_ms']:.3f} ms per "
-          f"{1000 * scenario.time_step:g} ms step){' FELL' if report['fell'] else ''}")
-    code = _interrupted("no benchmark")  # during the breakdown
-    if code is not None:
-        return code
-    if args.breakdown:
-        print(f"  plant alone {report['plant_step_ms']:.3f} ms per step; controller tick "
-              f"{report['controller_tick_ms']:.3f} ms:")
-        for name, ms in report["system_ms"].items():
-            print(f"    {name:18s} {ms:.3f} ms")
-        print(f"  other (loggers, monitor, framework) {report['other_step_ms']:.3f} ms per step")
-    print(json.dumps({"bench": report}))
+    keep = ("scenario", "realtime_factor", "step_ms", "plant_step_ms", "controller_tick_ms",
+            "controller_to_plant", "parts_add_up", "fell", "build_time_s", "wall_time_s",
+            "duration_s", "system_ms")
+    summary = [{k: r[k] for k in keep if k in r} for r in reports]
+    print(json.dumps({"bench": summary[0] if len(summary) == 1 else {"scenarios": summary}}))
     return EXIT_OK
 
 
@@ -384,13 +327,22 @@ def make_parser() -> argparse.ArgumentParser:
     tune.add_argument("--out", default=None, help="output folder (default: runs/tune_<scenario>)")
     tune.set_defaults(func=cmd_tune)
 
-    bench = sub.add_parser("bench", help="time a scenario's closed loop (no recording)")
+    bench = sub.add_parser("bench", help="time a scenario's closed loop and attribute its time "
+                                         "(no recording)")
     common(bench)
+    bench.add_argument("--all", action="store_true",
+                       help=f"the paper scenarios {', '.join(PAPER_SCENARIOS)} (instead of SCENARIO)")
     bench.add_argument("--duration", type=float, default=2.0, help="simulated time (s), default 2")
     bench.add_argument("--no-breakdown", dest="breakdown", action="store_false",
-                       help="skip the per-system timing")
-    bench.add_argument("--repeats", type=int, default=300, help="evaluations per system timed")
-    bench.add_argument("--plant-steps", type=int, default=300, help="plant-alone steps timed")
+                       help="no attribution: the run alone, uninstrumented")
+    bench.add_argument("--repeats", type=int, default=1,
+                       help="timings of each sampled plant step (the fastest kept), default 1")
+    bench.add_argument("--plant-steps", type=int, default=300,
+                       help="logged states at which the plant step is timed, default 300")
+    bench.add_argument("--compare-layout", action="store_true",
+                       help="also time the plant step at the same states for every contact layout")
+    bench.add_argument("--json", default="bench.json",
+                       help="the report file (default: bench.json in the current directory)")
     bench.set_defaults(func=cmd_bench)
     return parser
 

@@ -145,18 +145,22 @@ def run(
     record: bool | None = None,
     progress: bool = True,
     controller_label: str | None = None,
+    profiler=None,
 ) -> Run:
     """Simulate `scenario`; write its files into `out_dir` (if given).
+
+    `profiler`: a `profiling.CallbackTimer` that times every system's callbacks and
+    the monitor during the simulation (`bfc-drake bench`).
 
     Raises `validation.DesignError` (before writing anything) when the controller's
     design fails for the scenario's values. A signal (`bfc_drake.interrupt`) stops
     the simulation at the next step; the folder is then written as interrupted.
     """
     with interrupt.protected():
-        return _run(scenario, out_dir, record, progress, controller_label)
+        return _run(scenario, out_dir, record, progress, controller_label, profiler)
 
 
-def _run(scenario, out_dir, record, progress, controller_label) -> Run:
+def _run(scenario, out_dir, record, progress, controller_label, profiler=None) -> Run:
     record = scenario.record if record is None else record
     out = Path(out_dir) if out_dir is not None else None
     events: list[dict] = []
@@ -168,7 +172,11 @@ def _run(scenario, out_dir, record, progress, controller_label) -> Run:
     wall0 = time.perf_counter()
     build_s = None
     try:
-        handles = build_diagram(scenario, meshcat)
+        if profiler is not None:
+            with profiler.install():
+                handles = build_diagram(scenario, meshcat)
+        else:
+            handles = build_diagram(scenario, meshcat)
         build_s = time.perf_counter() - wall0
     except Exception as e:  # noqa: BLE001 - a design failure is bad input; others are reported
         fields = design_error_fields(e, scenario.stabilizer)
@@ -195,10 +203,12 @@ def _run(scenario, out_dir, record, progress, controller_label) -> Run:
         ctx = sim.get_mutable_context()
         set_initial_state(handles, ctx)
         monitor = FallMonitor(handles, scenario)
-        sim.set_monitor(monitor)
+        sim.set_monitor(monitor if profiler is None else profiler.monitor(monitor))
         if meshcat is not None:
             meshcat.StartRecording(frames_per_second=32.0, set_visualizations_while_recording=False)
         sim.Initialize()
+        if profiler is not None:
+            profiler.reset()  # the steps, not the initialization
         wall0 = time.perf_counter()
         step = max(scenario.duration / 10, 0.1)
         t = 0.0

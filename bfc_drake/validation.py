@@ -271,6 +271,27 @@ def check_out_dir(out: Path, label: str) -> None:
         bad(f"not writable ({e.strerror or e})")
 
 
+def check_out_file(path: Path, label: str, option: str) -> None:
+    """Refuse an output file that cannot be written, before any work: a folder, under
+    a file, or in a folder that is missing or not writable. Writes nothing."""
+    def bad(what):
+        raise ScenarioError(f"{label}: field '{option}': {what}: {path}")
+
+    path = Path(path)
+    if path.is_dir():
+        bad("is a folder, not a file")
+    parent = path.parent if str(path.parent) else Path(".")
+    for p in (parent, *parent.parents):
+        if p.exists():
+            if not p.is_dir():
+                bad(f"lies under the file {p}")
+            break
+    if not parent.is_dir():
+        bad(f"its folder {parent} does not exist")
+    if not os.access(parent, os.W_OK) or (path.exists() and not os.access(path, os.W_OK)):
+        bad("not writable")
+
+
 # --------------------------------------------------------------------------- design failures
 
 def design_error_fields(exc: Exception, stabilizer=None) -> list[str] | None:
