@@ -15,9 +15,19 @@ and the BFC's outputs u_i = (p̈_rel, ω̇_rel) (eq. 7) map to accelerations thr
     bias_ang  = Rᵀ (α_c − α_b − ω × (ω_c − ω)) at v̇ = 0.
 
 These depend on the joints alone: the base columns of J_rel vanish (tested).
+
+**Computed once per tick** (issue 9): `RobotKinematics.shared(plant, contact_names)`
+is one instance per controller plant and contact list, which every system of a
+closed loop uses. Its results are memoized per state: `set_state(x)` with the
+state of the last call (bit for bit) keeps them, another state clears them. So the
+estimator, the QP and the torque layer of one tick share one mass matrix, one set
+of Jacobians and bias terms and one relative contact kinematics; the Coriolis
+matrix's Ṁ is taken in a scratch context, which leaves the shared one's Drake
+caches intact. The returned arrays are shared: callers must not modify them.
 """
 
 import dataclasses as dc
+import weakref
 
 import numpy as np
 from pydrake.multibody.tree import JacobianWrtVariable
@@ -48,12 +58,28 @@ class ContactKinematics:
     J_W: np.ndarray  # (6, nv) spatial velocity Jacobian [ω; v] of the contact frame, in world
 
 
+_SHARED = weakref.WeakKeyDictionary()  # plant -> {contact names: RobotKinematics}
+
+
 class RobotKinematics:
-    """Per-tick kinematics of the robot in a controller plant (one context, reused)."""
+    """Per-tick kinematics of the robot in a controller plant (one context, reused),
+    memoized per state (module docstring)."""
+
+    @classmethod
+    def shared(cls, plant, contact_names) -> "RobotKinematics":
+        """The one instance for `plant` and these contacts (created on first use)."""
+        per_plant = _SHARED.setdefault(plant, {})
+        key = tuple(contact_names)
+        if key not in per_plant:
+            per_plant[key] = cls(plant, key)
+        return per_plant[key]
 
     def __init__(self, plant, contact_names):
         self.plant = plant
         self.context = plant.CreateDefaultContext()
+        self._scratch = plant.CreateDefaultContext()  # Ṁ's perturbed positions
+        self._x = None  # the state of the memo, a private copy
+        self._memo = {}
         self.contact_names = list(contact_names)
         self.frames = [plant.GetFrameByName(CONTACTS[n].frame) for n in self.contact_names]
         self.base = plant.GetBodyByName(BASE_BODY)
@@ -65,86 +91,185 @@ class RobotKinematics:
         mask = np.ones(self.nv, bool)
         mask[self.base_v] = False
         self.joint_v = np.flatnonzero(mask)
+        # The floating joint's velocities are (ω_WB, v_WBo), both in world.
+        self._base_lin = slice(self.base_v.start + 3, self.base_v.start + 6)
+        self.mass = plant.CalcTotalMass(self.context)
+        self._gravity = np.asarray(plant.gravity_field().gravity_vector(), float)
 
     def set_state(self, x: np.ndarray) -> None:
+        """Move to state x; the memo survives when x is the memo's state bit for bit."""
+        x = np.asarray(x, dtype=float)
+        if self._x is not None and x.shape == self._x.shape and np.array_equal(x, self._x):
+            return
         self.plant.SetPositionsAndVelocities(self.context, x)
+        self._x = x.copy()
+        self._memo.clear()
+
+    def _memoized(self, key, compute):
+        value = self._memo.get(key)
+        if value is None:
+            value = compute()
+            if self._x is not None:  # a context set by hand (tests) is not memoized
+                self._memo[key] = value
+        return value
 
     def com(self):
-        p, c = self.plant, self.context
-        return p.CalcCenterOfMassPositionInWorld(c), p.CalcCenterOfMassTranslationalVelocityInWorld(c)
+        """(p_com, v_com), world."""
+        def compute():
+            p, c = self.plant, self.context
+            return (p.CalcCenterOfMassPositionInWorld(c),
+                    p.CalcCenterOfMassTranslationalVelocityInWorld(c))
+        return self._memoized("com", compute)
+
+    def base_pose_velocity(self):
+        """(R_WB as a 3×3 array, ω_WB in world)."""
+        def compute():
+            c = self.context
+            return (self.base.EvalPoseInWorld(c).rotation().matrix(),
+                    self.base.EvalSpatialVelocityInWorld(c).rotational())
+        return self._memoized("base", compute)
 
     def world_jacobians(self) -> list:
-        """(X_WC, J_W) per contact: enough for Jᵀ F (eq. 3)."""
-        p, c, W = self.plant, self.context, self.world
-        out = []
-        for frame in self.frames:
-            J = p.CalcJacobianSpatialVelocity(c, JacobianWrtVariable.kV, frame, np.zeros(3), W, W)
-            out.append(ContactKinematics(frame.CalcPoseInWorld(c), *([None] * 6), J))
-        return out
+        """(X_WC, J_W) per contact: enough for Jᵀ F (eq. 3). The same numbers as
+        `contacts()`'s, and taken from it when it was computed at this state."""
+        full = self._memo.get("contacts_J")
+        if full is not None:
+            return full
+        def compute():
+            p, c, W = self.plant, self.context, self.world
+            out = []
+            for frame in self.frames:
+                J = p.CalcJacobianSpatialVelocity(c, JacobianWrtVariable.kV, frame, np.zeros(3), W, W)
+                out.append(ContactKinematics(frame.CalcPoseInWorld(c), *([None] * 6), J))
+            return out
+        return self._memoized("world_J", compute)
 
     def contacts(self, with_jacobians: bool = True) -> list[ContactKinematics]:
+        """Each contact's relative kinematics; with Jacobians and bias terms on request
+        (the positions and velocities are the same numbers either way)."""
+        if self._x is None:  # a context set by hand: as asked, not memoized
+            return self._contacts(with_jacobians)
+        # Memoized: with Jacobians always, since the QP needs them at the same state.
+        return self._memoized("contacts_J", lambda: self._contacts(True))
+
+    def _contacts(self, with_jacobians: bool) -> list[ContactKinematics]:
+        """Module docstring's formulas, for all contacts at once (n × 3 arrays).
+
+        The CoM's Jacobian and bias acceleration come from the floating base's
+        translational rows of M and C v (`com_jacobian_bias`), which are needed anyway.
+        """
         p, c, W = self.plant, self.context, self.world
         kV = JacobianWrtVariable.kV
-        X_WB = self.base.EvalPoseInWorld(c)
-        R = X_WB.rotation().matrix()
-        V_WB = self.base.EvalSpatialVelocityInWorld(c)
-        w = V_WB.rotational()
-        p_com = p.CalcCenterOfMassPositionInWorld(c)
-        v_com = p.CalcCenterOfMassTranslationalVelocityInWorld(c)
-        if with_jacobians:
-            J_com = p.CalcJacobianCenterOfMassTranslationalVelocity(c, kV, W, W)
-            a_com = p.CalcBiasCenterOfMassTranslationalAcceleration(c, kV, W, W)
-            J_B = p.CalcJacobianSpatialVelocity(c, kV, self.base_frame, np.zeros(3), W, W)
-            A_B = p.CalcBiasSpatialAcceleration(c, kV, self.base_frame, np.zeros(3), W, W)
-            J_wB = J_B[:3]
-            alpha_B = A_B.rotational()
-        out = []
-        for frame in self.frames:
-            X_WC = frame.CalcPoseInWorld(c)
-            V_WC = frame.CalcSpatialVelocityInWorld(c)
-            w_c, v_c = V_WC.rotational(), V_WC.translational()
-            r = X_WC.translation() - p_com
-            rdot = v_c - v_com
-            p_rel = R.T @ r
-            v_rel = R.T @ (rdot - cross(w, r))
-            R_rel = R.T @ X_WC.rotation().matrix()
-            w_rel = R.T @ (w_c - w)
-            J_rel = bias = J_W = None
-            if with_jacobians:
-                J_W = p.CalcJacobianSpatialVelocity(c, kV, frame, np.zeros(3), W, W)
-                A_C = p.CalcBiasSpatialAcceleration(c, kV, frame, np.zeros(3), W, W)
-                J_lin = R.T @ (J_W[3:] - J_com + skew(r) @ J_wB)
-                J_ang = R.T @ (J_W[:3] - J_wB)
-                J_rel = np.vstack([J_lin, J_ang])
-                b_lin = R.T @ (
-                    A_C.translational() - a_com - cross(alpha_B, r)
-                    - 2 * cross(w, rdot) + cross(w, cross(w, r))
-                )
-                b_ang = R.T @ (A_C.rotational() - alpha_B - cross(w, w_c - w))
-                bias = np.concatenate([b_lin, b_ang])
-            out.append(ContactKinematics(X_WC, p_rel, R_rel, v_rel, w_rel, J_rel, bias, J_W))
-        return out
+        R, w = self.base_pose_velocity()
+        RT = R.T
+        p_com, v_com = self.com()
+        n = len(self.frames)
+        X = [frame.CalcPoseInWorld(c) for frame in self.frames]
+        V = [frame.CalcSpatialVelocityInWorld(c) for frame in self.frames]
+        r = np.array([x.translation() for x in X]) - p_com  # (n, 3)
+        w_c = np.array([v.rotational() for v in V])
+        rdot = np.array([v.translational() for v in V]) - v_com
+        R_WC = np.array([x.rotation().matrix() for x in X])  # (n, 3, 3)
+        p_rel = r @ R  # rows: Rᵀ r
+        Sw_T = skew(w).T  # rows @ Sw_T: ω × each row
+        w_x_r = r @ Sw_T
+        v_rel = (rdot - w_x_r) @ R
+        R_rel = RT @ R_WC
+        dw = w_c - w
+        w_rel = dw @ R
+        if not with_jacobians:
+            return [ContactKinematics(X[k], p_rel[k], R_rel[k], v_rel[k], w_rel[k], None, None, None)
+                    for k in range(n)]
+        J_com, a_com = self.com_jacobian_bias()
+        J_B = p.CalcJacobianSpatialVelocity(c, kV, self.base_frame, np.zeros(3), W, W)
+        alpha_B = p.CalcBiasSpatialAcceleration(c, kV, self.base_frame, np.zeros(3), W, W).rotational()
+        J_wB = J_B[:3]
+        J_W = np.array([p.CalcJacobianSpatialVelocity(c, kV, f, np.zeros(3), W, W) for f in self.frames])
+        A = [p.CalcBiasSpatialAcceleration(c, kV, f, np.zeros(3), W, W) for f in self.frames]
+        a_c = np.array([a.translational() for a in A])
+        alpha_c = np.array([a.rotational() for a in A])
+        J_rel = np.empty((n, 6, self.nv))
+        # S(r) J_ω, row by row: (r × J_ω columns).
+        Sr = np.empty((n, 3, self.nv))
+        Sr[:, 0] = r[:, 1, None] * J_wB[2] - r[:, 2, None] * J_wB[1]
+        Sr[:, 1] = r[:, 2, None] * J_wB[0] - r[:, 0, None] * J_wB[2]
+        Sr[:, 2] = r[:, 0, None] * J_wB[1] - r[:, 1, None] * J_wB[0]
+        J_rel[:, :3] = RT @ (J_W[:, 3:] - J_com + Sr)
+        J_rel[:, 3:] = RT @ (J_W[:, :3] - J_wB)
+        bias = np.empty((n, 6))
+        bias[:, :3] = (a_c - a_com - r @ skew(alpha_B).T - 2 * (rdot @ Sw_T) + w_x_r @ Sw_T) @ R
+        bias[:, 3:] = (alpha_c - alpha_B - dw @ Sw_T) @ R
+        return [ContactKinematics(X[k], p_rel[k], R_rel[k], v_rel[k], w_rel[k], J_rel[k], bias[k], J_W[k])
+                for k in range(n)]
+
+    def generalized_contact_forces(self, wrenches: np.ndarray) -> np.ndarray:
+        """F of eq. (3), Σ J_cᵀ (R_c τ, R_c f), for wrenches (f, τ) per contact in the
+        contact frames; memoized per state and wrench vector (the QP and the torque
+        layer use the same measured wrenches)."""
+        wrenches = np.asarray(wrenches, float)
+        key = ("F", wrenches.tobytes())
+        F = self._memo.get(key)
+        if F is None:
+            F = 0.0
+            for k, c in enumerate(self.world_jacobians()):
+                R = c.X_WC.rotation().matrix()
+                f, tau = wrenches[6 * k:6 * k + 3], wrenches[6 * k + 3:6 * k + 6]
+                F = F + c.J_W.T @ np.concatenate([R @ tau, R @ f])
+            if self._x is not None:
+                self._memo[key] = F
+        return F
+
+    def com_jacobian_bias(self):
+        """(J_com (3 × nv), its bias acceleration J̇_com v), world, from the dynamics.
+
+        The floating base's translational velocity is v_WBo in world, so its
+        generalized momentum is the linear momentum: those rows of M are m·J_com, and
+        those of C v (inverse dynamics at v̇ = 0, no gravity) are m·J̇_com v. Equal to
+        Drake's CalcJacobianCenterOfMassTranslationalVelocity and
+        CalcBiasCenterOfMassTranslationalAcceleration to round-off (tested), at a
+        fraction of the cost (the latter takes ~85 µs).
+        """
+        def compute():
+            M, Cv, _ = self.dynamics()
+            lin = self._base_lin
+            return M[lin] / self.mass, Cv[lin] / self.mass
+        return self._memoized("com_J", compute)
 
     def dynamics(self):
-        """M, C v, τ_g (Drake: M v̇ + C v = τ_g + τ + Jᵀ F)."""
-        p, c = self.plant, self.context
-        return p.CalcMassMatrix(c), p.CalcBiasTerm(c), p.CalcGravityGeneralizedForces(c)
+        """M, C v, τ_g (Drake: M v̇ + C v = τ_g + τ + Jᵀ F).
+
+        τ_g = Σ_b m_b J_b,cmᵀ g = (m J_com)ᵀ g = (the floating base's translational rows
+        of M)ᵀ g: uniform gravity acts on the CoM (`com_jacobian_bias`). Equal to
+        Drake's CalcGravityGeneralizedForces to round-off (tested), at a fraction of
+        its cost.
+        """
+        def compute():
+            p, c = self.plant, self.context
+            M = p.CalcMassMatrix(c)
+            return M, p.CalcBiasTerm(c), M[self._base_lin].T @ self._gravity
+        return self._memoized("dynamics", compute)
 
     def coriolis_matrix(self, M: np.ndarray, Cv: np.ndarray, eps: float = 1e-6) -> np.ndarray:
         """A C(q, v) with C v = bias and Ṁ − 2C skew (drake_idioms.md §3).
 
-        Ṁ by central differences along q̇; r = Cv − ½Ṁv has vᵀr = 0, and
-        C = ½Ṁ + (r vᵀ − v rᵀ)/‖v‖² adds the skew part that restores C v = bias.
+        Ṁ by central differences along q̇ (in a scratch context); r = Cv − ½Ṁv has
+        vᵀr = 0, and C = ½Ṁ + (r vᵀ − v rᵀ)/‖v‖² adds the skew part that restores
+        C v = bias. Memoized per state for the default `eps` (M and Cv are then the
+        state's own, from `dynamics()`).
         """
-        p, c = self.plant, self.context
+        if eps == 1e-6 and self._x is not None and M is self._memo.get("dynamics", (None,))[0]:
+            return self._memoized("coriolis", lambda: self._coriolis(M, Cv, eps))
+        return self._coriolis(M, Cv, eps)
+
+    def _coriolis(self, M, Cv, eps):
+        p, c, s = self.plant, self.context, self._scratch
         q = p.GetPositions(c)
         v = p.GetVelocities(c)
         qd = p.MapVelocityToQDot(c, v)
-        p.SetPositions(c, q + eps * qd)
-        M_plus = p.CalcMassMatrix(c)
-        p.SetPositions(c, q - eps * qd)
-        M_minus = p.CalcMassMatrix(c)
-        p.SetPositions(c, q)
+        p.SetPositions(s, q + eps * qd)
+        M_plus = p.CalcMassMatrix(s)
+        p.SetPositions(s, q - eps * qd)
+        M_minus = p.CalcMassMatrix(s)
         Mdot = (M_plus - M_minus) / (2 * eps)
         C = 0.5 * Mdot
         vv = float(v @ v)

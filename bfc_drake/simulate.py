@@ -72,7 +72,7 @@ class FallMonitor:
         plant_ctx = h.plant.GetMyContextFromRoot(root_context)
         x = h.plant.GetPositionsAndVelocities(plant_ctx, h.robot)
         t = root_context.get_time()
-        if not np.all(np.isfinite(x)):
+        if not np.isfinite(x).all():
             return self._stop(t, "non-finite plant state")
         if t < self._next_check:
             return EventStatus.Succeeded()

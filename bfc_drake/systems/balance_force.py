@@ -14,7 +14,8 @@ accelerations in the CoM frame (eq. 7) for the whole-body QP.
 import time
 
 import numpy as np
-from pydrake.systems.framework import LeafSystem
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from bfc_drake.contact_model import controller_stiffness_matrices
 from bfc_drake.reduced_model import (
@@ -81,6 +82,14 @@ class BalanceForceController(LeafSystem):
         self._wrench_in = self.DeclareVectorInputPort("measured_wrenches", 6 * n)
         ny = self.gains.K.shape[1]
         inputs = {self.all_input_ports_ticket()}
+        # y^Δ once per tick, for u and for the log.
+        self._y_delta = self.DeclareCacheEntry(
+            "y_delta",
+            ValueProducer(allocate=lambda: AbstractValue.Make(np.zeros(ny)),
+                          calc=lambda c, v: v.set_value(
+                              blended_error(self.gains, self._state(c), self._wrenches(c)))),
+            prerequisites_of_calc=inputs,
+        )
         self.DeclareVectorOutputPort("desired_contact_accelerations", 6 * n, self._calc_u,
                                      prerequisites_of_calc=inputs)
         self.DeclareVectorOutputPort("log_y_delta", ny, self._calc_y, prerequisites_of_calc=inputs)
@@ -94,17 +103,18 @@ class BalanceForceController(LeafSystem):
         return self._wrench_in.Eval(context).reshape(self._n, 6)
 
     def _calc_y(self, context, output):
-        output.SetFromVector(blended_error(self.gains, self._state(context), self._wrenches(context)))
+        output.SetFromVector(self._y_delta.Eval(context))
 
     def _calc_u(self, context, output):
         wr = self._wrenches(context)
         if not np.any(wr):
             # The reaction port reads zero before the first plant step: use the
             # equilibrium wrenches rather than "no force at all".
-            wr = self.gains.wrenches_local
-        y = blended_error(self.gains, self._state(context), wr)
+            y = blended_error(self.gains, self._state(context), self.gains.wrenches_local)
+        else:
+            y = self._y_delta.Eval(context)
         u = self.gains.u_star - self.gains.K @ y
-        if not np.all(np.isfinite(u)):
+        if not np.isfinite(u).all():
             if len(self.events) < 1000:
                 self.events.append({"time": context.get_time(), "system": "BalanceForceController",
                                     "kind": "nan_guard", "detail": "non-finite u; output u*"})

@@ -108,7 +108,7 @@ class InternalForceRegulator(LeafSystem):
         integral, the internal error, the projector. On a failed distribution (or no
         reading yet) F_m itself and a zero error."""
         P = internal_projector(positions, rotations, self._length)
-        if not np.all(np.isfinite(F_m)) or F_m[2::6].sum() < self._n * self._config.min_normal_force:
+        if not np.isfinite(F_m).all() or F_m[2::6].sum() < self._n * self._config.min_normal_force:
             # Unloaded contacts (the reaction port reads zero, plus noise, before the
             # first plant step; a robot in the air): no distribution has f_z ≥ f_min.
             return F_m.copy(), np.zeros_like(F_m), P

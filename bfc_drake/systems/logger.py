@@ -27,7 +27,9 @@ class RunLogger(LeafSystem):
     def _sample(self, context, discrete_state):
         self._times.append(context.get_time())
         for name, port in self._ports.items():
-            self._samples[name].append(np.array(port.Eval(context), copy=True))
+            # A vector input port's Eval returns a fresh array (its own copy of the
+            # value): it is kept as it is, not copied a second time.
+            self._samples[name].append(port.Eval(context))
 
     def sample_final(self, context) -> bool:
         """Log the state at the end of a run (`context`: this system's context).

@@ -13,7 +13,6 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem
 
 from bfc_drake.kinematics import RobotKinematics
-from bfc_drake.systems.whole_body_qp import generalized_contact_forces
 
 
 class PassivityTorqueController(LeafSystem):
@@ -22,7 +21,7 @@ class PassivityTorqueController(LeafSystem):
     def __init__(self, controller_plant, contact_names, period, passivity_lambda,
                  use_measured_wrenches=True, reset_base_reference=True, reference_leak=0.0):
         super().__init__()
-        self._kin = RobotKinematics(controller_plant, contact_names)
+        self._kin = RobotKinematics.shared(controller_plant, contact_names)
         self._B = controller_plant.MakeActuationMatrix()  # nv × nu, a selection
         self._lambda = passivity_lambda
         self._use_wrenches = use_measured_wrenches
@@ -67,7 +66,7 @@ class PassivityTorqueController(LeafSystem):
     def _integrate(self, context, discrete_state):
         a_r = context.get_discrete_state(self._alpha_r).value()
         a_dot = self._accel_in.Eval(context)
-        if np.all(np.isfinite(a_dot)):
+        if np.isfinite(a_dot).all():
             x = self._state_in.Eval(context)
             a_new = a_r + self._period * a_dot
             if self._leak > 0:
@@ -91,8 +90,7 @@ class PassivityTorqueController(LeafSystem):
         C = kin.coriolis_matrix(M, Cv)
         tau = M @ a_dot_r + Cv - tau_g
         if self._use_wrenches:
-            contacts = kin.world_jacobians()
-            tau = tau - generalized_contact_forces(contacts, wrenches)
+            tau = tau - kin.generalized_contact_forces(wrenches)
         tau = tau + (C + self._lambda * M) @ (alpha_r - v)
         return self._B.T @ tau
 
@@ -102,7 +100,7 @@ class PassivityTorqueController(LeafSystem):
         wr = self._wrench_in.Eval(context)
         a_r = context.get_discrete_state(self._alpha_r).value()
         u = self.torques(x, a_dot, a_r, wr)
-        if not np.all(np.isfinite(u)):
+        if not np.isfinite(u).all():
             if len(self.events) < 1000:
                 self.events.append({"time": context.get_time(), "system": "PassivityTorque",
                                     "kind": "nan_guard", "detail": "non-finite torque; output 0"})

@@ -16,7 +16,7 @@ from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.math import SpatialForce
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
-from bfc_drake.kinematics import RobotKinematics, cross
+from bfc_drake.kinematics import RobotKinematics
 from bfc_drake.robot import BASE_BODY, CONTACTS
 
 COM_STATE_SIZE = 18  # p_com, v_com, R_base (row-major), ω_base (world)
@@ -67,7 +67,7 @@ class StateEstimator(LeafSystem):
     def __init__(self, controller_plant, contact_names, base_rpy_bias_deg=(0.0, 0.0, 0.0)):
         super().__init__()
         self._plant = controller_plant
-        self._kin = RobotKinematics(controller_plant, contact_names)
+        self._kin = RobotKinematics.shared(controller_plant, contact_names)
         self._R_bias = bias_rotation(base_rpy_bias_deg)
         self._biased = bool(np.any(np.asarray(base_rpy_bias_deg) != 0.0))
         nx = controller_plant.num_multibody_states()
@@ -98,10 +98,8 @@ class StateEstimator(LeafSystem):
     def _calc_com_state(self, context, output: BasicVector):
         self._kin.set_state(self._est.Eval(context))
         p, v = self._kin.com()
-        c = self._kin.context
-        X_WB = self._kin.base.EvalPoseInWorld(c)
-        w = self._kin.base.EvalSpatialVelocityInWorld(c).rotational()
-        output.SetFromVector(np.concatenate([p, v, X_WB.rotation().matrix().ravel(), w]))
+        R, w = self._kin.base_pose_velocity()
+        output.SetFromVector(np.concatenate([p, v, R.ravel(), w]))
 
     def _calc_contact_states(self, context, output: BasicVector):
         self._kin.set_state(self._est.Eval(context))
@@ -142,6 +140,8 @@ class ForceTorqueSensors(LeafSystem):
         self._body_index = [int(plant.GetBodyByName(CONTACTS[c].body).index()) for c in self._names]
         g = plant.gravity_field().gravity_vector()
         self._weight = [self._child_weight(plant, c, g) for c in self._names]
+        self._mg_W = np.array([w[0] for w in self._weight])  # (n, 3)
+        self._p_CScm = np.array([w[1] for w in self._weight])  # (n, 3)
         self._std = np.concatenate([np.full(3, force_std), np.full(3, torque_std)] * n)
         self._noisy = bool(np.any(self._std > 0))
         self._seed = seed
@@ -203,19 +203,25 @@ class ForceTorqueSensors(LeafSystem):
     def true_wrenches(self, context) -> np.ndarray:
         reactions = self._reaction_in.Eval(context)
         poses = self._poses_in.Eval(context)
-        out = np.zeros(6 * len(self._names))
+        n = len(self._names)
         if not reactions:
-            return out
-        for k, (ji, bi) in enumerate(zip(self._joint_index, self._body_index, strict=True)):
-            F = reactions[ji]  # on the child, at the weld (contact) frame, in that frame
-            R_WC = poses[bi].rotation().matrix()
-            mg_W, p_CScm = self._weight[k]
-            mg_C = R_WC.T @ mg_W
-            # Child statics: F_contact + F_weld + weight = 0.
-            f = -F.translational() - mg_C
-            tau = -F.rotational() - cross(p_CScm, mg_C)
-            out[6 * k:6 * k + 6] = np.concatenate([f, tau])
-        return out
+            return np.zeros(6 * n)
+        # Per contact: F on the child at the weld (contact) frame, in that frame; the
+        # child's statics F_contact + F_weld + weight = 0.
+        F = [reactions[ji] for ji in self._joint_index]
+        f_weld = np.array([Fk.translational() for Fk in F])
+        t_weld = np.array([Fk.rotational() for Fk in F])
+        R_WC = np.array([poses[bi].rotation().matrix() for bi in self._body_index])
+        mg_C = np.einsum("kji,kj->ki", R_WC, self._mg_W)  # R_WCᵀ m g, per contact
+        p = self._p_CScm
+        arm = np.empty((n, 3))  # p_CScm × mg_C
+        arm[:, 0] = p[:, 1] * mg_C[:, 2] - p[:, 2] * mg_C[:, 1]
+        arm[:, 1] = p[:, 2] * mg_C[:, 0] - p[:, 0] * mg_C[:, 2]
+        arm[:, 2] = p[:, 0] * mg_C[:, 1] - p[:, 1] * mg_C[:, 0]
+        out = np.empty((n, 6))
+        out[:, :3] = -f_weld - mg_C
+        out[:, 3:] = -t_weld - arm
+        return out.reshape(-1)
 
     def _calc_measured(self, context, output):
         output.SetFromVector(self._true.Eval(context) + self.noise(context.get_time()))

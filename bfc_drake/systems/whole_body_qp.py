@@ -60,7 +60,7 @@ class WholeBodyQP(LeafSystem):
     def __init__(self, controller_plant, contact_names, q0, config, contact_force_mode=False,
                  contact_limits=None):
         super().__init__()
-        self._kin = RobotKinematics(controller_plant, contact_names)
+        self._kin = RobotKinematics.shared(controller_plant, contact_names)
         self._force_mode = contact_force_mode
         self._cfg = config
         self._n = len(contact_names)
@@ -69,6 +69,18 @@ class WholeBodyQP(LeafSystem):
         self._nv = controller_plant.num_velocities()
         self._iq, self._iv, self._q_ref = posture_reference(controller_plant, np.asarray(q0))
         assert np.array_equal(self._iv, self._kin.joint_v), "joints must fill the non-base v's"
+        nj = len(self._iv)
+        # The joint columns, as a slice when contiguous (a view, no copy).
+        contiguous = nj and np.array_equal(self._iv, np.arange(self._iv[0], self._iv[0] + nj))
+        self._jv_index = slice(int(self._iv[0]), int(self._iv[0]) + nj) if contiguous else self._iv
+        n6 = 6 * self._n
+        self._A = np.zeros((n6 + nj, nj))
+        self._A[n6:] = np.eye(nj)
+        self._b = np.zeros(n6 + nj)
+        self._Wt = np.concatenate([np.full(n6, config.contact_weight), np.full(nj, config.posture_weight)])
+        self._reg = config.regularization * np.eye(nj)
+        self._bound = np.full(nj, config.max_joint_acceleration)
+        self._no_rows = np.zeros((0, nj))
         self.events = []
         self._last = np.zeros(len(self._iv))
         self._state_in = self.DeclareVectorInputPort("estimated_state", nx)
@@ -113,36 +125,32 @@ class WholeBodyQP(LeafSystem):
         q, v = x[:self._nq], x[self._nq:]
         contacts = kin.contacts()
         jv = self._iv
-        rows, rhs, w = [], [], []
-        for k, c in enumerate(contacts):
-            rows.append(c.J_rel[:, jv])
-            rhs.append(u_des[6 * k:6 * k + 6] - c.bias_rel)
-            w.append(np.full(6, cfg.contact_weight))
+        n6 = 6 * len(contacts)
         nj = len(jv)
-        qdd_post = cfg.posture_kp * (self._q_ref - q[self._iq]) - cfg.posture_kd * v[jv]
-        rows.append(np.eye(nj))
-        rhs.append(qdd_post)
-        w.append(np.full(nj, cfg.posture_weight))
-        A = np.vstack(rows)
-        b = np.concatenate(rhs)
-        Wt = np.concatenate(w)
-        H = A.T @ (Wt[:, None] * A) + cfg.regularization * np.eye(nj)
+        # ‖W (A q̈ − b)‖²: the contact rows (J_rel's joint columns), then the posture rows
+        # (the identity, filled once).
+        A, b, Wt = self._A, self._b, self._Wt
+        for k, c in enumerate(contacts):
+            A[6 * k:6 * k + 6] = c.J_rel[:, self._jv_index]
+        np.subtract(u_des, np.concatenate([c.bias_rel for c in contacts]), out=b[:n6])
+        b[n6:] = cfg.posture_kp * (self._q_ref - q[self._iq]) - cfg.posture_kd * v[jv]
+        H = A.T @ (Wt[:, None] * A) + self._reg
         f = -A.T @ (Wt * b)
         status = "ok"
-        if not (np.all(np.isfinite(H)) and np.all(np.isfinite(f))):
+        if not (np.isfinite(H).all() and np.isfinite(f).all()):
             qdd, status = np.zeros(nj), "nan_input"
         else:
-            bound = np.full(nj, cfg.max_joint_acceleration)
-            qdd, _, exitflag, _ = daqp.solve(H, f, np.zeros((0, nj)), bound, -bound)
-            if exitflag < 1 or not np.all(np.isfinite(qdd)):
+            bound = self._bound
+            qdd, _, exitflag, _ = daqp.solve(H, f, self._no_rows, bound, -bound)
+            if exitflag < 1 or not np.isfinite(qdd).all():
                 status = f"qp_failed(exitflag={exitflag})"
                 qdd = np.clip(np.linalg.lstsq(H, -f, rcond=None)[0], -bound, bound)
-                if not np.all(np.isfinite(qdd)):
+                if not np.isfinite(qdd).all():
                     qdd = np.zeros(nj)
         M, Cv, tau_g = kin.dynamics()
         vdot = np.zeros(self._nv)
         vdot[jv] = qdd
-        F = generalized_contact_forces(contacts, wrenches) if np.all(np.isfinite(wrenches)) else 0.0
+        F = kin.generalized_contact_forces(wrenches) if np.isfinite(wrenches).all() else 0.0
         b_ = kin.base_v
         rhs_b = (tau_g + F - Cv)[b_] - M[b_][:, jv] @ qdd
         vdot[b_] = np.linalg.solve(M[b_, b_], rhs_b)
@@ -230,7 +238,7 @@ class WholeBodyQP(LeafSystem):
         lower = np.concatenate([b_eq, np.full(len(b_in), -1e30)])
         sense = np.concatenate([np.full(len(b_eq), 5), np.zeros(len(b_in))]).astype(np.int32)
         sol, _, exitflag, _ = daqp.solve(H, f, A_all, upper, lower, sense)
-        if exitflag < 1 or not np.all(np.isfinite(sol)):
+        if exitflag < 1 or not np.isfinite(sol).all():
             return None, None, f"qp_failed(exitflag={exitflag})"
         return sol[:nv], sol[nv:], "ok"
 
@@ -239,7 +247,7 @@ class WholeBodyQP(LeafSystem):
         a = self._accel_in.Eval(context)
         com = self._com_in.Eval(context)
         wd = self._target_in.Eval(context)
-        finite = all(np.all(np.isfinite(z)) for z in (x, a, com, wd))
+        finite = all(np.isfinite(z).all() for z in (x, a, com, wd))
         vdot = w = None
         status = "nan_input"
         if finite:
@@ -252,14 +260,14 @@ class WholeBodyQP(LeafSystem):
                 vdot, _ = self.solve(x, np.zeros(6 * self._n), wr)
             else:
                 vdot = np.zeros(self._nv)
-            w = wr if np.all(np.isfinite(wr)) else np.zeros(6 * self._n)
+            w = wr if np.isfinite(wr).all() else np.zeros(6 * self._n)
         value.set_value(np.concatenate([vdot, w]))
 
     def _calc(self, context, output):
         x = self._state_in.Eval(context)
         u = self._accel_in.Eval(context)
         wr = self._wrench_in.Eval(context)
-        if not np.all(np.isfinite(x)) or not np.all(np.isfinite(u)):
+        if not np.isfinite(x).all() or not np.isfinite(u).all():
             self._record(context, "nan_guard", "non-finite state or desired accelerations")
             output.SetFromVector(np.zeros(self._nv))
             return
