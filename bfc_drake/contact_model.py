@@ -49,7 +49,21 @@ MESH_DIR = MODELS_DIR / "meshes"
 # Contact faces (x, y sizes in the contact frame), from the robot model.
 SOLE_SIZE = (0.23, 0.13)
 PALM_SIZE = (0.105, 0.135)
-CORNER_PATCH_MESH = "patch_2cm_2x2.obj"
+# The corner layouts (docs/results.md, "Performance"): four 2 × 2 cm patches centred on
+# the corners of the sole or palm. `corners` (the default since issue 9): 1 × 1 cells
+# (2 triangles a patch), the four patches in one mesh per face (one geometry pair per
+# contact); k_z as before, k_pitch 0.13 % and k_roll 0.39 % lower on a sole (0.60 % /
+# 0.36 % on a palm) than `corners_2x2`, the layout before issue 9 (four meshes of
+# 2 × 2 cells, 8 triangles each), at about half its plant step. The others were tried.
+CORNER_FACE_MESHES = {
+    "corners": {"sole": "sole_corners_1x1.obj", "palm": "palm_corners_1x1.obj"},
+    "corners_2x2_merged": {"sole": "sole_corners_2x2.obj", "palm": "palm_corners_2x2.obj"},
+}
+CORNER_PATCH_MESHES = {  # one mesh per patch, placed at each corner
+    "corners_1x1_patches": "patch_2cm_1x1.obj",
+    "corners_2x1": "patch_2cm_2x1.obj",
+    "corners_2x2": "patch_2cm_2x2.obj",
+}
 FLAT_MESH = {"sole": "sole_flat_8x4.obj", "palm": "palm_flat_4x4.obj"}
 DEFAULT_SLAB_THICKNESS = 0.05
 
@@ -63,12 +77,15 @@ class Patch:
 
 
 def patch_layout(kind: str, layout: str) -> list[Patch]:
-    """The patches of a `sole` or `palm` face for the `corners` or `flat` layout."""
+    """The patches of a `sole` or `palm` face for a layout: `corners` (and its finer
+    `corners_2x1`, `corners_2x2`) or `flat`."""
     size = SOLE_SIZE if kind == "sole" else PALM_SIZE
-    if layout == "corners":
+    if layout in CORNER_FACE_MESHES:
+        return [Patch(MESH_DIR / CORNER_FACE_MESHES[layout][kind], (0.0, 0.0))]
+    if layout in CORNER_PATCH_MESHES:
         hx, hy = size[0] / 2, size[1] / 2
         return [
-            Patch(MESH_DIR / CORNER_PATCH_MESH, (sx * hx, sy * hy))
+            Patch(MESH_DIR / CORNER_PATCH_MESHES[layout], (sx * hx, sy * hy))
             for sx in (1, -1)
             for sy in (1, -1)
         ]

@@ -24,7 +24,7 @@ from bfc_drake.internal_forces import INTERNAL_FORCE_MODES, InternalForceConfig
 
 CONTACT_NAMES = ("RF", "LF", "RH", "LH")
 SUPPORT_KINDS = ("floor", "table", "panel")
-LAYOUTS = ("corners", "flat")
+LAYOUTS = ("corners", "corners_1x1_patches", "corners_2x1", "corners_2x2", "corners_2x2_merged", "flat")
 FRICTION_MODELS = ("stiction", "regularized", "compliant_shear")
 # v_s of the regularized friction when a scenario gives none (m/s); docs/results.md.
 DEFAULT_STICTION_TOLERANCE = 1.0e-4
@@ -334,8 +334,12 @@ class Scenario:
         duration: simulated time (s).
         time_step: plant time step (s); discrete SAP.
         control_period: controller period (s); a multiple of `time_step`.
-        contact_layout: `corners` (four small patches at the corners, like the
-            paper's corner spheres) or `flat` (the whole face, tessellated).
+        contact_layout: `corners` (four 2 × 2 cm patches at the corners, like the
+            paper's corner spheres, 2 triangles each, in one mesh per face) or `flat`
+            (the whole face, tessellated); `corners_2x2` is the finer corner layout
+            before issue 9 (8 triangles a patch), `corners_1x1_patches`,
+            `corners_2x1` and `corners_2x2_merged` the other tessellations tried
+            (`contact_model.py`, docs/results.md "Performance").
         contact_surface_representation: `polygon` or `triangle`.
         plant: the tangential contact model (`PlantConfig`).
         static_stability_note: must be non-empty if the stance is not statically

@@ -44,11 +44,30 @@ def test_static_stiffness(scenario_name, contact, layout, representation):
         assert measured[axis] == pytest.approx(predicted[axis], rel=0.05), (axis, r)
 
 
-def test_corner_feet_match_design_numbers():
-    """design.md: centred corner patches give k_pitch 397.6 and k_roll 127.6 per foot."""
-    r = measure_contact_stiffness(load_scenario(SCENARIOS / "stand_two_feet.yaml"), "RF")
-    assert r["measured"]["k_pitch"] == pytest.approx(397.6, abs=0.5)
-    assert r["measured"]["k_roll"] == pytest.approx(127.6, abs=0.5)
+@pytest.mark.parametrize("layout, k_pitch, k_roll", [
+    ("corners", 397.08, 127.08),  # 1 x 1 cells (issue 9)
+    ("corners_2x2", 397.58, 127.58),  # 2 x 2 cells (design.md, before issue 9)
+])
+def test_corner_feet_match_design_numbers(layout, k_pitch, k_roll):
+    """Centred corner patches: k_pitch and k_roll per foot, per tessellation."""
+    scenario = dc.replace(load_scenario(SCENARIOS / "stand_two_feet.yaml"), contact_layout=layout)
+    r = measure_contact_stiffness(scenario, "RF")
+    assert r["measured"]["k_pitch"] == pytest.approx(k_pitch, abs=0.01)
+    assert r["measured"]["k_roll"] == pytest.approx(k_roll, abs=0.01)
+    assert r["measured"]["k_z"] == pytest.approx(30000.0, rel=1e-6)
+
+
+@pytest.mark.parametrize("scenario_name, contact", CASES[:4])
+def test_corner_tessellation_keeps_the_stiffness_within_one_percent(scenario_name, contact):
+    """Issue 9: the coarser corner patches keep k_z, k_roll and k_pitch within 1 % of
+    the 2 x 2-cell patches, and the four patches in one mesh give the same numbers as
+    four meshes."""
+    base = load_scenario(SCENARIOS / f"{scenario_name}.yaml")
+    k = {lay: measure_contact_stiffness(dc.replace(base, contact_layout=lay), contact)["measured"]
+         for lay in ("corners", "corners_1x1_patches", "corners_2x2")}
+    for key in ("k_z", "k_roll", "k_pitch"):
+        assert k["corners"][key] == pytest.approx(k["corners_2x2"][key], rel=0.01), (key, k)
+        assert k["corners"][key] == pytest.approx(k["corners_1x1_patches"][key], rel=1e-9), (key, k)
 
 
 def test_stiffness_is_linear_in_depth():

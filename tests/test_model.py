@@ -35,6 +35,8 @@ SENSOR_WELDS = {
     "l_wrist_ft": ("l_wrist_roll_link", "l_palm"),
 }
 PATCHES = {  # file -> (area m^2, size x, size y, number of triangles)
+    "patch_2cm_1x1.obj": (0.0004, 0.02, 0.02, 2),
+    "patch_2cm_2x1.obj": (0.0004, 0.02, 0.02, 2 * 2),
     "patch_2cm_2x2.obj": (0.0004, 0.02, 0.02, 2 * 2 * 2),
     "sole_flat_8x4.obj": (0.0299, 0.23, 0.13, 2 * 8 * 4),
     "palm_flat_4x4.obj": (0.014175, 0.105, 0.135, 2 * 4 * 4),
@@ -252,6 +254,31 @@ def test_patch_meshes(name):
         for a, b in ((v[0], v[1]), (v[1], v[2]), (v[2], v[0])):
             edges[frozenset((a, b))] = edges.get(frozenset((a, b)), 0) + 1
     assert min(edges.values()) == 1 and max(edges.values()) == 2
+
+
+CORNER_MESHES = {  # file -> (face size x, y, cells per patch): four 2 cm patches on the corners
+    "sole_corners_1x1.obj": (0.23, 0.13, 1),
+    "palm_corners_1x1.obj": (0.105, 0.135, 1),
+    "sole_corners_2x2.obj": (0.23, 0.13, 2),
+    "palm_corners_2x2.obj": (0.105, 0.135, 2),
+}
+
+
+@pytest.mark.parametrize("name", sorted(CORNER_MESHES))
+def test_corner_meshes_hold_the_four_patches(name):
+    """One mesh per face = the four corner patches, triangle for triangle."""
+    fx, fy, cells = CORNER_MESHES[name]
+    mesh = ReadObjToTriangleSurfaceMesh(str(MODELS / "meshes" / name))
+    patch = ReadObjToTriangleSurfaceMesh(str(MODELS / "meshes" / f"patch_2cm_{cells}x{cells}.obj"))
+    assert mesh.num_triangles() == 4 * patch.num_triangles()
+    assert mesh.total_area() == pytest.approx(4 * 0.0004, rel=1e-9)
+    cent = np.array([mesh.element_centroid(i) for i in range(mesh.num_triangles())])
+    pc = np.array([patch.element_centroid(i) for i in range(patch.num_triangles())])
+    expected = np.concatenate([pc + [sx * fx / 2, sy * fy / 2, 0] for sx in (1, -1) for sy in (1, -1)])
+    np.testing.assert_allclose(cent, expected, atol=1e-12)
+    for i in range(mesh.num_triangles()):
+        np.testing.assert_allclose(mesh.face_normal(i), [0, 0, -1], atol=1e-12)
+        assert mesh.area(i) == pytest.approx(patch.area(0), rel=1e-9)
 
 
 ENVIRONMENT = {  # model -> (collision geometry whose top is the surface, size)
