@@ -4,6 +4,8 @@
       state -> StateEstimator -> stabilizer -> WholeBodyQP -> PassivityTorqueController
       reaction forces -> ForceTorqueSensors (seeded noise) ----^              |
       PushGenerator -> applied spatial forces           actuation <-----------+
+                                   (held between ticks by ControlHold when the
+                                    control period is longer than the time step)
 """
 
 import dataclasses as dc
@@ -26,6 +28,7 @@ from bfc_drake.robot import (
 )
 from bfc_drake.scenario import BalanceForceConfig, FeetDampingConfig, HoldConfig, Scenario
 from bfc_drake.systems.balance_force import BalanceForceController, single_rigid_body
+from bfc_drake.systems.control_hold import ControlHold
 from bfc_drake.systems.feet_damping import FeetDampingStabilizer
 from bfc_drake.systems.hold import HoldStabilizer
 from bfc_drake.systems.internal_force_regulator import InternalForceRegulator
@@ -58,6 +61,7 @@ class DiagramHandles:
     meshcat: object = None
     info: dict = dc.field(default_factory=dict)
     regulator: object = None  # InternalForceRegulator, with internal_forces.mode: regulated
+    hold: object = None  # ControlHold, when the control period is longer than the time step
 
 
 def make_plant_config(scenario: Scenario) -> MultibodyPlantConfig:
@@ -223,7 +227,15 @@ def build_diagram(scenario: Scenario, meshcat: Meshcat | None = None) -> Diagram
         builder.Connect(measured, torque.GetInputPort("contact_wrenches"))
     builder.Connect(qp.GetOutputPort("reference_acceleration"),
                     torque.GetInputPort("reference_acceleration"))
-    builder.Connect(torque.GetOutputPort("actuation"), plant.get_actuation_input_port(robot))
+    hold = None
+    if int(round(scenario.control_period / scenario.time_step)) > 1:
+        # Control slower than the plant: the torques are held between ticks.
+        hold = builder.AddNamedSystem("control_hold", ControlHold(
+            torque.GetOutputPort("actuation").size(), scenario.control_period))
+        builder.Connect(torque.GetOutputPort("actuation"), hold.GetInputPort("actuation_in"))
+        builder.Connect(hold.GetOutputPort("actuation"), plant.get_actuation_input_port(robot))
+    else:
+        builder.Connect(torque.GetOutputPort("actuation"), plant.get_actuation_input_port(robot))
     builder.Connect(push.GetOutputPort("spatial_forces"), plant.get_applied_spatial_force_input_port())
 
     period = scenario.control_period
@@ -268,7 +280,7 @@ def build_diagram(scenario: Scenario, meshcat: Meshcat | None = None) -> Diagram
         diagram=diagram, plant=plant, scene_graph=scene_graph, controller_plant=controller_plant,
         robot=robot, contact_names=names, contacts=contacts, q0=posture.q, estimator=estimator,
         sensors=sensors, stabilizer=stabilizer, qp=qp, torque=torque, push=push, logger=logger,
-        meshcat=meshcat, info=info, regulator=regulator,
+        meshcat=meshcat, info=info, regulator=regulator, hold=hold,
     )
 
 

@@ -166,3 +166,59 @@ def test_biased_positions_rotate_the_base_only():
     joints = np.ones(plant.num_positions(), bool)
     joints[base.floating_positions_start():base.floating_positions_start() + 7] = False
     np.testing.assert_array_equal(biased_positions(plant, q, (0, 5, 0))[joints], q[joints])
+
+
+@pytest.mark.parametrize("seed", [1, 7])
+def test_com_terms_and_gravity_from_the_base_rows_equal_drakes(kin, seed):
+    """Issue 9: J_com, J̇_com v and τ_g from the floating base's rows of M and C v."""
+    from pydrake.multibody.tree import JacobianWrtVariable
+
+    q, v = random_state(kin, seed, speed=2.0)
+    plant, ctx, W = kin.plant, kin.context, kin.world
+    plant.SetPositionsAndVelocities(ctx, np.concatenate([q, v]))
+    J_com, a_com = kin.com_jacobian_bias()
+    kV = JacobianWrtVariable.kV
+    J_ref = plant.CalcJacobianCenterOfMassTranslationalVelocity(ctx, kV, W, W)
+    a_ref = plant.CalcBiasCenterOfMassTranslationalAcceleration(ctx, kV, W, W)
+    np.testing.assert_allclose(J_com, J_ref, atol=1e-12 * (1 + np.abs(J_ref).max()))
+    np.testing.assert_allclose(a_com, a_ref, atol=1e-10 * (1 + np.abs(a_ref).max()))
+    _, _, tau_g = kin.dynamics()
+    g_ref = plant.CalcGravityGeneralizedForces(ctx)
+    np.testing.assert_allclose(tau_g, g_ref, atol=1e-10 * (1 + np.abs(g_ref).max()))
+
+
+def test_shared_kinematics_are_memoized_per_state():
+    """One instance per plant and contacts; the same state (bit for bit) reuses the
+    results, another state recomputes them, and the Coriolis matrix's perturbed
+    positions leave the shared context alone."""
+    plant = make_controller_plant()
+    a = RobotKinematics.shared(plant, NAMES)
+    assert RobotKinematics.shared(plant, NAMES) is a
+    assert RobotKinematics.shared(plant, NAMES[:2]) is not a
+    assert RobotKinematics.shared(make_controller_plant(), NAMES) is not a
+    q, v = random_state(a, 3)
+    x = np.concatenate([q, v])
+    a.set_state(x)
+    M, Cv, _ = a.dynamics()
+    contacts = a.contacts(with_jacobians=False)
+    assert contacts[0].J_rel is not None  # memoized with the Jacobians the QP needs
+    C = a.coriolis_matrix(M, Cv)
+    a.set_state(x.copy())
+    assert a.dynamics()[0] is M and a.contacts() is contacts and a.coriolis_matrix(M, Cv) is C
+    np.testing.assert_array_equal(plant.GetPositions(a.context), q)  # Ṁ left it alone
+    fresh = RobotKinematics(plant, NAMES)
+    plant.SetPositionsAndVelocities(fresh.context, x)
+    np.testing.assert_array_equal(fresh.contacts()[2].J_rel, contacts[2].J_rel)
+    x2 = x.copy()
+    x2[-1] += 1e-3
+    a.set_state(x2)
+    assert a.dynamics()[0] is not M
+    assert not np.array_equal(a.contacts()[0].v_rel, contacts[0].v_rel)
+    w = np.arange(6.0 * len(NAMES))
+    F = a.generalized_contact_forces(w)
+    ref = 0.0
+    for k, c in enumerate(a.contacts()):
+        R = c.X_WC.rotation().matrix()
+        ref = ref + c.J_W.T @ np.concatenate([R @ w[6 * k + 3:6 * k + 6], R @ w[6 * k:6 * k + 3]])
+    np.testing.assert_array_equal(F, ref)
+    assert a.generalized_contact_forces(w.copy()) is F
