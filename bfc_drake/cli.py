@@ -251,7 +251,7 @@ def cmd_bench(args) -> int:
             raise ScenarioError(str(e).replace("field 'duration'", "field '--duration'")) from None
         scenarios.append(scenario)
     json_path = Path(args.json)
-    check_out_file(json_path, "<command line>", "--json")
+    check_out_file(json_path, args.label, "--json")
     reports = []
     for scenario in scenarios:
         report = bench.bench_scenario(scenario, args.plant_steps, args.repeats,

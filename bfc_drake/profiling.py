@@ -145,10 +145,11 @@ class CallbackTimer:
         return timed
 
     def reset(self):
-        """Forget the steps so far (e.g. the initialization)."""
+        """Forget the steps so far (e.g. the initialization); the next step starts now."""
         self.steps.clear()
         self._bucket = {}
-        self._last_mark = None
+        self.calls = 0
+        self._last_mark = time.perf_counter()
 
     # -- results -------------------------------------------------------------------
     def name(self, key) -> str:

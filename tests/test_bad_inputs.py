@@ -163,6 +163,12 @@ CASES = [
     ("bench_repeats_too_many", "bench", STAND, ["--repeats", "1000000"],
      "field '--repeats': must be at most 100000"),
     ("bench_repeats_not_int", "bench", STAND, ["--repeats", "x"], "field '--repeats': invalid int value"),
+    ("bench_all_and_scenario", "bench", STAND, ["--all"], "field '--all': runs the paper scenarios"),
+    ("bench_json_is_folder", "bench", STAND, ["--json", "{tmp}/cmp"], "field '--json': is a folder"),
+    ("bench_json_under_file", "bench", STAND, ["--json", "{tmp}/a_file/bench.json"],
+     "field '--json': lies under the file"),
+    ("bench_json_no_folder", "bench", STAND, ["--json", "{tmp}/missing/bench.json"],
+     "field '--json': its folder"),
     ("run_unknown_option", "run", STAND, ["--bogus"], "unrecognized arguments: --bogus"),
     # -- compare: its errors on stderr
     ("compare_bad_baseline", "compare", BFC, ["--set", "baseline.gains_mode=bogus"],

@@ -204,16 +204,28 @@ def test_default_scenario_from_any_directory(tmp_path):
 
 @pytest.mark.slow
 def test_bench(tmp_path):
-    r = cli("bench", SCENARIO, "--duration", "0.1", "--repeats", "20", "--plant-steps", "20",
+    r = cli("bench", SCENARIO, "--duration", "0.1", "--plant-steps", "20", "--compare-layout",
             cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     report = json.loads(r.stdout.strip().splitlines()[-1])["bench"]
     for key in ("build_time_s", "wall_time_s", "realtime_factor", "step_ms", "plant_step_ms",
                 "controller_tick_ms"):
         assert report[key] > 0, key
-    assert set(report["system_ms"]) == {"state_estimator", "ft_sensors", "stabilizer",
-                                        "whole_body_qp", "passivity_torque"}
+    assert {"state_estimator", "ft_sensors", "stabilizer", "whole_body_qp", "passivity_torque",
+            "logger", "fall_monitor"} <= set(report["system_ms"])
+    assert isinstance(report["parts_add_up"], bool)
     assert not (tmp_path / "runs").exists(), "bench writes no run folder"
+    full = json.loads((tmp_path / "bench.json").read_text())
+    assert full["realtime_factor"] == report["realtime_factor"]
+    assert full["steps_timed"] == 100
+    assert full["plant_step_samples"] == 20
+    for part in ("controller_stack_ms", "plant_step_at_loop_states_ms", "framework_ms",
+                 "measured_step_ms"):
+        assert set(full[part]) == {"median", "p99", "mean"}, part
+    from bfc_drake.scenario import LAYOUTS
+    assert set(full["layouts"]) == set(LAYOUTS)
+    assert full["layouts"]["corners"]["ratio_to_default"] == 1.0
+    assert "| **measured step** |" in r.stdout and "| contact layout |" in r.stdout
 
 
 def test_console_script_help():
