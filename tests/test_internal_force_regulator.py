@@ -106,12 +106,16 @@ def test_leaf_system_replaces_the_internal_part_only():
     assert reg.events == []
 
 
-def test_leaf_system_falls_back_to_the_measured_wrenches():
+def test_leaf_system_falls_back_to_the_least_internal_wrench():
+    """No split fits the limits: the internal part is dropped (not the measured one kept)."""
     F_m = np.zeros(12)
     F_m[2] = F_m[8] = 377.7
-    F_m[0] = F_m[6] = 400.0
+    F_m[0], F_m[6] = 500.0, 300.0  # 800 N sideways: no split within μ·(1 − margin), and a squeeze
     _, _, reg, rc = _regulator_context(InternalForceConfig(mode="regulated"), F_m)
-    np.testing.assert_allclose(reg.GetOutputPort("regulated_wrenches").Eval(rc), F_m)
+    F = reg.GetOutputPort("regulated_wrenches").Eval(rc)
+    np.testing.assert_allclose(F, (np.eye(12) - internal_projector(FEET, FLAT)) @ F_m, atol=1e-9)
+    assert internal_wrenches(F.reshape(2, 6), FEET, FLAT)[1] < 1e-6
+    assert internal_wrenches(F_m.reshape(2, 6), FEET, FLAT)[1] > 50.0
     assert reg.events and reg.events[0]["kind"] == "distribution_infeasible"
     # No reading yet (the reaction port before the first plant step): passed through.
     _, _, reg0, rc0 = _regulator_context(InternalForceConfig(mode="regulated"), np.zeros(12))

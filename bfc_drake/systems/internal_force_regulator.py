@@ -24,9 +24,10 @@ corrects what the other torque terms add to the internal wrench.
 Inputs: `measured_wrenches` (6n, (f, τ) per contact in its contact frame),
 `contact_states` (the estimator's, 18n: poses in the CoM frame; null(G) does not
 depend on the frame or the moment point). Output: `regulated_wrenches` (6n), for the
-torque layer's `contact_wrenches`. A failed distribution falls back to F_m (the
-paper's eq. 2) for that tick, with a logged event; so do unloaded contacts (Σ f_z
-below n·f_min: before the first plant step, or in the air), without one.
+torque layer's `contact_wrenches`. Where no split of the measured net wrench fits
+the limits, F_d = (I − P) F_m (no internal wrench at all) for that tick, with a logged
+event; unloaded contacts (Σ f_z below n·f_min: before the first plant step, or in
+the air) pass F_m through (the paper's eq. 2), without one.
 """
 
 import numpy as np
@@ -99,8 +100,8 @@ class InternalForceRegulator(LeafSystem):
                                           self._config.min_normal_force, self._length)
         if F_d is None:
             self._event(time, "distribution_infeasible",
-                        "the measured net wrench fits no distribution inside the limits; eq. (2) "
-                        "with F_measured")
+                        "the measured net wrench fits no distribution inside the limits; the least "
+                        "internal wrench (I - P) F_measured")
         return F_d
 
     def target(self, F_m: np.ndarray, positions, rotations, time: float = 0.0):
@@ -114,7 +115,10 @@ class InternalForceRegulator(LeafSystem):
             return F_m.copy(), np.zeros_like(F_m), P
         F_d = self.split(F_m, positions, rotations, time)
         if F_d is None:
-            return F_m.copy(), np.zeros_like(F_m), P
+            # No split of the measured net wrench fits the limits (e.g. both CoPs on the
+            # toe edge after a push): the least internal wrench, (I − P) F_m, rather than
+            # the measured one, whose internal part is what random-walks.
+            F_d = F_m - P @ F_m
         error = P @ (F_d - F_m)
         return F_m + error, error, P
 
