@@ -22,8 +22,15 @@ from bfc_drake.robot import (
     make_controller_plant,
     solve_initial_posture,
 )
-from bfc_drake.scenario import BalanceForceConfig, FeetDampingConfig, HoldConfig, Scenario
+from bfc_drake.scenario import (
+    BalanceForceConfig,
+    ConstrainedBalanceForceConfig,
+    FeetDampingConfig,
+    HoldConfig,
+    Scenario,
+)
 from bfc_drake.systems.balance_force import BalanceForceController, single_rigid_body
+from bfc_drake.systems.constrained_balance_force import ConstrainedBalanceForceController
 from bfc_drake.systems.feet_damping import FeetDampingStabilizer
 from bfc_drake.systems.hold import HoldStabilizer
 from bfc_drake.systems.logger import RunLogger
@@ -102,7 +109,7 @@ def initial_posture(scenario: Scenario, controller_plant):
 
 
 def make_stabilizer(scenario: Scenario, controller_plant, q0, contacts):
-    """The scenario's stabilizer: `HoldStabilizer` or `BalanceForceController`."""
+    """The scenario's stabilizer: hold, balance-force (constrained or not) or feet damping."""
     st = scenario.stabilizer
     names = [c.name for c in scenario.contacts]
     if isinstance(st, HoldConfig):
@@ -113,6 +120,14 @@ def make_stabilizer(scenario: Scenario, controller_plant, q0, contacts):
             contact_stiffness={n: g.stiffness for n, g in contacts.items()},
             contact_friction={c.name: c.friction for c in scenario.contacts},
             model_error=scenario.model_error, config=st,
+            base_rpy_bias_deg=scenario.estimation.base_rpy_bias_deg,
+        )
+    if isinstance(st, ConstrainedBalanceForceConfig):
+        return ConstrainedBalanceForceController(
+            controller_plant, names, q0,
+            contact_stiffness={n: g.stiffness for n, g in contacts.items()},
+            contact_friction={c.name: c.friction for c in scenario.contacts},
+            model_error=scenario.model_error, config=st, control_period=scenario.control_period,
             base_rpy_bias_deg=scenario.estimation.base_rpy_bias_deg,
         )
     if isinstance(st, FeetDampingConfig):

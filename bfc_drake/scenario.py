@@ -19,6 +19,8 @@ from pathlib import Path
 import yaml
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
+from bfc_drake.constrained_config import ConstraintQpConfig, validate_constraint_qp
+
 CONTACT_NAMES = ("RF", "LF", "RH", "LH")
 SUPPORT_KINDS = ("floor", "table", "panel")
 LAYOUTS = ("corners", "flat")
@@ -284,7 +286,15 @@ class FeetDampingConfig:
     passivity_lambda: typing.Optional[float] = None
 
 
-StabilizerConfig = typing.Union[HoldConfig, BalanceForceConfig, FeetDampingConfig]
+@dc.dataclass
+class ConstrainedBalanceForceConfig(ConstraintQpConfig):
+    """`ConstrainedBalanceForceController`: the paper's BFC (`bfc`) and a constraint QP around it."""
+
+    bfc: BalanceForceConfig = dc.field(default_factory=BalanceForceConfig)
+
+
+StabilizerConfig = typing.Union[HoldConfig, BalanceForceConfig, FeetDampingConfig,
+                                ConstrainedBalanceForceConfig]
 
 
 @dc.dataclass
@@ -653,6 +663,8 @@ def _validate_stabilizer(s: Scenario, err) -> None:
         v = getattr(st, field.name)
         if isinstance(v, float) and v < 0 and field.name.startswith(("k", "q", "w")):
             err(f"stabilizer.{field.name}", f"must be non-negative, got {v}")
+    if isinstance(st, ConstraintQpConfig):
+        validate_constraint_qp(st, [c.name for c in s.contacts], s.control_period, err)
 
 
 def _vec(err, field, v):

@@ -1,0 +1,67 @@
+"""Scenario fields of the constrained balance-force controller (issue 8 part 2).
+
+`ConstraintQpConfig` holds the fields the constraint QP adds to the paper's BFC;
+`scenario.ConstrainedBalanceForceConfig` is these fields plus the BFC's own
+`bfc: BalanceForceConfig` (kept here so that scenario.py only gains that class and
+its Union entry). It is not a subclass of `BalanceForceConfig`: Drake's
+`yaml_dump_typed` tags a Union member by the first `isinstance` match, so a subclass
+appended after its base would be written back as the base.
+"""
+
+import dataclasses as dc
+
+PREDICTIONS = ("closed_loop", "open_loop")
+
+
+@dc.dataclass
+class ConstraintQpConfig:
+    """The constraint QP around the LQR (`bfc_drake.constrained_bfc`).
+
+    Args:
+        friction_margin: the predicted wrenches keep ‖f_xy‖ ≤ (1 − friction_margin) μ f_z,
+            μ each contact's friction coefficient; in [0, 1).
+        friction_facets: sides of the polygonal pyramid inscribed in that cone (≥ 3).
+        min_normal_force: unilaterality, f_z ≥ min_normal_force (N).
+        cop_margin: the CoP stays this far inside every edge of the sole or palm (m).
+        horizon: the wrenches are predicted up to this time ahead (s); at least one
+            control period.
+        horizon_points: number of equally spaced prediction times up to `horizon`
+            where the constraints are imposed (1 = only at `horizon`).
+        prediction: "closed_loop" (the LQR stays in the loop over the horizon and
+            the correction δ is held) or "open_loop" (u = u_LQR + δ held).
+        max_correction: bound on every component of δ = u − u_LQR (m/s², rad/s²).
+    """
+
+    friction_margin: float = 0.2
+    friction_facets: int = 8
+    min_normal_force: float = 20.0
+    cop_margin: float = 0.01
+    horizon: float = 0.03
+    horizon_points: int = 3
+    prediction: str = "closed_loop"
+    max_correction: float = 50.0
+
+
+def validate_constraint_qp(st: ConstraintQpConfig, contact_names, control_period: float, err) -> None:
+    """Value checks; `err(field, message)` raises ScenarioError naming `stabilizer.<field>`."""
+    from bfc_drake.robot import CONTACTS  # robot.py needs Drake: imported only when used
+
+    f = "stabilizer."
+    if not 0.0 <= st.friction_margin < 1.0:
+        err(f + "friction_margin", f"must lie in [0, 1), got {st.friction_margin}")
+    if st.friction_facets < 3:
+        err(f + "friction_facets", f"must be at least 3, got {st.friction_facets}")
+    if st.min_normal_force < 0:
+        err(f + "min_normal_force", f"must be non-negative, got {st.min_normal_force}")
+    smallest = min((min(CONTACTS[n].half_size) for n in contact_names if n in CONTACTS), default=None)
+    if st.cop_margin < 0 or (smallest is not None and st.cop_margin >= smallest):
+        err(f + "cop_margin", f"must lie in [0, {smallest}) (the smallest half size of the active "
+            f"soles and palms, m), got {st.cop_margin}")
+    if not st.horizon >= control_period * (1 - 1e-9):
+        err(f + "horizon", f"must be at least one control period ({control_period} s), got {st.horizon}")
+    if st.horizon_points < 1:
+        err(f + "horizon_points", f"must be at least 1, got {st.horizon_points}")
+    if st.prediction not in PREDICTIONS:
+        err(f + "prediction", f"must be one of {list(PREDICTIONS)}, got {st.prediction!r}")
+    if not st.max_correction > 0:
+        err(f + "max_correction", f"must be positive, got {st.max_correction}")

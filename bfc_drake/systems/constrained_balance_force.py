@@ -1,0 +1,90 @@
+"""`ConstrainedBalanceForceController`: the paper's BFC with a wrench-constraint QP (§VI).
+
+Same ports as `BalanceForceController` (inputs com_state, contact_states,
+measured_wrenches; output desired_contact_accelerations), plus the log output
+`log_constraint_qp`. Per tick: u_LQR = u* − K y^Δ (eqs. 15–22), then
+u = u_LQR + δ with δ from `bfc_drake.constrained_bfc.ConstraintQp`: the smallest
+correction (in the LQR's P metric, eq. 22) that keeps the contact wrenches the
+reduced model predicts over a short horizon, anchored on the F/T readings, inside
+the friction pyramid with a margin, above f_min and with the CoP inside the sole or
+palm shrunk by a margin. If u_LQR already does, u = u_LQR exactly. An infeasible QP
+gives u_LQR and an entry in `self.events` ("qp_infeasible").
+"""
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import ValueProducer
+
+from bfc_drake.constrained_bfc import QpResult, WrenchLimits, build_constraint_qp
+from bfc_drake.reduced_model import blended_error
+from bfc_drake.robot import CONTACTS
+from bfc_drake.systems.balance_force import BalanceForceController
+
+_MAX_EVENTS = 1000
+STATUS_CODE = {"inactive": 0.0, "active": 1.0, "fallback": -1.0, "nan_guard": -2.0}
+
+
+class ConstrainedBalanceForceController(BalanceForceController):
+    """u = u_LQR + δ, δ = argmin ‖δ‖²_P s.t. predicted wrenches in their limits (§VI, eq. 22)."""
+
+    def __init__(self, controller_plant, contact_names, q0, contact_stiffness, contact_friction,
+                 model_error, config, control_period, base_rpy_bias_deg=(0.0, 0.0, 0.0)):
+        """`config` is a `scenario.ConstrainedBalanceForceConfig`; its `bfc` builds the LQR."""
+        super().__init__(controller_plant, contact_names, q0, contact_stiffness, contact_friction,
+                         model_error, config.bfc, base_rpy_bias_deg)
+        self.config = config
+        self.limits = tuple(
+            WrenchLimits(mu=float(contact_friction[name]), half_size=CONTACTS[name].half_size,
+                         friction_margin=config.friction_margin,
+                         min_normal_force=config.min_normal_force, cop_margin=config.cop_margin,
+                         facets=config.friction_facets)
+            for name in self._names)
+        self.qp = build_constraint_qp(self.gains, self.limits, control_period, config.horizon,
+                                      config.horizon_points, config.prediction, config.max_correction)
+        self.stats = {"ticks": 0, "qp_active": 0, "qp_fallbacks": 0, "nan_guards": 0}
+        self._last_counted = None
+        inputs = {self.all_input_ports_ticket()}
+        m = 6 * self._n
+        blank = QpResult(np.zeros(m), np.zeros(m), "inactive")
+        self._solution = self.DeclareCacheEntry(
+            "constrained u", ValueProducer(allocate=AbstractValue.Make(blank).Clone,
+                                           calc=self._calc_solution), inputs)
+        self.DeclareVectorOutputPort("log_constraint_qp", 3, self._calc_log,
+                                     prerequisites_of_calc={self._solution.ticket()})
+
+    def _calc_solution(self, context, value):
+        wr = self._wrenches(context)
+        if not np.any(wr):
+            # The reaction port reads zero before the first plant step (as the BFC).
+            wr = self.gains.wrenches_local
+        y = blended_error(self.gains, self._state(context), wr)
+        u_lqr = self.gains.u_star - self.gains.K @ y
+        t = context.get_time()
+        if not (np.all(np.isfinite(u_lqr)) and np.all(np.isfinite(wr))):
+            res = QpResult(self.gains.u_star.copy(), np.zeros(u_lqr.size), "nan_guard")
+            self._event(t, "nan_guard", "non-finite u or wrench; output u*")
+        else:
+            res = self.qp.solve(u_lqr, wr, y)
+            if res.status == "fallback":
+                self._event(t, "qp_infeasible", f"constraint QP infeasible (daqp exit flag "
+                            f"{res.exitflag}); output u_LQR")
+        if t != self._last_counted:
+            self._last_counted = t
+            self.stats["ticks"] += 1
+            key = {"active": "qp_active", "fallback": "qp_fallbacks", "nan_guard": "nan_guards"}
+            if res.status in key:
+                self.stats[key[res.status]] += 1
+        value.set_value(res)
+
+    def _event(self, t, kind, detail):
+        if len(self.events) < _MAX_EVENTS:
+            self.events.append({"time": t, "system": "ConstrainedBalanceForceController",
+                                "kind": kind, "detail": detail})
+
+    def _calc_u(self, context, output):
+        output.SetFromVector(self._solution.Eval(context).u)
+
+    def _calc_log(self, context, output):
+        res = self._solution.Eval(context)
+        output.SetFromVector([STATUS_CODE[res.status], float(np.max(np.abs(res.delta))),
+                              float(res.iterations)])
