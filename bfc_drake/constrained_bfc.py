@@ -50,6 +50,17 @@ Constraints (per contact, contact frame, w = (f_x, f_y, f_z, t_x, t_y, t_z))
 * CoP (−t_y/f_z, t_x/f_z) in the rectangle shrunk by the margin c:
   |t_x| ≤ (Y − c) f_z, |t_y| ≤ (X − c) f_z.
 
+Barrier form (optional, ``barrier_time`` τ > 0). Imposing h(w_j) = d − D w_j ≥ 0 at
+every point makes the correction a high-gain feedback on the measured wrench, which
+the one-tick-old F/T reading turns into chatter. With τ > 0 each row's slack may
+shrink no faster than e^{−t/τ} (a discrete control-barrier condition,
+h(w_j) ≥ e^{−t_j/τ} h(w_0)): a wrench inside stays inside, one outside must come
+back at least that fast. In terms of the increment,
+
+    D (w_j − w_0) ≤ (1 − e^{−t_j/τ}) (d − D w_0),
+
+and τ = 0 is the hard constraint h(w_j) ≥ 0.
+
 The QP's matrix is constant (precomputed); only its right-hand side changes per
 tick. If u_LQR already satisfies every constraint (δ = 0 feasible) the QP is not
 solved and u_LQR is returned exactly. If it is infeasible, ``solve`` reports it
@@ -256,12 +267,13 @@ class ConstraintQp:
     Dw: np.ndarray           # (rows, 6n): D applied to w_0 (block-diagonal, tiled over j)
     d: np.ndarray            # (rows,)
     max_correction: np.ndarray   # (6n,)
+    decay: np.ndarray            # (rows,) 1 − e^{−t_j/τ} (1 for τ = 0)
     row_names: list = field(default_factory=list)
     tol: float = 1e-9
 
     def rhs(self, w0: np.ndarray, y0: np.ndarray) -> np.ndarray:
-        """b with A δ ≤ b: b = d − D w_0 − D G_j y_0, stacked over the horizon."""
-        return self.d - self.Dw @ np.asarray(w0, float).reshape(-1) - self.DG @ y0
+        """b with A δ ≤ b: b = (1 − e^{−t_j/τ})(d − D w_0) − D G_j y_0, stacked over the horizon."""
+        return self.decay * (self.d - self.Dw @ np.asarray(w0, float).reshape(-1)) - self.DG @ y0
 
     def solve(self, u_lqr: np.ndarray, w0: np.ndarray, y0: np.ndarray) -> QpResult:
         """u = u_LQR + δ; "inactive" (δ = 0 exactly) when u_LQR's prediction is feasible."""
@@ -283,12 +295,15 @@ class ConstraintQp:
 
 def build_constraint_qp(gains: BalanceForceGains, limits, dt: float, horizon: float, points: int = 3,
                         prediction: str = "closed_loop", max_correction=np.inf,
-                        weight: np.ndarray | None = None) -> ConstraintQp:
+                        weight: np.ndarray | None = None, barrier_time: float = 0.0) -> ConstraintQp:
     """The constraint QP around the LQR of ``gains`` (see the module docstring).
 
     limits: one ``WrenchLimits`` per contact; max_correction: bound on |δ| (scalar,
-    6-vector per contact, or 6n); weight: H (default the LQR's P, eq. 22).
+    6-vector per contact, or 6n); weight: H (default the LQR's P, eq. 22);
+    barrier_time: τ of the barrier form (0: hard constraints at every point).
     """
+    if not barrier_time >= 0:
+        raise ValueError(f"barrier_time must be non-negative, got {barrier_time}")
     n = gains.model.n_contacts
     limits = tuple(limits)
     if len(limits) != n:
@@ -309,6 +324,8 @@ def build_constraint_qp(gains: BalanceForceGains, limits, dt: float, horizon: fl
     DG = np.concatenate([Dbig @ pred.G[j] for j in range(H)])
     Dw = np.tile(Dbig, (H, 1))
     d = np.tile(dbig, H)
+    decay = np.repeat(1.0 - np.exp(-pred.times / barrier_time) if barrier_time > 0
+                      else np.ones(H), len(dbig))
     row_names = [f"t+{1000 * t:.0f}ms:{s}" for t in pred.times for s in names]
     W = gains.P if weight is None else np.asarray(weight, float)
     mc = np.broadcast_to(np.asarray(max_correction, float), (n, 6)).reshape(-1) if np.ndim(
@@ -317,4 +334,4 @@ def build_constraint_qp(gains: BalanceForceGains, limits, dt: float, horizon: fl
         raise ValueError("max_correction must be positive: a scalar, 6 values or 6n values")
     mc = np.minimum(mc, BIG)
     return ConstraintQp(prediction=pred, limits=limits, H=0.5 * (W + W.T), A=A, DG=DG, Dw=Dw, d=d,
-                        max_correction=mc, row_names=row_names)
+                        max_correction=mc, decay=decay, row_names=row_names)

@@ -30,6 +30,9 @@ class ConstraintQpConfig:
         prediction: "closed_loop" (the LQR stays in the loop over the horizon and
             the correction δ is held) or "open_loop" (u = u_LQR + δ held).
         max_correction: bound on every component of δ = u − u_LQR (m/s², rad/s²).
+        barrier_time: τ (s) of the barrier form: each constraint's slack may shrink no
+            faster than e^{−t/τ} over the horizon, and a violated one must recover at
+            least that fast; 0 imposes the constraints themselves at every point.
     """
 
     friction_margin: float = 0.2
@@ -37,9 +40,10 @@ class ConstraintQpConfig:
     min_normal_force: float = 20.0
     cop_margin: float = 0.01
     horizon: float = 0.03
-    horizon_points: int = 3
+    horizon_points: int = 1
     prediction: str = "closed_loop"
     max_correction: float = 50.0
+    barrier_time: float = 0.0
 
 
 def validate_constraint_qp(st: ConstraintQpConfig, contact_names, control_period: float, err) -> None:
@@ -63,5 +67,7 @@ def validate_constraint_qp(st: ConstraintQpConfig, contact_names, control_period
         err(f + "horizon_points", f"must be at least 1, got {st.horizon_points}")
     if st.prediction not in PREDICTIONS:
         err(f + "prediction", f"must be one of {list(PREDICTIONS)}, got {st.prediction!r}")
+    if not st.barrier_time >= 0:
+        err(f + "barrier_time", f"must be non-negative, got {st.barrier_time}")
     if not st.max_correction > 0:
         err(f + "max_correction", f"must be positive, got {st.max_correction}")

@@ -1,7 +1,7 @@
 # Scenario (a) with the constrained balance-force controller (issue 8 part 2, beyond
 # the paper): the paper's BFC of a_two_feet_push.yaml (same plant, push, noise, model
 # error and LQR weights) with a QP around its output that keeps the contact wrenches
-# the reduced model predicts over 30 ms inside the friction cone with a margin
+# the reduced model predicts 30 ms ahead inside the friction cone with a margin
 # (ratio <= 0.15 for mu = 1), above 20 N and with the CoP 1 cm inside the sole
 # (bfc_drake/constrained_bfc.py).
 name: a_two_feet_push_constrained
@@ -26,7 +26,7 @@ stabilizer: !ConstrainedBalanceForceConfig
   min_normal_force: 20.0
   cop_margin: 0.01
   horizon: 0.03
-  horizon_points: 3
+  horizon_points: 1
   prediction: closed_loop
   max_correction: 50.0
   bfc:

@@ -40,7 +40,8 @@ class ConstrainedBalanceForceController(BalanceForceController):
                          facets=config.friction_facets)
             for name in self._names)
         self.qp = build_constraint_qp(self.gains, self.limits, control_period, config.horizon,
-                                      config.horizon_points, config.prediction, config.max_correction)
+                                      config.horizon_points, config.prediction, config.max_correction,
+                                      barrier_time=config.barrier_time)
         self.stats = {"ticks": 0, "qp_active": 0, "qp_fallbacks": 0, "nan_guards": 0}
         self._last_counted = None
         inputs = {self.all_input_ports_ticket()}
