@@ -33,6 +33,8 @@ class ConstraintQpConfig:
         barrier_time: τ (s) of the barrier form: each constraint's slack may shrink no
             faster than e^{−t/τ} over the horizon, and a violated one must recover at
             least that fast; 0 imposes the constraints themselves at every point.
+        reference_inside_constraints: design the BFC's reference wrenches (§IV.A) inside
+            the same limits (margins, f_min) rather than the full cones and soles.
     """
 
     friction_margin: float = 0.2
@@ -44,6 +46,7 @@ class ConstraintQpConfig:
     prediction: str = "closed_loop"
     max_correction: float = 50.0
     barrier_time: float = 0.0
+    reference_inside_constraints: bool = True
 
 
 def validate_constraint_qp(st: ConstraintQpConfig, contact_names, control_period: float, err) -> None:

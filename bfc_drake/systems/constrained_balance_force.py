@@ -9,14 +9,26 @@ reduced model predicts over a short horizon, anchored on the F/T readings, insid
 the friction pyramid with a margin, above f_min and with the CoP inside the sole or
 palm shrunk by a margin. If u_LQR already does, u = u_LQR exactly. An infeasible QP
 gives u_LQR and an entry in `self.events` ("qp_infeasible").
+
+The reference (§IV.A): the paper's BFC takes the desired wrenches from a distribution
+inside the full friction cones and soles (`reduced_model.distribute_wrenches`), which
+puts the CoP on an edge in (b) and (c) and leaves the panel hand of (c) at 0.3 N. With
+`reference_inside_constraints` the equilibrium x*, and so A, B, M, N and K, are
+designed again with the same constraint set as the QP (friction pyramid inscribed in
+the polygon, shrunk soles and palms, f_min), so that the QP does not fight the LQR
+at rest; if no such distribution exists, the paper's reference is kept and an event
+("reference_outside_constraints") is logged.
 """
+
+import dataclasses as dc
+import time
 
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import ValueProducer
 
 from bfc_drake.constrained_bfc import QpResult, WrenchLimits, build_constraint_qp
-from bfc_drake.reduced_model import blended_error
+from bfc_drake.reduced_model import InfeasibleWrenchError, blended_error, design_balance_force_controller
 from bfc_drake.robot import CONTACTS
 from bfc_drake.systems.balance_force import BalanceForceController
 
@@ -39,6 +51,8 @@ class ConstrainedBalanceForceController(BalanceForceController):
                          min_normal_force=config.min_normal_force, cop_margin=config.cop_margin,
                          facets=config.friction_facets)
             for name in self._names)
+        if config.reference_inside_constraints:
+            self._redesign_reference(config.bfc)
         self.qp = build_constraint_qp(self.gains, self.limits, control_period, config.horizon,
                                       config.horizon_points, config.prediction, config.max_correction,
                                       barrier_time=config.barrier_time)
@@ -52,6 +66,27 @@ class ConstrainedBalanceForceController(BalanceForceController):
                                            calc=self._calc_solution), inputs)
         self.DeclareVectorOutputPort("log_constraint_qp", 3, self._calc_log,
                                      prerequisites_of_calc={self._solution.ticket()})
+
+    def _redesign_reference(self, bfc):
+        """x*, A, B, M, N, K (eqs. 14–22) from a reference distribution inside the limits."""
+        t0 = time.perf_counter()
+        g = self.gains
+        specs = []
+        for spec, lim in zip(g.model.contacts, self.limits, strict=True):
+            c = lim.cop_margin
+            # A square pyramid inside the QP's polygon: its corners at μ_e cos(π/m).
+            mu = lim.friction_limit * np.cos(np.pi / lim.facets) / np.sqrt(2.0)
+            specs.append(dc.replace(spec, mu=mu, f_min=lim.min_normal_force, torsion_mu=None,
+                                    half_size=(spec.half_size[0] - c, spec.half_size[1] - c)))
+        try:
+            self.gains = design_balance_force_controller(
+                g.model.mass, g.model.inertia, g.x_star.p_com, g.x_star.R, specs,
+                Q_com=tuple(bfc.q_com), Q_c=tuple(bfc.q_contact), P=bfc.p_contact,
+                w_f=tuple(bfc.w_f), w_t=tuple(bfc.w_t))
+        except InfeasibleWrenchError as e:
+            self._event(0.0, "reference_outside_constraints",
+                        f"no reference distribution inside the constraints ({e}); the paper's kept")
+        self.build_time_s += time.perf_counter() - t0
 
     def _calc_solution(self, context, value):
         wr = self._wrenches(context)
