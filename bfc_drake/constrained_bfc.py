@@ -270,38 +270,60 @@ class ConstraintQp:
     decay: np.ndarray            # (rows,) 1 − e^{−t_j/τ} (1 for τ = 0)
     row_names: list = field(default_factory=list)
     tol: float = 1e-9
+    soft_weight: float = 0.0     # ρ > 0: the relaxed QP (slacks s ≥ 0, cost ½ρ‖s‖²)
 
     def rhs(self, w0: np.ndarray, y0: np.ndarray) -> np.ndarray:
         """b with A δ ≤ b: b = (1 − e^{−t_j/τ})(d − D w_0) − D G_j y_0, stacked over the horizon."""
         return self.decay * (self.d - self.Dw @ np.asarray(w0, float).reshape(-1)) - self.DG @ y0
 
     def solve(self, u_lqr: np.ndarray, w0: np.ndarray, y0: np.ndarray) -> QpResult:
-        """u = u_LQR + δ; "inactive" (δ = 0 exactly) when u_LQR's prediction is feasible."""
+        """u = u_LQR + δ; "inactive" (δ = 0 exactly) when u_LQR's prediction is feasible.
+
+        Hard form (soft_weight = 0): "active" at the optimum, "fallback" (u = u_LQR) when
+        infeasible. Relaxed form (ρ > 0): min ½δᵀHδ + ½ρ‖s‖² s.t. Aδ ≤ b + s, s ≥ 0, always
+        feasible; "relaxed" when some slack is used (a solver failure still falls back).
+        """
         u_lqr = np.asarray(u_lqr, float)
         b = self.rhs(w0, y0)
         m = u_lqr.size
         if np.all(b >= -self.tol):
             return QpResult(u_lqr.copy(), np.zeros(m), "inactive")
-        ub = np.concatenate([self.max_correction, b])
-        lb = np.concatenate([-self.max_correction, np.full(b.size, -BIG)])
-        sense = np.zeros(ub.size, dtype=np.int32)
-        x, _, flag, info = daqp.solve(self.H, np.zeros(m), self.A, ub, lb, sense)
+        if self.soft_weight > 0:
+            r = b.size
+            H = np.zeros((m + r, m + r))
+            H[:m, :m] = self.H
+            H[m:, m:] = self.soft_weight * np.eye(r)
+            A = np.hstack([self.A, -np.eye(r)])
+            ub = np.concatenate([self.max_correction, np.full(r, BIG), b])
+            lb = np.concatenate([-self.max_correction, np.zeros(r), np.full(r, -BIG)])
+            x, _, flag, info = daqp.solve(H, np.zeros(m + r), A, ub, lb, np.zeros(ub.size, dtype=np.int32))
+        else:
+            ub = np.concatenate([self.max_correction, b])
+            lb = np.concatenate([-self.max_correction, np.full(b.size, -BIG)])
+            sense = np.zeros(ub.size, dtype=np.int32)
+            x, _, flag, info = daqp.solve(self.H, np.zeros(m), self.A, ub, lb, sense)
         iters = int(info.get("iterations", 0)) if isinstance(info, dict) else 0
         if flag < 1 or x is None or not np.all(np.isfinite(x)):
             return QpResult(u_lqr.copy(), np.zeros(m), "fallback", int(flag), iters)
-        delta = np.asarray(x, float)
-        return QpResult(u_lqr + delta, delta, "active", int(flag), iters)
+        x = np.asarray(x, float)
+        delta = x[:m]
+        relaxed = self.soft_weight > 0 and np.max(x[m:]) > 1e-6
+        return QpResult(u_lqr + delta, delta, "relaxed" if relaxed else "active", int(flag), iters)
 
 
 def build_constraint_qp(gains: BalanceForceGains, limits, dt: float, horizon: float, points: int = 3,
                         prediction: str = "closed_loop", max_correction=np.inf,
-                        weight: np.ndarray | None = None, barrier_time: float = 0.0) -> ConstraintQp:
+                        weight: np.ndarray | None = None, barrier_time: float = 0.0,
+                        soft_weight: float = 0.0) -> ConstraintQp:
     """The constraint QP around the LQR of ``gains`` (see the module docstring).
 
     limits: one ``WrenchLimits`` per contact; max_correction: bound on |δ| (scalar,
     6-vector per contact, or 6n); weight: H (default the LQR's P, eq. 22);
-    barrier_time: τ of the barrier form (0: hard constraints at every point).
+    barrier_time: τ of the barrier form (0: hard constraints at every point);
+    soft_weight: ρ of the relaxed form (0: hard constraints, infeasible → fallback).
     """
+    if not soft_weight >= 0:
+        raise ValueError(f"soft_weight must be non-negative, got {soft_weight}")
     if not barrier_time >= 0:
         raise ValueError(f"barrier_time must be non-negative, got {barrier_time}")
     n = gains.model.n_contacts
@@ -334,4 +356,4 @@ def build_constraint_qp(gains: BalanceForceGains, limits, dt: float, horizon: fl
         raise ValueError("max_correction must be positive: a scalar, 6 values or 6n values")
     mc = np.minimum(mc, BIG)
     return ConstraintQp(prediction=pred, limits=limits, H=0.5 * (W + W.T), A=A, DG=DG, Dw=Dw, d=d,
-                        max_correction=mc, decay=decay, row_names=row_names)
+                        max_correction=mc, decay=decay, row_names=row_names, soft_weight=soft_weight)

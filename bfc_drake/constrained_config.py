@@ -33,6 +33,9 @@ class ConstraintQpConfig:
         barrier_time: τ (s) of the barrier form: each constraint's slack may shrink no
             faster than e^{−t/τ} over the horizon, and a violated one must recover at
             least that fast; 0 imposes the constraints themselves at every point.
+        soft_weight: ρ (1/N², per unit of δ's cost) of the relaxed QP: violations s ≥ 0 of
+            the predicted constraints cost ½ρ‖s‖², so the QP is always feasible and
+            never falls back; 0 (default) keeps the hard constraints.
         reference_inside_constraints: design the BFC's reference wrenches (§IV.A) inside
             the same limits (margins, f_min) rather than the full cones and soles.
     """
@@ -46,6 +49,7 @@ class ConstraintQpConfig:
     prediction: str = "closed_loop"
     max_correction: float = 50.0
     barrier_time: float = 0.0
+    soft_weight: float = 0.0
     reference_inside_constraints: bool = True
 
 
@@ -72,5 +76,7 @@ def validate_constraint_qp(st: ConstraintQpConfig, contact_names, control_period
         err(f + "prediction", f"must be one of {list(PREDICTIONS)}, got {st.prediction!r}")
     if not st.barrier_time >= 0:
         err(f + "barrier_time", f"must be non-negative, got {st.barrier_time}")
+    if not st.soft_weight >= 0:
+        err(f + "soft_weight", f"must be non-negative, got {st.soft_weight}")
     if not st.max_correction > 0:
         err(f + "max_correction", f"must be positive, got {st.max_correction}")

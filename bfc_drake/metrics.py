@@ -37,8 +37,8 @@ LOG_DOC_OPTIONAL = {
     "stabilizer_log_y_delta": "BFC: y^Δ = (I − W) x^Δ + W z^Δ (eq. 16)",
     "stabilizer_log_zmp": "baseline: measured and desired ZMP, world (m)",
     "stabilizer_log_dcm_error": "baseline: DCM error ξ_ref − ξ, world (m)",
-    "stabilizer_log_constraint_qp": "constrained BFC: QP status (0 inactive, 1 active, −1 infeasible "
-    "→ u_LQR, −2 NaN guard), max |u − u_LQR|, daqp iterations",
+    "stabilizer_log_constraint_qp": "constrained BFC: QP status (0 inactive, 1 active, 2 relaxed, −1 "
+    "infeasible → u_LQR, −2 NaN guard), max |u − u_LQR|, daqp iterations",
 }
 
 
@@ -137,7 +137,7 @@ def compute_metrics(scenario, handles, log, fell, fall_time, fall_reason, comple
         "build_time_s": build_time,
         # The BFC's gains (equilibrium, A, B, M, N, LQR) are computed once, at build time.
         "stabilizer_build_time_s": getattr(handles.stabilizer, "build_time_s", None),
-        # The constrained BFC's QP counters (ticks, qp_active, qp_fallbacks, nan_guards).
+        # The constrained BFC's QP counters (ticks, qp_active, qp_relaxed, qp_fallbacks, nan_guards).
         "stabilizer_stats": dict(getattr(handles.stabilizer, "stats", {})) or None,
         "realtime_factor": duration / wall_time if wall_time > 0 else None,
         "events": events[:200],

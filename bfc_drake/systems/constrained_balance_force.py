@@ -33,7 +33,7 @@ from bfc_drake.robot import CONTACTS
 from bfc_drake.systems.balance_force import BalanceForceController
 
 _MAX_EVENTS = 1000
-STATUS_CODE = {"inactive": 0.0, "active": 1.0, "fallback": -1.0, "nan_guard": -2.0}
+STATUS_CODE = {"inactive": 0.0, "active": 1.0, "relaxed": 2.0, "fallback": -1.0, "nan_guard": -2.0}
 
 
 class ConstrainedBalanceForceController(BalanceForceController):
@@ -55,8 +55,8 @@ class ConstrainedBalanceForceController(BalanceForceController):
             self._redesign_reference(config.bfc)
         self.qp = build_constraint_qp(self.gains, self.limits, control_period, config.horizon,
                                       config.horizon_points, config.prediction, config.max_correction,
-                                      barrier_time=config.barrier_time)
-        self.stats = {"ticks": 0, "qp_active": 0, "qp_fallbacks": 0, "nan_guards": 0}
+                                      barrier_time=config.barrier_time, soft_weight=config.soft_weight)
+        self.stats = {"ticks": 0, "qp_active": 0, "qp_relaxed": 0, "qp_fallbacks": 0, "nan_guards": 0}
         self._last_counted = None
         inputs = {self.all_input_ports_ticket()}
         m = 6 * self._n
@@ -107,7 +107,8 @@ class ConstrainedBalanceForceController(BalanceForceController):
         if t != self._last_counted:
             self._last_counted = t
             self.stats["ticks"] += 1
-            key = {"active": "qp_active", "fallback": "qp_fallbacks", "nan_guard": "nan_guards"}
+            key = {"active": "qp_active", "relaxed": "qp_relaxed", "fallback": "qp_fallbacks",
+                   "nan_guard": "nan_guards"}
             if res.status in key:
                 self.stats[key[res.status]] += 1
         value.set_value(res)
