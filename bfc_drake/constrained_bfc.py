@@ -37,9 +37,10 @@ controller). Then y_j = Φ_clʲ y_0 + S_j δ, Φ_cl = Φ − Γ K, S_j = Σ_{i<j
 affine in δ. ``prediction="open_loop"`` holds u^Δ_j = u_LQR,0 + δ instead
 (Φ_cl = Φ). w_0 is the current wrench: the controller uses the F/T reading, so
 the constraints are anchored on what is measured and only the increment comes
-from the model. For one step (j = 1) E_1 = C_y Γ ≈ −K_f,d δt per unit of u: at
-δt = 1 ms a 10 m/s² correction moves a 30 kN/m foot's force by only ~9 N, so the
-constraints are imposed at a few points of a horizon of tens of ms.
+from the model. For one step (j = 1) E_1 = C_y Γ ≈ −(K_f,d δt + K_f,p δt²/2) per
+unit of u: at δt = 1 ms a 10 m/s² correction moves a foot's normal force in
+scenario (a) by only ~9 N, so the constraints are imposed at one or a few points
+of a horizon of tens of ms (the LQR in the loop then limits E_j to ~5 N per m/s²).
 
 Constraints (per contact, contact frame, w = (f_x, f_y, f_z, t_x, t_y, t_z))
 ----------------------------------------------------------------------------
