@@ -14,6 +14,8 @@ from pydrake.multibody.meshcat import ContactVisualizer, ContactVisualizerParams
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.systems.framework import DiagramBuilder
 
+from bfc_drake.compliant_shear import add_plant_with_shear_pads
+from bfc_drake.contact_model import static_normal_forces
 from bfc_drake.environment import add_contacts, add_supports, apply_collision_filters
 from bfc_drake.robot import (
     CONTACTS,
@@ -33,6 +35,7 @@ from bfc_drake.systems.balance_force import BalanceForceController, single_rigid
 from bfc_drake.systems.constrained_balance_force import ConstrainedBalanceForceController
 from bfc_drake.systems.feet_damping import FeetDampingStabilizer
 from bfc_drake.systems.hold import HoldStabilizer
+from bfc_drake.systems.internal_force_regulator import InternalForceRegulator
 from bfc_drake.systems.logger import RunLogger
 from bfc_drake.systems.passivity import PassivityTorqueController
 from bfc_drake.systems.push import PushGenerator
@@ -61,32 +64,27 @@ class DiagramHandles:
     logger: object
     meshcat: object = None
     info: dict = dc.field(default_factory=dict)
+    regulator: object = None  # InternalForceRegulator, with internal_forces.mode: regulated
 
 
 def make_plant_config(scenario: Scenario) -> MultibodyPlantConfig:
-    return MultibodyPlantConfig(
+    """The plant's configuration; `scenario.plant.friction_model` picks the solver.
+
+    `stiction` and `compliant_shear`: SAP (near-rigid stiction, linear dissipation;
+    the second with its pads, `compliant_shear.py`). `regularized`:
+    Drake's `lagged` convex approximation, regularized friction with the stiction
+    tolerance and Hunt–Crossley dissipation (set per half space in `add_contacts`).
+    """
+    v_s = scenario.plant.resolved_stiction_tolerance()
+    config = MultibodyPlantConfig(
         time_step=scenario.time_step,
         contact_model="hydroelastic_with_fallback",
-        discrete_contact_approximation="sap",
+        discrete_contact_approximation="sap" if v_s is None else "lagged",
         contact_surface_representation=scenario.contact_surface_representation,
     )
-
-
-def static_normal_forces(mass, com, positions, normals, g=9.81) -> np.ndarray:
-    """Least-norm contact wrenches that hold the robot still: their normal parts.
-
-    Used only to preload each contact by its static deflection at t = 0.
-    """
-    n = len(positions)
-    A = np.zeros((6, 6 * n))
-    for k, p in enumerate(positions):
-        r = np.asarray(p) - com
-        A[:3, 6 * k:6 * k + 3] = np.eye(3)
-        A[3:, 6 * k:6 * k + 3] = np.array([[0, -r[2], r[1]], [r[2], 0, -r[0]], [-r[1], r[0], 0]])
-        A[3:, 6 * k + 3:6 * k + 6] = np.eye(3)
-    b = np.concatenate([[0, 0, mass * g], np.zeros(3)])
-    w = np.linalg.lstsq(A, b, rcond=None)[0]
-    return np.array([w[6 * k:6 * k + 3] @ normals[k] for k in range(n)])
+    if v_s is not None:
+        config.stiction_tolerance = v_s
+    return config
 
 
 def initial_posture(scenario: Scenario, controller_plant):
@@ -149,6 +147,9 @@ def add_plant(builder, scenario: Scenario):
     Returns (plant, scene_graph, robot instance, {name: ContactGeometry}); the plant is
     finalized.
     """
+    if scenario.plant.friction_model == "compliant_shear":
+        plant, scene_graph, robot, contacts, _ = add_plant_with_shear_pads(builder, scenario)
+        return plant, scene_graph, robot, contacts
     plant, scene_graph = AddMultibodyPlant(make_plant_config(scenario), builder)
     plant.set_name("plant")
     robot = add_robot(plant)
@@ -182,6 +183,7 @@ def build_diagram(scenario: Scenario, meshcat: Meshcat | None = None) -> Diagram
         "stabilizer", make_stabilizer(scenario, controller_plant, posture.q, contacts)
     )
     force_mode = isinstance(scenario.stabilizer, FeetDampingConfig)
+    regulator = None
     limits = [(*CONTACTS[c.name].half_size, c.friction) for c in scenario.contacts]
     qp = builder.AddNamedSystem(
         "whole_body_qp",
@@ -222,6 +224,16 @@ def build_diagram(scenario: Scenario, meshcat: Meshcat | None = None) -> Diagram
                         qp.GetInputPort("desired_com_acceleration"))
         builder.Connect(stabilizer.GetOutputPort("desired_wrenches"), qp.GetInputPort("desired_wrenches"))
         builder.Connect(qp.GetOutputPort("contact_wrenches"), torque.GetInputPort("contact_wrenches"))
+    elif scenario.internal_forces.mode == "regulated":
+        # Beyond the paper: eq. (2) with the measured net wrench and a distributed
+        # internal wrench (InternalForceRegulator).
+        regulator = builder.AddNamedSystem("internal_force_regulator", InternalForceRegulator(
+            names, {c.name: c.friction for c in scenario.contacts}, scenario.control_period,
+            scenario.internal_forces))
+        builder.Connect(measured, regulator.GetInputPort("measured_wrenches"))
+        builder.Connect(estimator.GetOutputPort("contact_states"), regulator.GetInputPort("contact_states"))
+        builder.Connect(regulator.GetOutputPort("regulated_wrenches"),
+                        torque.GetInputPort("contact_wrenches"))
     else:
         builder.Connect(measured, torque.GetInputPort("contact_wrenches"))
     builder.Connect(qp.GetOutputPort("reference_acceleration"),
@@ -243,6 +255,8 @@ def build_diagram(scenario: Scenario, meshcat: Meshcat | None = None) -> Diagram
     }
     if force_mode:
         logged["qp_wrenches"] = qp.GetOutputPort("contact_wrenches")
+    if regulator is not None:
+        logged["regulated_wrenches"] = regulator.GetOutputPort("regulated_wrenches")
     for name in _extra_log_ports(stabilizer):
         logged[f"stabilizer_{name}"] = stabilizer.GetOutputPort(name)
     logger = builder.AddNamedSystem("logger", RunLogger({k: p.size() for k, p in logged.items()}, period))
@@ -269,7 +283,7 @@ def build_diagram(scenario: Scenario, meshcat: Meshcat | None = None) -> Diagram
         diagram=diagram, plant=plant, scene_graph=scene_graph, controller_plant=controller_plant,
         robot=robot, contact_names=names, contacts=contacts, q0=posture.q, estimator=estimator,
         sensors=sensors, stabilizer=stabilizer, qp=qp, torque=torque, push=push, logger=logger,
-        meshcat=meshcat, info=info,
+        meshcat=meshcat, info=info, regulator=regulator,
     )
 
 
@@ -286,7 +300,8 @@ def set_initial_state(handles: DiagramHandles, diagram_context) -> None:
     """The plant starts at the IK posture, at rest."""
     plant_context = handles.plant.GetMyMutableContextFromRoot(diagram_context)
     handles.plant.SetPositions(plant_context, handles.robot, handles.q0)
-    handles.plant.SetVelocities(plant_context, handles.robot, np.zeros(handles.plant.num_velocities()))
+    handles.plant.SetVelocities(plant_context, handles.robot,
+                              np.zeros(handles.plant.num_velocities(handles.robot)))
 
 
-__all__ = ["build_diagram", "set_initial_state", "DiagramHandles", "CONTACTS"]
+__all__ = ["build_diagram", "set_initial_state", "DiagramHandles", "CONTACTS", "static_normal_forces"]

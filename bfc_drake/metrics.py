@@ -6,11 +6,17 @@ sole or palm (negative outside), friction ratio = ‖f_xy‖/f_z.
 """
 
 import json
+import os
 from pathlib import Path
 
 import numpy as np
 
+from bfc_drake.internal_forces import INTERNAL_WRENCH_LENGTH, internal_wrenches
 from bfc_drake.robot import CONTACTS
+from bfc_drake.slip import tangential_slip
+
+LOADED_FORCE = 1.0  # N: below this normal force a contact is lost
+SLIDE_FRACTION = 0.99  # a loaded contact whose friction ratio reaches 0.99 μ slides
 
 LOG_DOC = {
     "t": "sample times (s)",
@@ -29,11 +35,18 @@ LOG_DOC = {
     "u": "stabilizer output: desired contact accelerations in the CoM frame",
     "push_force": "total external push force, world (N)",
     "alpha_r_error": "α_r − α, the passivity layer's reference velocity error (eq. 24)",
+    "slip": "per contact, the contact frame origin's displacement from its initial point in the "
+            "support's plane (support x, y), from the plant's true state (m)",
+    "slip_velocity": "per contact, the tangential speed of the contact frame origin (m/s)",
+    "internal_wrench": "per contact, the internal part (I − G⁺G)·F of the noiseless wrenches, "
+                       "torques weighed as τ/ℓ, ℓ = 0.1 m (bfc_drake.internal_forces), (N, N·m)",
+    "internal_force": "the norm of the stacked internal wrenches, (f, τ/ℓ) (N)",
     "contact_names": "the contacts, in the order of the per-contact arrays",
 }
 # Present only for some stabilizers.
 LOG_DOC_OPTIONAL = {
     "qp_wrenches": "baseline: the contact wrenches of the contact-force QP, (f, τ) per contact",
+    "regulated_wrenches": "internal_forces.mode regulated: the wrenches eq. (2) used, (f, τ) per contact",
     "stabilizer_log_y_delta": "BFC: y^Δ = (I − W) x^Δ + W z^Δ (eq. 16)",
     "stabilizer_log_zmp": "baseline: measured and desired ZMP, world (m)",
     "stabilizer_log_dcm_error": "baseline: DCM error ξ_ref − ξ, world (m)",
@@ -57,6 +70,13 @@ def collect_log(handles, context) -> dict:
     cop = np.stack([-wt[:, :, 4] / safe, wt[:, :, 3] / safe], axis=-1)
     ratio = np.hypot(wt[:, :, 0], wt[:, :, 1]) / safe
     ref = np.asarray(handles.info["initial_com"])
+    p_W, R_W, v_W = contact_frame_trajectories(handles, x)
+    R_WS = np.array([handles.contacts[name].X_WC.rotation().matrix() for name in handles.contact_names])
+    slip, slip_speed = tangential_slip(p_W, v_W, R_WS)
+    if len(t):
+        w_int, f_int = internal_wrenches(wt, p_W, R_W)
+    else:
+        w_int, f_int = np.zeros_like(wt), np.zeros(0)
     log = {
         "t": t,
         "com": com_state[:, 0:3],
@@ -74,12 +94,48 @@ def collect_log(handles, context) -> dict:
         "u": data("desired_contact_accelerations"),
         "alpha_r_error": data("reference_velocity_error"),
         "push_force": data("push_force"),
+        "slip": slip,
+        "slip_velocity": slip_speed,
+        "internal_wrench": w_int,
+        "internal_force": f_int,
         "contact_names": np.array(handles.contact_names),
     }
     for name in handles.logger._samples:
-        if name.startswith("stabilizer_") or name == "qp_wrenches":
-            log[name] = data(name).reshape(len(t), -1) if name == "qp_wrenches" else data(name)
+        if name.startswith("stabilizer_"):
+            log[name] = data(name)
+        elif name == "qp_wrenches":
+            log[name] = data(name).reshape(len(t), -1)
+        elif name == "regulated_wrenches":
+            log[name] = data(name).reshape(len(t), n, 6)
     return log
+
+
+def _nanmax(a, axis=None):
+    """np.nanmax, NaN (no warning) where every entry is NaN."""
+    a = np.asarray(a, float)
+    return np.where(np.all(np.isnan(a), axis=axis), np.nan,
+                    np.nanmax(np.where(np.isnan(a), -np.inf, a), axis=axis))
+
+
+def contact_frame_trajectories(handles, x: np.ndarray):
+    """World position (T, n, 3), rotation (T, n, 3, 3) and origin velocity (T, n, 3) of each
+    contact frame, from the robot's logged true state x = (q, v), in the controller plant
+    (the same robot model)."""
+    plant = handles.controller_plant
+    ctx = plant.CreateDefaultContext()
+    frames = [plant.GetFrameByName(CONTACTS[name].frame) for name in handles.contact_names]
+    T, n = len(x), len(frames)
+    p = np.zeros((T, n, 3))
+    R = np.zeros((T, n, 3, 3))
+    v = np.zeros((T, n, 3))
+    for k in range(T):
+        plant.SetPositionsAndVelocities(ctx, x[k])
+        for j, frame in enumerate(frames):
+            X = frame.CalcPoseInWorld(ctx)
+            p[k, j] = X.translation()
+            R[k, j] = X.rotation().matrix()
+            v[k, j] = frame.CalcSpatialVelocityInWorld(ctx).translational()
+    return p, R, v
 
 
 def settling_time(t, err, band, after):
@@ -107,16 +163,26 @@ def compute_metrics(scenario, handles, log, fell, fall_time, fall_reason, comple
         cop = log["cop"][:, k]
         fz = log["wrench_true"][:, k, 2]
         valid = (t > 2 * scenario.time_step) & np.isfinite(cop[:, 0])
-        c = cop[valid] if np.any(valid) else np.zeros((1, 2))
+        # No sample after the first two steps (a fall at t = 0, a very coarse step):
+        # the CoP statistics are unknown (null in metrics.json), not zero.
+        c = cop[valid] if np.any(valid) else np.full((1, 2), np.nan)
         margin = np.minimum(hx - np.abs(c[:, 0]), hy - np.abs(c[:, 1]))
-        ratio = log["friction_ratio"][valid, k] if np.any(valid) else np.zeros(1)
+        ratio = log["friction_ratio"][valid, k] if np.any(valid) else np.full(1, np.nan)
+        mu = scenario.contacts[k].friction
+        loaded = valid & (fz >= LOADED_FORCE)
+        slip = np.linalg.norm(log["slip"][:, k], axis=-1) if len(t) else np.zeros(1)
         contacts[name] = {
-            "cop_max_abs_m": np.nanmax(np.abs(c), axis=0).tolist(),
-            "cop_margin_min_m": float(np.nanmin(margin)),
-            "friction_ratio_max": float(np.nanmax(ratio)),
+            "slip_max_m": float(slip.max()),
+            "slip_final_m": float(slip[-1]),
+            "slip_velocity_max_m_s": float(log["slip_velocity"][:, k].max()) if len(t) else 0.0,
+            "cop_max_abs_m": _nanmax(np.abs(c), axis=0).tolist(),
+            "cop_margin_min_m": float(-_nanmax(-margin)),
+            "friction_ratio_max": float(_nanmax(ratio)),
             "normal_force_min_n": float(np.min(fz[t > 2 * scenario.time_step]))
-            if np.any(t > 2 * scenario.time_step) else 0.0,
-            "lost_contact": bool(np.any(fz[t > 2 * scenario.time_step] < 1.0)),
+            if np.any(t > 2 * scenario.time_step) else None,
+            "lost_contact": bool(np.any(fz[t > 2 * scenario.time_step] < LOADED_FORCE)),
+            "friction": mu,
+            "slid": bool(np.any(log["friction_ratio"][loaded, k] >= SLIDE_FRACTION * mu)),
         }
     push_end = max((p.start + p.duration for p in scenario.pushes), default=0.0)
     ex = log["com_error"][:, 0] if len(t) else np.zeros(0)
@@ -133,6 +199,12 @@ def compute_metrics(scenario, handles, log, fell, fall_time, fall_reason, comple
         "com_error_x_max_m": float(np.abs(ex).max()) if len(ex) else None,
         "com_settling_time_s": settling_time(t, err, 0.005, push_end) if scenario.pushes else None,
         "contacts": contacts,
+        # ‖(I − G⁺G) F‖ of the noiseless wrenches, torques as τ/ℓ (bfc_drake.internal_forces).
+        "internal_force_max_n": float(log["internal_force"].max()) if len(t) else None,
+        "internal_force_final_n": float(log["internal_force"][-1]) if len(t) else None,
+        "internal_force_torque_length_m": INTERNAL_WRENCH_LENGTH,
+        "friction_model": scenario.plant.friction_model,
+        "stiction_tolerance_m_s": scenario.plant.resolved_stiction_tolerance(),
         "wall_time_s": wall_time,
         "build_time_s": build_time,
         # The BFC's gains (equilibrium, A, B, M, N, LQR) are computed once, at build time.
@@ -147,10 +219,47 @@ def compute_metrics(scenario, handles, log, fell, fall_time, fall_reason, comple
     return metrics
 
 
-def write_outputs(out: Path, metrics: dict, log: dict) -> None:
+def verdict_key(metrics: dict) -> str:
+    """The run's outcome in one word (metrics.json `verdict`, README "Verdict").
+
+    error, interrupted, fell, lost_contact (a contact's normal force below 1 N),
+    slid (a loaded contact's friction ratio reached its μ: the Coulomb limit, where
+    the contact slides), stood (simulated to the end with none of these), stopped.
+    """
+    contacts = (metrics.get("contacts") or {}).values()
+    if metrics.get("error"):
+        return "error"
+    if metrics.get("interrupted"):
+        return "interrupted"
+    if metrics.get("fell"):
+        return "fell"
+    if any(c.get("lost_contact") for c in contacts):
+        return "lost_contact"
+    if any(c.get("slid") for c in contacts):
+        return "slid"
+    return "stood" if metrics.get("completed") else "stopped"
+
+
+def write_log(out: Path, log: dict) -> None:
+    np.savez_compressed(Path(out) / "log.npz", **log)
+
+
+def write_metrics(out: Path, metrics: dict) -> None:
+    """metrics.json, atomically: a temporary file in the same folder, then a rename."""
     out = Path(out)
-    (out / "metrics.json").write_text(json.dumps(_jsonable(metrics), indent=2))
-    np.savez_compressed(out / "log.npz", **log)
+    tmp = out / f".metrics.json.{os.getpid()}.tmp"
+    try:
+        tmp.write_text(json.dumps(_jsonable(metrics), indent=2))
+        os.replace(tmp, out / "metrics.json")
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+def write_outputs(out: Path, metrics: dict, log: dict) -> None:
+    """log.npz, then metrics.json (atomically, last)."""
+    write_log(out, log)
+    write_metrics(out, metrics)
 
 
 def _jsonable(x):

@@ -19,11 +19,16 @@ from pathlib import Path
 import yaml
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
+from bfc_drake import scenario_files
 from bfc_drake.constrained_config import ConstraintQpConfig, validate_constraint_qp
+from bfc_drake.internal_forces import INTERNAL_FORCE_MODES, InternalForceConfig
 
 CONTACT_NAMES = ("RF", "LF", "RH", "LH")
 SUPPORT_KINDS = ("floor", "table", "panel")
 LAYOUTS = ("corners", "flat")
+FRICTION_MODELS = ("stiction", "regularized", "compliant_shear")
+# v_s of the regularized friction when a scenario gives none (m/s); docs/results.md.
+DEFAULT_STICTION_TOLERANCE = 1.0e-4
 
 
 class ScenarioError(ValueError):
@@ -172,6 +177,37 @@ class TorqueConfig:
 
 
 @dc.dataclass
+class PlantConfig:
+    """The plant's tangential contact model (the normal springs are Table I's either way).
+
+    Args:
+        friction_model: `stiction`: discrete SAP; friction holds x, y and yaw
+            near-rigidly, and the normal damping is linear Kelvin–Voigt (relaxation
+            times). `regularized`: the paper's simulator as closely as Drake allows:
+            Drake's `lagged` approximation, regularized Coulomb friction (creep
+            v_t = v_s·s with s/√(1 + s²) = ‖f_t‖/(μ f_n)) and Hunt–Crossley normal
+            dissipation calibrated per contact so that the linearized damping at
+            its static load is Table I's K_f,d (`contact_model.py`).
+            `compliant_shear`: the reduced model's isotropic spring made physical, a
+            rubber sole: SAP stiction in series with a tangential spring-damper in x, y
+            (Table I's K_f,p, K_f,d) and yaw (the mean of the plant's roll and pitch
+            values), a 0.1 kg pad on implicit PD joints under each sole or palm
+            (`compliant_shear.py`).
+        stiction_tolerance: v_s (m/s) of the regularized friction; `regularized`
+            only; None = DEFAULT_STICTION_TOLERANCE.
+    """
+
+    friction_model: str = "stiction"
+    stiction_tolerance: typing.Optional[float] = None
+
+    def resolved_stiction_tolerance(self) -> float | None:
+        """v_s in m/s for `regularized`, None for a model without it."""
+        if self.friction_model != "regularized":
+            return None
+        return DEFAULT_STICTION_TOLERANCE if self.stiction_tolerance is None else self.stiction_tolerance
+
+
+@dc.dataclass
 class MonitorConfig:
     """Fall detection."""
 
@@ -310,11 +346,15 @@ class Scenario:
         contact_layout: `corners` (four small patches at the corners, like the
             paper's corner spheres) or `flat` (the whole face, tessellated).
         contact_surface_representation: `polygon` or `triangle`.
+        plant: the tangential contact model (`PlantConfig`).
         static_stability_note: must be non-empty if the stance is not statically
             stable for a rigid robot about each axis.
         record: record to Meshcat and write recording.html.
         baseline: the feet-damping baseline that `bfc-drake compare` runs in place
             of the scenario's stabilizer (its tuned gains).
+        internal_forces: what eq. (2)'s −Jᵀ F uses for the internal contact wrenches
+            (`internal_forces.InternalForceConfig`; not used by the baseline, whose
+            torque layer takes its QP's wrenches).
     """
 
     name: str = "stand_two_feet"
@@ -324,6 +364,7 @@ class Scenario:
     control_period: float = 1.0e-3
     contact_layout: str = "corners"
     contact_surface_representation: str = "polygon"
+    plant: PlantConfig = dc.field(default_factory=PlantConfig)
     supports: list[SupportConfig] = dc.field(default_factory=lambda: [SupportConfig()])
     contacts: list[ContactConfig] = dc.field(
         default_factory=lambda: [
@@ -340,6 +381,7 @@ class Scenario:
     baseline: FeetDampingConfig = dc.field(default_factory=FeetDampingConfig)
     qp: WholeBodyQpConfig = dc.field(default_factory=WholeBodyQpConfig)
     torque: TorqueConfig = dc.field(default_factory=TorqueConfig)
+    internal_forces: InternalForceConfig = dc.field(default_factory=InternalForceConfig)
     monitor: MonitorConfig = dc.field(default_factory=MonitorConfig)
     static_stability_note: str = ""
     record: bool = True
@@ -362,7 +404,7 @@ def _tagged_constructor(loader, tag_suffix, node):
         return _TaggedMap(tag_suffix, loader.construct_mapping(node, deep=True))
     if isinstance(node, yaml.ScalarNode) and loader.construct_scalar(node) in ("", None):
         return _TaggedMap(tag_suffix, {})
-    raise yaml.constructor.ConstructorError(None, None, f"tag !{tag_suffix} needs a mapping")
+    raise yaml.constructor.ConstructorError(None, None, f"tag !{tag_suffix} needs a mapping", node.start_mark)
 
 
 class _Loader(yaml.SafeLoader):
@@ -529,24 +571,11 @@ def load_scenario(path=None, overrides=None) -> Scenario:
         p = Path(path)
         if not p.is_file():
             raise ScenarioError(f"{label}: file not found")
-        try:
-            raw = yaml.load(p.read_text(), Loader=_Loader)
-        except yaml.YAMLError as e:
-            raise ScenarioError(f"{label}: invalid YAML: {str(e).splitlines()[0]}") from None
-        if raw is None:
-            raw = {}
-        if not isinstance(raw, dict):
-            raise ScenarioError(f"{label}: the top level must be a mapping of Scenario fields")
+        raw = scenario_files.read_scenario_file(p, label, _Loader)
     for item in overrides or []:
-        if "=" not in item:
-            raise ScenarioError(f"{label}: override '{item}' is not of the form key.path=value")
-        key, text = item.split("=", 1)
+        key, value = scenario_files.parse_override(item, label, _Loader)
         try:
-            value = yaml.load(text, Loader=_Loader)
-        except yaml.YAMLError:
-            raise ScenarioError(f"{label}: field '{key}': cannot parse value {text!r}") from None
-        try:
-            _set_path(raw, key.strip(), value)
+            _set_path(raw, key, value)
         except (KeyError, IndexError, TypeError):
             err(key, "no such field to override")
     _check(raw, Scenario, "", err)
@@ -604,6 +633,14 @@ def validate(s: Scenario, label: str = "<scenario>") -> None:
         err("contact_layout", f"unknown layout '{s.contact_layout}', allowed: {list(LAYOUTS)}")
     if s.contact_surface_representation not in ("polygon", "triangle"):
         err("contact_surface_representation", "must be 'polygon' or 'triangle'")
+    if s.plant.friction_model not in FRICTION_MODELS:
+        err("plant.friction_model",
+            f"unknown model '{s.plant.friction_model}', allowed: {list(FRICTION_MODELS)}")
+    if s.plant.stiction_tolerance is not None:
+        if s.plant.friction_model != "regularized":
+            err("plant.stiction_tolerance", f"applies to the 'regularized' model only, not to "
+                f"'{s.plant.friction_model}'")
+        positive("plant.stiction_tolerance", s.plant.stiction_tolerance)
     names = [c.name for c in s.contacts]
     if not s.contacts:
         err("contacts", "at least one contact is needed")
@@ -649,12 +686,25 @@ def validate(s: Scenario, label: str = "<scenario>") -> None:
     _vec(err, "initial.com", s.initial.com)
     _vec(err, "initial.base_rpy_deg", s.initial.base_rpy_deg)
     positive("torque.passivity_lambda", s.torque.passivity_lambda, strict=False)
+    fc = s.internal_forces
+    if fc.mode not in INTERNAL_FORCE_MODES:
+        err("internal_forces.mode", f"unknown mode '{fc.mode}', allowed: {list(INTERNAL_FORCE_MODES)}")
+    if not 0.0 <= fc.friction_margin < 1.0:
+        err("internal_forces.friction_margin", f"must lie in [0, 1), got {fc.friction_margin}")
+    if not 0.0 <= fc.cop_margin < 0.05:
+        err("internal_forces.cop_margin", f"must lie in [0, 0.05) m (the palm's half-length is "
+            f"0.0525 m), got {fc.cop_margin}")
+    for field in ("min_normal_force", "integral_gain", "integral_limit"):
+        positive(f"internal_forces.{field}", getattr(fc, field), strict=False)
     positive("monitor.com_height_min", s.monitor.com_height_min, strict=False)
     positive("monitor.com_error_max", s.monitor.com_error_max)
     for field in ("contact_weight", "posture_weight", "posture_kp", "posture_kd", "regularization"):
         positive(f"qp.{field}", getattr(s.qp, field), strict=False)
     positive("qp.max_joint_acceleration", s.qp.max_joint_acceleration)
     _validate_stabilizer(s, err)
+    from bfc_drake.validation import check_values  # noqa: PLC0415 - it imports this module
+
+    check_values(s, err)
 
 
 def _validate_stabilizer(s: Scenario, err) -> None:

@@ -1,0 +1,178 @@
+"""Internal contact wrenches: the part of the stacked contact wrenches the net wrench cannot see.
+
+Pure numpy. With n contacts, each wrench F_i = (f_i, τ_i) in its contact frame C_i
+(posed at R_i, p_i in the world), the grasp map G (6 × 6n) gives the total wrench
+about a reference point c, in the world:
+
+    G_i = [ R_i          0   ]
+          [ [p_i − c]× R_i  R_i ],     W = Σ G_i F_i = G F.
+
+The net wrench is what moves the CoM and the base (eq. 1); the internal wrench is
+the projection of F on null(G): F_int = (I − G⁺G) F. null(G) does not depend on c
+(moving the reference point multiplies G on the left by an invertible matrix), so
+any reference gives the same F_int; we use the mean contact position.
+
+**Metric and scaling of the torque rows.** Forces (N) and torques (N·m) are mixed in
+F, and G⁺ is a least-squares inverse, so the projection depends on how a torque is
+weighed against a force. We project in the scaled coordinates F̃_i = (f_i, τ_i/ℓ),
+ℓ = INTERNAL_WRENCH_LENGTH = 0.1 m (about the half-length of a sole, 0.115 m, and a
+palm, 0.0525–0.0675 m): a moment τ counts as the pair of forces ±τ/ℓ that would make it
+at the edge of the contact. The projection is orthogonal in that metric, F̃_int =
+(I − G̃⁺G̃) F̃ with G̃ = G·diag(I₃, ℓ·I₃), and `internal_force` is ‖F̃_int‖ in N (the
+norm of the stacked vector: two feet squeezing each other with ±100 N along the
+line between them give 100·√2 N).
+"""
+
+import dataclasses as dc
+
+import daqp
+import numpy as np
+
+from bfc_drake.wrench_distribution import contact_wrench_cone
+
+INTERNAL_WRENCH_LENGTH = 0.1  # m, ℓ: torques are weighed as τ/ℓ against forces
+INTERNAL_FORCE_MODES = ("measured", "regulated")
+
+
+@dc.dataclass
+class InternalForceConfig:
+    """What the torque layer's −Jᵀ F term (eq. 2) uses for the internal wrenches.
+
+    Args:
+        mode: `measured`: the paper's eq. (2), F = F_measured whole (its internal part
+            then does a random walk with the sensor noise under stiction, and closes
+            an unstable loop with regularized friction: docs/results.md).
+            `regulated`: F = (I − P) F_measured + P F_d, the net part as measured and
+            the internal part P F_d from a friction- and CoP-aware distribution of the
+            measured net wrench (`InternalForceRegulator`), plus a bounded integral
+            of the internal error.
+        friction_margin: the distribution keeps |f_x|, |f_y| ≤ (1 − margin)·μ·f_z.
+        cop_margin: the CoP region is the sole or palm shrunk by this on every side (m).
+        min_normal_force: f_z ≥ this in the distribution (N).
+        integral_gain: k_i (1/s) of z ← z + k_i·δt·P (F_d − F_measured), z added to
+            the internal part; 0 = none (the internal force is set open loop).
+        integral_limit: |z| ≤ this per component, forces in N and torques in N·m·(1/ℓ)
+            (the scaled metric of this module).
+    """
+
+    mode: str = "measured"
+    friction_margin: float = 0.3
+    cop_margin: float = 0.02
+    min_normal_force: float = 15.0
+    integral_gain: float = 0.0
+    integral_limit: float = 50.0
+
+
+def skew(v: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+def grasp_matrix(positions, rotations, reference=None) -> np.ndarray:
+    """G (6 × 6n): contact-frame wrenches (f, τ) → total world wrench (f, τ) about `reference`.
+
+    Args:
+        positions: (n, 3) world positions of the contact frames.
+        rotations: (n, 3, 3) their world rotations R_WC.
+        reference: the moment reference point; None = the mean contact position.
+    """
+    p = np.asarray(positions, float)
+    R = np.asarray(rotations, float)
+    c = p.mean(axis=0) if reference is None else np.asarray(reference, float)
+    n = len(p)
+    G = np.zeros((6, 6 * n))
+    for i in range(n):
+        G[:3, 6 * i:6 * i + 3] = R[i]
+        G[3:, 6 * i:6 * i + 3] = skew(p[i] - c) @ R[i]
+        G[3:, 6 * i + 3:6 * i + 6] = R[i]
+    return G
+
+
+def _scaling(n: int, length: float) -> np.ndarray:
+    """diag of S: F̃ = S F, torques divided by ℓ."""
+    return np.tile(np.r_[np.ones(3), np.full(3, 1.0 / length)], n)
+
+
+def internal_projector(positions, rotations, length: float = INTERNAL_WRENCH_LENGTH) -> np.ndarray:
+    """P (6n × 6n) with P F the internal part of F (contact-frame wrenches, N and N·m).
+
+    P = S⁻¹ (I − G̃⁺G̃) S: an orthogonal projector in the scaled metric (S: torques / ℓ),
+    idempotent, with G P = 0 and P F = F for F in null(G).
+    """
+    n = len(positions)
+    s = _scaling(n, length)
+    G_scaled = grasp_matrix(positions, rotations) / s
+    P_scaled = np.eye(6 * n) - np.linalg.pinv(G_scaled) @ G_scaled
+    return P_scaled * s[None, :] / s[:, None]
+
+
+def internal_wrenches(wrenches, positions, rotations, length: float = INTERNAL_WRENCH_LENGTH):
+    """The internal part of each sample's contact wrenches, and its norm.
+
+    Args:
+        wrenches: (T, n, 6) contact wrenches (f, τ) in their contact frames (or (n, 6)).
+        positions: (T, n, 3) contact frame positions, world (or (n, 3)).
+        rotations: (T, n, 3, 3) contact frame rotations R_WC (or (n, 3, 3)).
+        length: ℓ of the torque scaling (m).
+
+    Returns (F_int, norm): F_int (T, n, 6) the internal wrenches in the contact
+    frames and in N and N·m (F_int = S⁻¹ (I − G̃⁺G̃) S F), and norm (T,) = ‖S F_int‖ (N).
+    """
+    F = np.asarray(wrenches, float)
+    single = F.ndim == 2
+    if single:
+        F, positions, rotations = F[None], np.asarray(positions)[None], np.asarray(rotations)[None]
+    T, n, _ = F.shape
+    s = _scaling(n, length)
+    out = np.zeros_like(F)
+    norms = np.zeros(T)
+    for k in range(T):
+        G_scaled = grasp_matrix(positions[k], rotations[k]) / s  # G S⁻¹
+        f = F[k].reshape(-1) * s
+        f_int = f - np.linalg.pinv(G_scaled) @ (G_scaled @ f)
+        norms[k] = np.linalg.norm(f_int)
+        out[k] = (f_int / s).reshape(n, 6)
+    if single:
+        return out[0], norms[0]
+    return out, norms
+
+
+def least_internal_distribution(wrenches, positions, rotations, limits, min_normal_force: float,
+                                length: float = INTERNAL_WRENCH_LENGTH):
+    """The wrenches with the same net wrench as `wrenches` and the least internal part that
+    keeps every contact inside its limits; None if no such wrenches exist.
+
+        min ‖S F‖²   s.t.   G F = G F_m,   C_i F_i ≤ 0,   f_z,i ≥ f_min      (DAQP)
+
+    S weighs torques as τ/ℓ. Without active limits the solution is (I − P) F_m, the
+    net part alone (its internal part is zero in this metric); the limits (C_i the
+    wrench cone of a rectangle: friction pyramid, CoP, yaw, `contact_wrench_cone`)
+    add the least internal wrench that brings every contact inside.
+
+    Args:
+        wrenches: (n, 6) or (6n,) measured contact wrenches (f, τ) in their frames.
+        positions, rotations: (n, 3), (n, 3, 3) contact frame poses (any common frame).
+        limits: per contact (μ, half_x, half_y) of the region to stay in (margins applied).
+        min_normal_force: f_min (N).
+    """
+    F_m = np.asarray(wrenches, float).reshape(-1)
+    n = len(positions)
+    s = _scaling(n, length)
+    G = grasp_matrix(positions, rotations, reference=np.zeros(3))
+    rows, upper, lower = [G / s], [G @ F_m], [G @ F_m]
+    for i, (mu, hx, hy) in enumerate(limits):
+        C = contact_wrench_cone(mu, hx, hy)
+        C = C / np.linalg.norm(C, axis=1, keepdims=True)
+        block = np.zeros((C.shape[0] + 1, 6 * n))
+        block[:C.shape[0], 6 * i:6 * i + 6] = C
+        block[C.shape[0], 6 * i + 2] = 1.0
+        rows.append(block / s)
+        upper.append(np.r_[np.zeros(C.shape[0]), 1e30])
+        lower.append(np.r_[np.full(C.shape[0], -1e30), min_normal_force])
+    A = np.vstack(rows)
+    sense = np.zeros(A.shape[0], dtype=np.int32)
+    sense[:6] = 5  # the net wrench: equality
+    x, _, exitflag, _ = daqp.solve(np.eye(6 * n), np.zeros(6 * n), A, np.concatenate(upper),
+                                   np.concatenate(lower), sense)
+    if exitflag != 1 or x is None or not np.all(np.isfinite(x)):
+        return None
+    return np.asarray(x) / s
