@@ -24,6 +24,7 @@ import numpy as np
 
 from bfc_drake.scenario import (
     BalanceForceConfig,
+    ConstrainedBalanceForceConfig,
     FeetDampingConfig,
     HoldConfig,
     Scenario,
@@ -174,6 +175,8 @@ def _check_stabilizer(st, prefix: str, s: Scenario, err) -> None:
             err(f"{prefix}.tangential_stiffness_ratio", f"must lie in [1e-3, 1e3], got {r}")
     elif isinstance(st, FeetDampingConfig):
         _check_feet_damping(st, prefix, s, err)
+    elif isinstance(st, ConstrainedBalanceForceConfig):
+        _check_stabilizer(st.bfc, f"{prefix}.bfc", s, err)  # its own fields: constrained_config
 
 
 def _check_feet_damping(st: FeetDampingConfig, prefix: str, s: Scenario, err) -> None:
@@ -275,6 +278,14 @@ def check_out_dir(out: Path, label: str) -> None:
 
 def design_error_fields(exc: Exception, stabilizer=None) -> list[str] | None:
     """The scenario fields a controller design failure comes from; None if it is not one."""
+    fields = _design_error_fields(exc)
+    if fields is not None and isinstance(stabilizer, ConstrainedBalanceForceConfig):
+        # The constrained BFC's LQR fields live in its `bfc` block.
+        return [f.replace("stabilizer.", "stabilizer.bfc.", 1) for f in fields]
+    return fields
+
+
+def _design_error_fields(exc: Exception) -> list[str] | None:
     from bfc_drake.lqr import LqrError, WeightMatrixError  # noqa: PLC0415 - numpy/scipy only
     from bfc_drake.reduced_model import (  # noqa: PLC0415
         EquilibriumError,

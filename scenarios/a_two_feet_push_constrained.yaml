@@ -7,6 +7,10 @@
 name: a_two_feet_push_constrained
 description: Scenario (a) - two feet, constrained BFC, 250 N push, stiffness -20 %, damping -10 %.
 duration: 5.0
+# The paper's simulator has regularized (stick-slip) friction: Drake's lagged model with
+# v_s = 1e-4 m/s, as in the paper's scenario file; `--set plant.friction_model=stiction`
+# gives the SAP plant.
+plant: {friction_model: regularized}
 time_step: 0.001
 control_period: 0.001
 contact_layout: corners

@@ -7,6 +7,10 @@
 name: b_four_table_push_constrained
 description: Scenario (b) - hands on a table, constrained BFC, 200 N and 250 N pushes, 5° base bias.
 duration: 4.0
+# The paper's simulator has regularized (stick-slip) friction: Drake's lagged model with
+# v_s = 1e-4 m/s, as in the paper's scenario file; `--set plant.friction_model=stiction`
+# gives the SAP plant.
+plant: {friction_model: regularized}
 supports:
 - {name: floor, kind: floor, position: [0, 0, 0]}
 - {name: table, kind: table, position: [0.62, 0, 0.75]}

@@ -9,6 +9,10 @@
 name: c_four_noncoplanar_push_constrained
 description: Scenario (c) - right hand on a table, left hand on a 45° panel, constrained BFC, 200 N and 250 N pushes.
 duration: 4.0
+# The paper's simulator has regularized (stick-slip) friction: Drake's lagged model with
+# v_s = 1e-4 m/s, as in the paper's scenario file; `--set plant.friction_model=stiction`
+# gives the SAP plant.
+plant: {friction_model: regularized}
 supports:
 - {name: floor, kind: floor, position: [0, 0, 0]}
 - {name: table, kind: table, position: [0.62, -0.3, 0.75]}

@@ -9,6 +9,7 @@ scenario (a) with the issue's targets: those not met are strict xfails with the
 measured values.
 """
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -300,9 +301,21 @@ def test_constrained_config_values_are_checked():
     for field, value in [("friction_margin", 1.0), ("friction_margin", -0.1), ("min_normal_force", -1.0),
                          ("cop_margin", -0.001), ("cop_margin", 0.07), ("horizon", 0.0),
                          ("horizon_points", 0), ("prediction", "mpc"), ("max_correction", 0.0),
-                         ("barrier_time", -0.01), ("friction_facets", 2), ("soft_weight", -1.0)]:
-        with pytest.raises(ScenarioError, match=f"field 'stabilizer.{field}'"):
+                         ("barrier_time", -0.01), ("friction_facets", 2), ("soft_weight", -1.0),
+                         ("bfc.p_contact", 0.0), ("bfc.q_contact[0]", 0.0)]:
+        with pytest.raises(ScenarioError, match=re.escape(f"field 'stabilizer.{field}'")):
             load_scenario(path, [f"stabilizer.{field}={value}"])
+
+
+def test_design_failures_name_the_bfc_block():
+    from bfc_drake.lqr import WeightMatrixError
+    from bfc_drake.scenario import BalanceForceConfig, ConstrainedBalanceForceConfig
+    from bfc_drake.validation import design_error_fields
+
+    e = WeightMatrixError("P is not positive definite")
+    assert design_error_fields(e, BalanceForceConfig()) == ["stabilizer.p_contact"]
+    assert design_error_fields(e, ConstrainedBalanceForceConfig()) == ["stabilizer.bfc.p_contact"]
+    assert design_error_fields(RuntimeError("x"), ConstrainedBalanceForceConfig()) is None
 
 
 # --------------------------------------------------------------------------- closed loop
