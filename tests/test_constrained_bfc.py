@@ -337,18 +337,18 @@ def constrained_a():
 def test_constrained_bfc_survives_scenario_a_with_its_cop_inside(constrained_a):
     m = constrained_a
     assert m["completed"] and not m["fell"], m["fall_reason"]
-    assert m["stabilizer_stats"]["qp_active"] > 100  # it does act (measured ~1200 ticks)
+    assert m["stabilizer_stats"]["qp_active"] > 100  # it does act (measured 898 ticks)
     for c in m["contacts"].values():
         assert not c["lost_contact"]
         assert c["cop_margin_min_m"] >= 0.0  # issue 8 §3 (the paper's BFC: -0.3 mm)
-        assert c["friction_ratio_max"] < 0.5  # the paper's BFC: 0.78
+        assert c["friction_ratio_max"] < 0.5  # measured 0.33; the paper's BFC: 0.51
 
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason=(
-    "measured: max friction ratio 0.27 (target 0.2): the QP keeps the predicted ratio at "
-    "0.15 but chatters at 0.64-0.72 s between bounded corrections and infeasible ticks "
-    "(fallback to u_LQR), whose spikes reach 0.27"))
+    "measured: max friction ratio 0.33 (regularized plant; 0.27 on stiction; target 0.2): the "
+    "QP keeps the predicted ratio at 0.15 but, during the push recovery, alternates between "
+    "bounded corrections and infeasible ticks (fallback to u_LQR), whose spikes reach 0.33"))
 def test_constrained_bfc_friction_ratio_at_most_0_2(constrained_a):
     for c in constrained_a["contacts"].values():
         assert c["friction_ratio_max"] <= 0.2
@@ -356,9 +356,9 @@ def test_constrained_bfc_friction_ratio_at_most_0_2(constrained_a):
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason=(
-    "measured: the CoM does not settle within 5 mm before the end (7.3 mm at 5 s; max 84 mm "
-    "against the paper's BFC's 51 mm): with the CoP held 1 cm inside the toe the push is "
-    "stopped later and the BFC's slow return follows"))
+    "measured: the CoM does not settle within 5 mm before the end (6.1 mm at 5 s; max 79 mm "
+    "against the paper's BFC's 52.5 mm): with the CoP held 1 cm inside the toe the push is "
+    "stopped later, and the LQR's slowest mode (-0.53 /s) sets the return"))
 def test_constrained_bfc_settles_within_3_s(constrained_a):
     t = constrained_a["com_settling_time_s"]
     assert t is not None and t <= 3.0
@@ -366,7 +366,7 @@ def test_constrained_bfc_settles_within_3_s(constrained_a):
 
 @pytest.mark.slow
 def test_constrained_bfc_lateral_push_keeps_friction_below_0_8():
-    """Issue 8 §3: 150 N along +y at 1 s (the paper's BFC: RF at 1.00, measured)."""
+    """Issue 8 §3: 150 N along +y at 1 s (measured 0.17; the paper's BFC: RF at 1.00)."""
     m = _simulate_scenario("a_two_feet_push_constrained", "pushes[0].force=[0,150,0]",
                            "pushes[0].start=1.0").metrics
     assert m["completed"] and not m["fell"], m["fall_reason"]
@@ -392,16 +392,16 @@ def test_constrained_bfc_survives_both_pushes_on_four_contacts(constrained_bc):
     _, m = constrained_bc
     assert m["completed"] and not m["fell"], m["fall_reason"]
     assert m["stabilizer_stats"]["qp_fallbacks"] == 0  # measured 0 in (b) and (c)
-    assert m["com_error_max_m"] < 0.02  # measured 6.8 mm (b), 2.2 mm (c)
+    assert m["com_error_max_m"] < 0.02  # measured 7.5 mm (b), 2.3 mm (c)
     for c in m["contacts"].values():
         assert not c["lost_contact"]
 
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason=(
-    "measured: (b) RF 0.31, LF 0.48, RH 0.51, LH 0.45 (the paper's BFC: RH 1.00); (c) RF 0.59, "
-    "LF 0.52, RH 0.59, LH 1.00 (the panel hand slides, as with the paper's BFC) against 1.2x "
-    "Table II's 0.19-0.37"))
+    "measured (regularized plant): (b) RF 0.31, LF 0.51, RH 0.55, LH 0.46 (the paper's BFC: "
+    "0.77, 0.66, 0.92, 0.86); (c) RF 0.60, LF 0.46, RH 0.57, LH 1.01 (the panel hand slides, "
+    "as with the paper's BFC) against 1.2x Table II's 0.19-0.37"))
 def test_constrained_bfc_friction_within_1_2_table_ii(constrained_bc):
     name, m = constrained_bc
     for contact, bound in PAPER_TABLE_II[name].items():
