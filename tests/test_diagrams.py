@@ -13,6 +13,7 @@ SCRIPTS = {
     "hold_two_feet.py": ["--duration", "0.2"],
     "balance_force_two_feet.py": ["--duration", "0.2", "--out", "{tmp}/out"],
     "feet_damping_two_feet.py": ["--duration", "0.2", "--out", "{tmp}/out"],
+    "compliant_shear_study.py": ["--duration", "0.2", "--plant-steps", "5"],
 }
 
 
