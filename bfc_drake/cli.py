@@ -1,7 +1,7 @@
 """Command line: `bfc-drake run | compare | tune | bench`.
 
     bfc-drake run [SCENARIO] [--out DIR] [--set key.path=value ...] [--no-record]
-    bfc-drake compare [SCENARIO] [--out DIR] [--set ...] [--no-record]
+    bfc-drake compare [SCENARIO] [--out DIR] [--set ...] [--no-record] [--controllers LIST]
     bfc-drake tune [SCENARIO] [--out DIR] [--set ...]
     bfc-drake bench [SCENARIO] [--duration S] [--set key.path=value ...]
 
@@ -184,18 +184,23 @@ def cmd_run(args) -> int:
 
 
 def cmd_compare(args) -> int:
-    from bfc_drake.compare import LABELS, compare, controller_variants
+    from bfc_drake.compare import CONTROLLERS, LABELS, compare, controller_variants
     from bfc_drake.scenario import ScenarioError
 
+    controllers = tuple(c.strip() for c in args.controllers.split(","))
+    bad = [c for c in controllers if c not in CONTROLLERS]
+    if bad or len(set(controllers)) != len(controllers):
+        raise ScenarioError(f"--controllers: field 'controllers': expected distinct names from "
+                            f"{', '.join(CONTROLLERS)}, got {args.controllers!r}")
     scenario = _load(args)
     if args.no_record:
         scenario.record = False
     try:
-        controller_variants(scenario)
+        controller_variants(scenario, controllers)
     except ValueError as e:  # not a BFC scenario
         raise ScenarioError(f"{args.label}: field 'stabilizer': {e}") from None
-    out = _out_dir(args, Path("runs") / f"compare_{scenario.name}", subfolders=LABELS)
-    result = compare(scenario, out)
+    out = _out_dir(args, Path("runs") / f"compare_{scenario.name}", subfolders=controllers)
+    result = compare(scenario, out, controllers=controllers)
     for key, r in result["runs"].items():
         print(f"{LABELS[key]}: " + verdict(r.metrics, out / key), flush=True)
     code = _interrupted("the run folders hold the runs up to then; no comparison written")
@@ -373,10 +378,13 @@ def make_parser() -> argparse.ArgumentParser:
                      help="no Meshcat recording (no recording.html)")
     run.set_defaults(func=cmd_run)
 
-    comp = sub.add_parser("compare", help="run the BFC and the feet-damping baseline on one scenario")
+    comp = sub.add_parser("compare", help="run the BFC, the constrained BFC and/or the feet-damping "
+                          "baseline on one scenario")
     common(comp)
     comp.add_argument("--out", default=None, help="output folder (default: runs/compare_<scenario>)")
     comp.add_argument("--no-record", action="store_true", help="no recordings")
+    comp.add_argument("--controllers", default="bfc,feet_damping",
+                      help="comma-separated, from bfc, constrained, feet_damping (default: bfc,feet_damping)")
     comp.set_defaults(func=cmd_compare)
 
     tune = sub.add_parser("tune", help="grid over the baseline's gains (k_p, A_cop, ω_z) on a scenario")

@@ -1,10 +1,16 @@
-"""`compare`: the BFC and the feet-damping baseline on the same scenario (paper §V.A).
+"""`compare`: the BFC, the constrained BFC and the feet-damping baseline on one scenario (§V.A).
 
-Both runs share everything but the stabilizer: the plant, the contacts, the pushes,
-and the sensor-noise seed. Writes `bfc/` and `feet_damping/` run folders (each with
-its recording), overlay plots after the paper's Fig. 3 (CoM x error) and Fig. 4
-(right-foot CoP x), and the metrics side by side in `comparison.md` and
-`comparison.json`.
+The runs share everything but the stabilizer: the plant, the contacts, the pushes,
+and the sensor-noise seed. `controllers` picks which (default `bfc` and
+`feet_damping`, the paper's comparison): each writes its run folder (`bfc/`,
+`constrained/`, `feet_damping/`, each with its recording); then overlay plots after
+the paper's Fig. 3 (CoM x error) and Fig. 4 (right-foot CoP x), and the metrics side
+by side in `comparison.md` and `comparison.json`.
+
+From a BFC scenario, the constrained variant wraps its BFC gains in
+`ConstrainedBalanceForceConfig` with the QP fields of `scenarios/<name>_constrained.yaml`
+when the repository has one (its tuned margins), else the defaults; from a
+constrained scenario, the `bfc` variant is its nested `bfc` block alone.
 """
 
 import copy
@@ -12,12 +18,17 @@ import json
 from pathlib import Path
 
 from bfc_drake import interrupt, plots
+from bfc_drake.contact_model import MODELS_DIR
 from bfc_drake.robot import CONTACTS
-from bfc_drake.scenario import BalanceForceConfig, Scenario
+from bfc_drake.scenario import BalanceForceConfig, ConstrainedBalanceForceConfig, Scenario, load_scenario
 from bfc_drake.simulate import run
 from bfc_drake.validation import DesignError
 
-LABELS = {"bfc": "balance-force (BFC)", "feet_damping": "feet damping (baseline)"}
+LABELS = {"bfc": "balance-force (BFC)", "constrained": "constrained BFC",
+          "feet_damping": "feet damping (baseline)"}
+CONTROLLERS = tuple(LABELS)
+DEFAULT_CONTROLLERS = ("bfc", "feet_damping")
+SCENARIOS_DIR = MODELS_DIR.parent / "scenarios"
 
 
 def baseline_variant(scenario: Scenario, config=None) -> Scenario:
@@ -31,11 +42,49 @@ def baseline_variant(scenario: Scenario, config=None) -> Scenario:
     return baseline
 
 
-def controller_variants(scenario: Scenario) -> dict[str, Scenario]:
-    """The scenario with its BFC, and the same with the tuned baseline (`scenario.baseline`)."""
-    if not isinstance(scenario.stabilizer, BalanceForceConfig):
-        raise ValueError("compare needs a scenario whose stabilizer is !BalanceForceConfig")
-    return {"bfc": scenario, "feet_damping": baseline_variant(scenario)}
+def _paper_name(scenario: Scenario) -> str:
+    return scenario.name.removesuffix("_constrained")
+
+
+def constrained_variant(scenario: Scenario) -> Scenario:
+    """The scenario with the constrained BFC around its BFC (see the module docstring)."""
+    if isinstance(scenario.stabilizer, ConstrainedBalanceForceConfig):
+        return scenario
+    sibling = SCENARIOS_DIR / f"{scenario.name}_constrained.yaml"
+    if sibling.is_file():
+        config = copy.deepcopy(load_scenario(sibling).stabilizer)
+        config.bfc = copy.deepcopy(scenario.stabilizer)
+    else:
+        config = ConstrainedBalanceForceConfig(bfc=copy.deepcopy(scenario.stabilizer))
+    variant = copy.deepcopy(scenario)
+    variant.stabilizer = config
+    variant.name = f"{scenario.name}_constrained"
+    return variant
+
+
+def bfc_variant(scenario: Scenario) -> Scenario:
+    """The scenario with the paper's BFC (a constrained scenario's `bfc` block)."""
+    if isinstance(scenario.stabilizer, BalanceForceConfig):
+        return scenario
+    variant = copy.deepcopy(scenario)
+    variant.stabilizer = copy.deepcopy(scenario.stabilizer.bfc)
+    variant.name = _paper_name(scenario)
+    return variant
+
+
+def controller_variants(scenario: Scenario, controllers=DEFAULT_CONTROLLERS) -> dict[str, Scenario]:
+    """The scenario with each of `controllers`: its BFC, the constrained BFC, the tuned
+    baseline (`scenario.baseline`)."""
+    if not isinstance(scenario.stabilizer, BalanceForceConfig | ConstrainedBalanceForceConfig):
+        raise ValueError("compare needs a scenario whose stabilizer is !BalanceForceConfig or "
+                         "!ConstrainedBalanceForceConfig")
+    unknown = [c for c in controllers if c not in CONTROLLERS]
+    if unknown or not controllers or len(set(controllers)) != len(controllers):
+        raise ValueError(f"controllers must be distinct names from {list(CONTROLLERS)}, "
+                         f"got {list(controllers)}")
+    make = {"bfc": bfc_variant, "constrained": constrained_variant,
+            "feet_damping": lambda s: baseline_variant(bfc_variant(s))}
+    return {c: make[c](scenario) for c in controllers}
 
 
 def _row(m: dict) -> dict:
@@ -63,7 +112,7 @@ def comparison_markdown(name: str, rows: dict) -> str:
             return "yes" if v else "no"
         return f"{scale * v:.3g}{unit}"
 
-    lines = [f"# {name}: BFC vs feet damping", "",
+    lines = [f"# {name}: " + " vs ".join(LABELS[k] for k in rows), "",
              "| metric | " + " | ".join(LABELS[k] for k in rows) + " |",
              "|---|" + "---|" * len(rows)]
 
@@ -84,8 +133,9 @@ def comparison_markdown(name: str, rows: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def compare(scenario: Scenario, out_dir: Path, progress: bool = True) -> dict:
-    """Run both controllers; write plots, tables and both run folders into `out_dir`."""
+def compare(scenario: Scenario, out_dir: Path, progress: bool = True,
+            controllers=DEFAULT_CONTROLLERS) -> dict:
+    """Run the controllers; write plots, tables and their run folders into `out_dir`."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     # What an earlier comparison wrote here (each run folder cleans its own).
@@ -94,7 +144,7 @@ def compare(scenario: Scenario, out_dir: Path, progress: bool = True) -> dict:
         if old.is_file() or old.is_symlink():
             old.unlink()
     runs = {}
-    for key, variant in controller_variants(scenario).items():
+    for key, variant in controller_variants(scenario, controllers).items():
         if interrupt.requested() is not None:
             break  # an interrupted run stops the comparison; its folder says so
         try:
@@ -111,6 +161,7 @@ def compare(scenario: Scenario, out_dir: Path, progress: bool = True) -> dict:
     foot = "RF" if "RF" in [c.name for c in scenario.contacts] else scenario.contacts[0].name
     plots.cop_plot(logs, foot, out / f"cop_x_{foot}.png", CONTACTS[foot].half_size, scenario.pushes)
     rows = {k: _row(r.metrics) for k, r in runs.items()}
-    (out / "comparison.json").write_text(json.dumps({"scenario": scenario.name, "runs": rows}, indent=2))
+    (out / "comparison.json").write_text(json.dumps({"scenario": scenario.name, "controllers": list(rows),
+                                                     "runs": rows}, indent=2))
     (out / "comparison.md").write_text(comparison_markdown(scenario.name, rows))
     return {"runs": runs, "rows": rows}

@@ -64,3 +64,36 @@ def test_compare_runs_both_controllers_end_to_end(tmp_path):
     assert bfc.sensor_noise == fd.sensor_noise and bfc.pushes == fd.pushes
     assert type(bfc.stabilizer).__name__ == "BalanceForceConfig"
     assert type(fd.stabilizer).__name__ == "FeetDampingConfig"
+
+
+def test_compare_three_controllers(tmp_path):
+    """`--controllers bfc,constrained,feet_damping`: three run folders, one overlay, and the
+    constrained variant takes the QP fields of scenarios/a_two_feet_push_constrained.yaml."""
+    from bfc_drake.compare import controller_variants
+
+    s = load_scenario(SCENARIOS / "a_two_feet_push.yaml", ["duration=0.3", "record=false"])
+    controllers = ("bfc", "constrained", "feet_damping")
+    variants = controller_variants(s, controllers)
+    tuned = load_scenario(SCENARIOS / "a_two_feet_push_constrained.yaml").stabilizer
+    assert type(variants["constrained"].stabilizer).__name__ == "ConstrainedBalanceForceConfig"
+    assert variants["constrained"].stabilizer.friction_margin == tuned.friction_margin
+    assert variants["constrained"].stabilizer.bfc == s.stabilizer
+    # From the constrained scenario, `bfc` is its nested block: the paper's controller again.
+    back = controller_variants(load_scenario(SCENARIOS / "a_two_feet_push_constrained.yaml"), ("bfc",))
+    assert back["bfc"].stabilizer == tuned.bfc and back["bfc"].name == "a_two_feet_push"
+    compare(s, tmp_path, progress=False, controllers=controllers)
+    table = json.loads((tmp_path / "comparison.json").read_text())
+    assert table["controllers"] == list(controllers)
+    for key in controllers:
+        assert (tmp_path / key / "metrics.json").is_file()
+    assert "constrained BFC" in (tmp_path / "comparison.md").read_text()
+    with pytest.raises(ValueError, match="distinct names"):
+        controller_variants(s, ("bfc", "bogus"))
+
+
+def test_compare_refuses_unknown_controllers_by_name(capsys):
+    from bfc_drake.cli import main
+
+    assert main(["compare", "--controllers", "bfc,bogus"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: --controllers: field 'controllers'")
