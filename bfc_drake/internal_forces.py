@@ -46,7 +46,8 @@ class InternalForceConfig:
             the internal part P F_d from a friction- and CoP-aware distribution of the
             measured net wrench (`InternalForceRegulator`), plus a bounded integral
             of the internal error.
-        friction_margin: the distribution keeps |f_x|, |f_y| ≤ (1 − margin)·μ·f_z.
+        friction_margin: the distribution keeps ‖(f_x, f_y)‖ ≤ (1 − margin)·μ·f_z (an
+            8-facet pyramid inscribed in that cone, as the constrained BFC's).
         cop_margin: the CoP region is the sole or palm shrunk by this on every side (m).
         min_normal_force: f_z ≥ this in the distribution (N).
         integral_gain: k_i (1/s) of z ← z + k_i·δt·P (F_d − F_measured), z added to
@@ -136,6 +137,14 @@ def internal_wrenches(wrenches, positions, rotations, length: float = INTERNAL_W
     return out, norms
 
 
+def friction_facets(mu: float, facets: int = 8) -> np.ndarray:
+    """Rows C (facets × 6) with C w ≤ 0 ⇒ ‖(f_x, f_y)‖ ≤ μ f_z: a pyramid inscribed in the cone."""
+    th = 2 * np.pi * np.arange(facets) / facets
+    C = np.zeros((facets, 6))
+    C[:, 0], C[:, 1], C[:, 2] = np.cos(th), np.sin(th), -mu * np.cos(np.pi / facets)
+    return C
+
+
 def least_internal_distribution(wrenches, positions, rotations, limits, min_normal_force: float,
                                 length: float = INTERNAL_WRENCH_LENGTH):
     """The wrenches with the same net wrench as `wrenches` and the least internal part that
@@ -144,9 +153,11 @@ def least_internal_distribution(wrenches, positions, rotations, limits, min_norm
         min ‖S F‖²   s.t.   G F = G F_m,   C_i F_i ≤ 0,   f_z,i ≥ f_min      (DAQP)
 
     S weighs torques as τ/ℓ. Without active limits the solution is (I − P) F_m, the
-    net part alone (its internal part is zero in this metric); the limits (C_i the
-    wrench cone of a rectangle: friction pyramid, CoP, yaw, `contact_wrench_cone`)
-    add the least internal wrench that brings every contact inside.
+    net part alone (its internal part is zero in this metric); the limits (C_i: an
+    8-facet pyramid inscribed in the friction cone, `friction_facets`, so that
+    ‖f_xy‖ ≤ μ f_z, and the CoP and yaw rows of the rectangle's wrench cone,
+    `contact_wrench_cone`) add the least internal wrench that brings every contact
+    inside.
 
     Args:
         wrenches: (n, 6) or (6n,) measured contact wrenches (f, τ) in their frames.
@@ -160,7 +171,7 @@ def least_internal_distribution(wrenches, positions, rotations, limits, min_norm
     G = grasp_matrix(positions, rotations, reference=np.zeros(3))
     rows, upper, lower = [G / s], [G @ F_m], [G @ F_m]
     for i, (mu, hx, hy) in enumerate(limits):
-        C = contact_wrench_cone(mu, hx, hy)
+        C = np.vstack([friction_facets(mu), contact_wrench_cone(mu, hx, hy)[4:]])  # CoP and yaw rows
         C = C / np.linalg.norm(C, axis=1, keepdims=True)
         block = np.zeros((C.shape[0] + 1, 6 * n))
         block[:C.shape[0], 6 * i:6 * i + 6] = C

@@ -67,7 +67,8 @@ def test_distribution_adds_the_least_internal_wrench_that_meets_the_limits():
     np.testing.assert_allclose(G @ F_d, G @ F_m, atol=1e-6)
     for i, (mu, hx, hy) in enumerate(limits):
         w = F_d[6 * i:6 * i + 6]
-        assert np.all(contact_wrench_cone(mu, hx, hy) @ w <= 1e-6), w
+        assert np.all(contact_wrench_cone(mu, hx, hy)[4:] @ w <= 1e-6), w  # CoP and yaw
+        assert np.hypot(w[0], w[1]) <= mu * w[2] + 1e-6, w  # inside the cone, not just the pyramid
         assert w[2] >= 15.0 - 1e-9
     unconstrained = (np.eye(12) - internal_projector(FEET, FLAT)) @ F_m
     assert not np.allclose(F_d, unconstrained, atol=1e-3)  # the limits were active
