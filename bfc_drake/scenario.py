@@ -20,6 +20,7 @@ import yaml
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
 from bfc_drake import scenario_files
+from bfc_drake.constrained_config import ConstraintQpConfig, validate_constraint_qp
 from bfc_drake.internal_forces import INTERNAL_FORCE_MODES, InternalForceConfig
 
 CONTACT_NAMES = ("RF", "LF", "RH", "LH")
@@ -321,7 +322,15 @@ class FeetDampingConfig:
     passivity_lambda: typing.Optional[float] = None
 
 
-StabilizerConfig = typing.Union[HoldConfig, BalanceForceConfig, FeetDampingConfig]
+@dc.dataclass
+class ConstrainedBalanceForceConfig(ConstraintQpConfig):
+    """`ConstrainedBalanceForceController`: the paper's BFC (`bfc`) and a constraint QP around it."""
+
+    bfc: BalanceForceConfig = dc.field(default_factory=BalanceForceConfig)
+
+
+StabilizerConfig = typing.Union[HoldConfig, BalanceForceConfig, FeetDampingConfig,
+                                ConstrainedBalanceForceConfig]
 
 
 @dc.dataclass
@@ -708,6 +717,8 @@ def _validate_stabilizer(s: Scenario, err) -> None:
         v = getattr(st, field.name)
         if isinstance(v, float) and v < 0 and field.name.startswith(("k", "q", "w")):
             err(f"stabilizer.{field.name}", f"must be non-negative, got {v}")
+    if isinstance(st, ConstraintQpConfig):
+        validate_constraint_qp(st, [c.name for c in s.contacts], s.control_period, err)
 
 
 def _vec(err, field, v):
