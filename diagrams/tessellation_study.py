@@ -11,8 +11,10 @@ For each corner layout (`corners`: 2 × 2 cm patches of 1 × 1 cells, 2 triangle
   for a foot (stand_two_feet RF), a palm on the table (stand_four_table RH) and the
   palm on the 45° panel (stand_four_noncoplanar LH), relative to `corners_2x2`.
 
-    python diagrams/tessellation_study.py runs/a_two_feet_push/log.npz [--scenario a_two_feet_push]
-        [--samples 300]
+    python diagrams/tessellation_study.py [runs/a_two_feet_push/log.npz] [--scenario a_two_feet_push]
+        [--samples 300] [--repeats 3] [--duration 2]
+
+Without a log, the scenario is run first (`--duration` s, no recording) for its states.
 
 Prints a Markdown table.
 """
@@ -36,13 +38,22 @@ REFERENCE = "corners_2x2"
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("log", help="a run's log.npz (its states are the samples)")
+    ap.add_argument("log", nargs="?", default=None,
+                    help="a run's log.npz (its states are the samples); default: run the scenario")
+    ap.add_argument("--duration", type=float, default=2.0, help="the run's duration without a log")
     ap.add_argument("--scenario", default="a_two_feet_push", help="the run's scenario (repository name)")
     ap.add_argument("--samples", type=int, default=300)
     ap.add_argument("--repeats", type=int, default=1)
     args = ap.parse_args()
     scenario = load_scenario(REPO / "scenarios" / f"{args.scenario}.yaml")
-    log = np.load(args.log)
+    if args.log is None:
+        from bfc_drake import simulate
+
+        run = simulate.run(dc.replace(scenario, duration=args.duration, record=False), None,
+                           record=False, progress=False)
+        log, source = run.log, f"a {args.duration:g} s run"
+    else:
+        log, source = np.load(args.log), args.log
     n = len(log["t"])
     pick = np.unique(np.linspace(0, n - 2, min(args.samples, n - 1)).round().astype(int))
     x = np.hstack([log["q"], log["v"]])[pick]
@@ -56,7 +67,7 @@ def main():
         for name, contact in CONTACTS:
             sc = dc.replace(load_scenario(REPO / "scenarios" / f"{name}.yaml"), contact_layout=lay)
             stiffness[lay, contact] = measure_contact_stiffness(sc, contact)["measured"]
-    print(f"Plant step at {len(pick)} states of {args.log} ({args.scenario}), one step each, layouts "
+    print(f"Plant step at {len(pick)} states of {source} ({args.scenario}), one step each, layouts "
           "interleaved; stiffness measured in the plant, relative to corners_2x2.\n")
     print("| layout | triangles per sole | plant step median (ms) | p99 (ms) | vs corners_2x2 | "
           + " | ".join(f"{c} k_z, k_roll, k_pitch (Δ %)" for _, c in CONTACTS) + " |")

@@ -4,6 +4,11 @@
 name: stand_four_noncoplanar
 description: Feet on the floor, right hand on a table, left hand on a 45° panel, hold stabilizer.
 duration: 3.0
+# The 2 x 2-cell corner patches (8 triangles each), as before issue 9: on the SAP
+# (stiction) plant the tangential near-rigid compliance of stiction grows as the
+# number of contact polygons falls (SAP regularizes each polygon's friction), so the
+# stands and the near-rigid pads keep the finer layout (docs/results.md, "Performance").
+contact_layout: corners_2x2
 supports:
 - {name: floor, kind: floor, position: [0, 0, 0]}
 - {name: table, kind: table, position: [0.62, -0.3, 0.75]}

@@ -7,7 +7,11 @@ description: Half-sitting on both feet, hold stabilizer, no push.
 duration: 5.0
 time_step: 0.001
 control_period: 0.001
-contact_layout: corners
+# The 2 x 2-cell corner patches (8 triangles each), as before issue 9: on the SAP
+# (stiction) plant the tangential near-rigid compliance of stiction grows as the
+# number of contact polygons falls (SAP regularizes each polygon's friction), so the
+# stands and the near-rigid pads keep the finer layout (docs/results.md, "Performance").
+contact_layout: corners_2x2
 supports:
 - {name: floor, kind: floor, position: [0, 0, 0]}
 contacts:

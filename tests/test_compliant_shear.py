@@ -65,7 +65,7 @@ def test_model_springs_are_the_reduced_models():
         s, k = springs[c.name], cp.contacts[c.name].stiffness
         assert (s.k_xy, s.c_xy) == (c.stiffness, c.damping)
         assert s.k_yaw == pytest.approx(0.5 * (k.angular_stiffness[0] + k.angular_stiffness[1]))
-        assert s.k_yaw == pytest.approx(262.08, abs=0.01)  # (127.08 + 397.08) / 2, issue 9's corners
+        assert s.k_yaw == pytest.approx(262.58, abs=0.01)  # (127.58 + 397.58) / 2
 
 
 def test_tangential_stiffness_four_contacts():

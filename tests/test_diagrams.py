@@ -14,6 +14,7 @@ SCRIPTS = {
     "balance_force_two_feet.py": ["--duration", "0.2", "--out", "{tmp}/out"],
     "feet_damping_two_feet.py": ["--duration", "0.2", "--out", "{tmp}/out"],
     "compliant_shear_study.py": ["--duration", "0.2", "--plant-steps", "5"],
+    "tessellation_study.py": ["--duration", "0.05", "--samples", "5"],
 }
 
 
