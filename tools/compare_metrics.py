@@ -4,7 +4,8 @@
 
 Prints each metric that differs by more than `--tol` (absolute, and relative to the
 larger magnitude when that exceeds 1), the largest difference found, and exits 1 if
-any differs. Wall-clock fields (wall, build and design times, the real-time factor)
+any differs. A key that only one file has is a difference unless its value is null
+(a metric added since, e.g. `stabilizer_stats`). Wall-clock fields (wall, build and design times, the real-time factor)
 are skipped: they measure the machine, not the run. Issue 9's behaviour check: the
 same scenario on main's code and on a branch's.
 """
@@ -39,7 +40,9 @@ def differences(a: dict, b: dict, tol: float):
     fa, fb = flatten(a), flatten(b)
     out, worst = [], 0.0
     for path in sorted(set(fa) | set(fb)):
-        va, vb = fa.get(path, "<missing>"), fb.get(path, "<missing>")
+        va, vb = fa.get(path), fb.get(path)  # a key only one has, with no value, is equal
+        va = "<missing>" if path not in fa and vb is not None else va
+        vb = "<missing>" if path not in fb and va is not None else vb
         if isinstance(va, bool) or isinstance(vb, bool) or not (
                 isinstance(va, int | float) and isinstance(vb, int | float)):
             if va != vb:
