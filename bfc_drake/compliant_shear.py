@@ -52,7 +52,7 @@ from bfc_drake.contact_model import (
     hydroelastic_parameters,
     patch_layout,
 )
-from bfc_drake.environment import add_contacts, add_supports, apply_collision_filters
+from bfc_drake.environment import add_contacts, add_supports, apply_collision_filters, scene_graph_config
 from bfc_drake.robot import CONTACTS, add_robot
 from bfc_drake.scenario import Scenario
 
@@ -221,7 +221,7 @@ def add_plant_with_shear_pads(builder, scenario: Scenario, springs: dict[str, Sh
     config = make_plant_config(scenario)
     if time_step is not None:
         config.time_step = time_step
-    plant, scene_graph = AddMultibodyPlant(config, builder)
+    plant, scene_graph = AddMultibodyPlant(config, scene_graph_config(), builder)
     plant.set_name("plant")
     robot = add_robot(plant)
     if with_supports:

@@ -16,7 +16,7 @@ from pydrake.systems.framework import DiagramBuilder
 
 from bfc_drake.compliant_shear import add_plant_with_shear_pads
 from bfc_drake.contact_model import static_normal_forces
-from bfc_drake.environment import add_contacts, add_supports, apply_collision_filters
+from bfc_drake.environment import add_contacts, add_supports, apply_collision_filters, scene_graph_config
 from bfc_drake.robot import (
     CONTACTS,
     add_robot,
@@ -133,7 +133,7 @@ def add_plant(builder, scenario: Scenario):
     if scenario.plant.friction_model == "compliant_shear":
         plant, scene_graph, robot, contacts, _ = add_plant_with_shear_pads(builder, scenario)
         return plant, scene_graph, robot, contacts
-    plant, scene_graph = AddMultibodyPlant(make_plant_config(scenario), builder)
+    plant, scene_graph = AddMultibodyPlant(make_plant_config(scenario), scene_graph_config(), builder)
     plant.set_name("plant")
     robot = add_robot(plant)
     add_supports(plant, scenario)

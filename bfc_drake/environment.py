@@ -21,6 +21,7 @@ from pydrake.geometry import (
     Mesh,
     ProximityProperties,
     SceneGraph,
+    SceneGraphConfig,
 )
 from pydrake.math import RigidTransform
 from pydrake.multibody.parsing import Parser
@@ -92,6 +93,24 @@ def static_contact_loads(scenario: Scenario) -> dict[str, float]:
         [t.translation() for t in targets], [t.rotation().col(2) for t in targets],
     )
     return {c.name: float(f) for c, f in zip(scenario.contacts, fn, strict=True)}
+
+
+def scene_graph_config() -> SceneGraphConfig:
+    """SceneGraph's configuration for every plant of the project.
+
+    Drake's default proximity properties give every geometry without one a
+    hydroelastic `resolution_hint` of 0.02 m. A geometry with a resolution hint and
+    a hydroelastic modulus is also registered for deformable contact, which our
+    compliant half spaces cannot take: Drake then warns "Rigid (non-deformable) half
+    spaces are not currently supported for deformable contact"
+    (`geometry/proximity/deformable_contact_internal.cc`). No default hint: no
+    geometry here needs one (the patches are rigid meshes, the half spaces use their
+    slab thickness, the rest has no hydroelastic compliance and falls back to point
+    contact): the logs of short runs of every friction model are bitwise unchanged.
+    """
+    config = SceneGraphConfig()
+    config.default_proximity_properties.resolution_hint = None
+    return config
 
 
 def add_contacts(

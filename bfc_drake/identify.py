@@ -33,7 +33,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
 from bfc_drake.diagram import initial_posture, make_plant_config, static_normal_forces
-from bfc_drake.environment import add_contacts, add_supports, apply_collision_filters
+from bfc_drake.environment import add_contacts, add_supports, apply_collision_filters, scene_graph_config
 from bfc_drake.robot import BASE_BODY, CONTACTS, add_robot, contact_pose_target, make_controller_plant
 from bfc_drake.scenario import Scenario
 
@@ -71,7 +71,7 @@ def make_contact_plant(scenario: Scenario, time_step: float | None = None,
     if time_step is not None:
         config.time_step = time_step
     builder = DiagramBuilder()
-    plant, scene_graph = AddMultibodyPlant(config, builder)
+    plant, scene_graph = AddMultibodyPlant(config, scene_graph_config(), builder)
     plant.set_name("plant")
     robot = add_robot(plant)
     if with_supports:

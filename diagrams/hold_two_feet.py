@@ -27,7 +27,12 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, EventStatus
 from pydrake.systems.primitives import LogVectorOutput
 
-from bfc_drake.environment import add_contacts, add_supports, apply_collision_filters
+from bfc_drake.environment import (
+    add_contacts,
+    add_supports,
+    apply_collision_filters,
+    scene_graph_config,
+)
 from bfc_drake.robot import add_robot, contact_pose_target, make_controller_plant, solve_initial_posture
 from bfc_drake.scenario import PushConfig, Scenario, WholeBodyQpConfig
 from bfc_drake.systems.hold import HoldStabilizer
@@ -55,6 +60,7 @@ def build(push_force: float = 0.0, meshcat=None):
             discrete_contact_approximation="sap",
             contact_surface_representation="polygon",
         ),
+        scene_graph_config(),
         builder,
     )
     plant.set_name("plant")
