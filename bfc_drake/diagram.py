@@ -4,13 +4,14 @@
       state -> StateEstimator -> stabilizer -> WholeBodyQP -> PassivityTorqueController
       reaction forces -> ForceTorqueSensors (seeded noise) ----^              |
       PushGenerator -> applied spatial forces           actuation <-----------+
+    with a Meshcat: MeshcatVisualizer (robot, supports) and ReplayMarkers (CoM, CoPs,
+      supports, contact forces, pushes), at the recording rate
 """
 
 import dataclasses as dc
 
 import numpy as np
 from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams
-from pydrake.multibody.meshcat import ContactVisualizer, ContactVisualizerParams
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.systems.framework import DiagramBuilder
 
@@ -31,6 +32,7 @@ from bfc_drake.systems.hold import HoldStabilizer
 from bfc_drake.systems.logger import RunLogger
 from bfc_drake.systems.passivity import PassivityTorqueController
 from bfc_drake.systems.push import PushGenerator
+from bfc_drake.systems.replay_markers import RECORDING_FPS, ReplayMarkers, camera_pose
 from bfc_drake.systems.sensors import ForceTorqueSensors, StateEstimator
 from bfc_drake.systems.whole_body_qp import WholeBodyQP
 
@@ -55,6 +57,7 @@ class DiagramHandles:
     push: object
     logger: object
     meshcat: object = None
+    markers: object = None  # ReplayMarkers, with a meshcat
     info: dict = dc.field(default_factory=dict)
 
 
@@ -143,8 +146,15 @@ def add_plant(builder, scenario: Scenario):
     return plant, scene_graph, robot, contacts
 
 
-def build_diagram(scenario: Scenario, meshcat: Meshcat | None = None) -> DiagramHandles:
-    """Build the plant, environment, sensors and controller stack of `scenario`."""
+def build_diagram(scenario: Scenario, meshcat: Meshcat | None = None,
+                  camera: str = "three_quarter") -> DiagramHandles:
+    """Build the plant, environment, sensors and controller stack of `scenario`.
+
+    With a `meshcat`: the robot and the environment (`MeshcatVisualizer`), the
+    controller's markers (`ReplayMarkers`: CoM, CoPs, supports, contact forces,
+    pushes), both published at the recording rate, and a camera pose (`camera`:
+    `three_quarter`, `side` or `front`, `replay_markers.camera_pose`).
+    """
     builder = DiagramBuilder()
     plant, scene_graph, robot, contacts = add_plant(builder, scenario)
 
@@ -233,14 +243,15 @@ def build_diagram(scenario: Scenario, meshcat: Meshcat | None = None) -> Diagram
     for name, port in logged.items():
         builder.Connect(port, logger.GetInputPort(name))
 
+    markers = None
     if meshcat is not None:
         MeshcatVisualizer.AddToBuilder(
-            builder, scene_graph, meshcat, MeshcatVisualizerParams(publish_period=1 / 32)
+            builder, scene_graph, meshcat, MeshcatVisualizerParams(publish_period=1 / RECORDING_FPS)
         )
-        ContactVisualizer.AddToBuilder(
-            builder, plant, meshcat,
-            ContactVisualizerParams(publish_period=1 / 32, newtons_per_meter=1000.0),
-        )
+        markers = add_replay_markers(builder, scenario, meshcat, plant, contacts, posture.com,
+                                     estimator, measured, push)
+        contact_points = [g.X_WC.translation() for g in contacts.values()]
+        meshcat.SetCameraPose(*camera_pose(camera, [posture.com, *contact_points]))
     diagram = builder.Build()
     diagram.set_name("bfc_drake_closed_loop")
     info = {
@@ -253,8 +264,24 @@ def build_diagram(scenario: Scenario, meshcat: Meshcat | None = None) -> Diagram
         diagram=diagram, plant=plant, scene_graph=scene_graph, controller_plant=controller_plant,
         robot=robot, contact_names=names, contacts=contacts, q0=posture.q, estimator=estimator,
         sensors=sensors, stabilizer=stabilizer, qp=qp, torque=torque, push=push, logger=logger,
-        meshcat=meshcat, info=info,
+        meshcat=meshcat, markers=markers, info=info,
     )
+
+
+def add_replay_markers(builder, scenario: Scenario, meshcat, plant, contacts, com_reference,
+                       estimator, measured_wrenches, push) -> ReplayMarkers:
+    """The `ReplayMarkers` of a closed loop, connected: estimated CoM, measured wrenches."""
+    markers = builder.AddNamedSystem("replay_markers", ReplayMarkers(
+        meshcat, plant, [c.name for c in scenario.contacts],
+        supports={n: g.X_WC for n, g in contacts.items()},
+        friction={c.name: c.friction for c in scenario.contacts},
+        com_reference=com_reference, push_bodies=[p.body for p in scenario.pushes],
+    ))
+    builder.Connect(estimator.GetOutputPort("com_state"), markers.GetInputPort("com_state"))
+    builder.Connect(measured_wrenches, markers.GetInputPort("wrenches"))
+    builder.Connect(plant.get_body_poses_output_port(), markers.GetInputPort("body_poses"))
+    builder.Connect(push.GetOutputPort("spatial_forces"), markers.GetInputPort("push_forces"))
+    return markers
 
 
 def _extra_log_ports(system) -> list[str]:
