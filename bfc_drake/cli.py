@@ -1,6 +1,7 @@
 """Command line: `bfc-drake run | compare | tune | bench`.
 
     bfc-drake run [SCENARIO] [--out DIR] [--set key.path=value ...] [--no-record]
+                  [--camera three_quarter|side|front] [--live [--port N]]
     bfc-drake compare [SCENARIO] [--out DIR] [--set ...] [--no-record]
     bfc-drake tune [SCENARIO] [--out DIR] [--set ...]
     bfc-drake bench [SCENARIO] [--duration S] [--set key.path=value ...]
@@ -19,6 +20,7 @@ from pathlib import Path
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_SCENARIO = "scenarios/stand_two_feet.yaml"
+CAMERA_VIEWS = ("three_quarter", "side", "front")  # = replay_markers.CAMERA_VIEWS (no pydrake here)
 
 EXIT_OK, EXIT_INTERNAL, EXIT_BAD_INPUT = 0, 1, 2
 
@@ -99,12 +101,27 @@ def cmd_run(args) -> int:
     scenario = _load(args)
     out = Path(args.out) if args.out else Path("runs") / scenario.name
     record = False if args.no_record else None
-    result = simulate.run(scenario, out, record=record)
+    result = simulate.run(scenario, out, record=record, camera=args.camera, live=args.live,
+                          port=args.port)
     print(verdict(result.metrics, out), flush=True)
+    status = EXIT_OK
     if result.metrics.get("error"):
         print(f"error: {_one_line(result.metrics['error'])}", file=sys.stderr)
-        return EXIT_INTERNAL
-    return EXIT_OK
+        status = EXIT_INTERNAL
+    if args.live and result.handles is not None and result.handles.meshcat is not None:
+        wait_for_interrupt(result.handles.meshcat)
+    return status
+
+
+def wait_for_interrupt(meshcat) -> None:
+    """Keep `meshcat` served (the run's files are written) until Ctrl-C."""
+    print(f"Meshcat: {meshcat.web_url()} (the run is over and its files are written; "
+          "the recording plays in the browser; Ctrl-C to quit)", file=sys.stderr, flush=True)
+    try:
+        while True:
+            time.sleep(0.5)
+    except KeyboardInterrupt:
+        print("", file=sys.stderr)
 
 
 def cmd_compare(args) -> int:
@@ -259,6 +276,13 @@ def make_parser() -> argparse.ArgumentParser:
                      help="run folder (default: runs/<scenario name> in the current directory)")
     run.add_argument("--no-record", action="store_true",
                      help="no Meshcat recording (no recording.html)")
+    run.add_argument("--camera", choices=CAMERA_VIEWS, default="three_quarter",
+                     help="the recording's camera (default: three_quarter)")
+    run.add_argument("--live", action="store_true",
+                     help="serve Meshcat (its URL is printed), simulate at real time, and stay "
+                          "open after the run until Ctrl-C")
+    run.add_argument("--port", type=int, default=None,
+                     help="Meshcat's port with --live (default: the first free one from 7000; 0: any)")
     run.set_defaults(func=cmd_run)
 
     comp = sub.add_parser("compare", help="run the BFC and the feet-damping baseline on one scenario")

@@ -23,6 +23,7 @@ from bfc_drake import plots
 from bfc_drake.diagram import DiagramHandles, build_diagram, set_initial_state
 from bfc_drake.robot import CONTACTS
 from bfc_drake.scenario import Scenario, dump_scenario
+from bfc_drake.systems.replay_markers import RECORDING_FPS
 
 
 @dc.dataclass
@@ -112,15 +113,30 @@ def run(
     record: bool | None = None,
     progress: bool = True,
     controller_label: str | None = None,
+    camera: str = "three_quarter",
+    live: bool = False,
+    port: int | None = None,
 ) -> Run:
-    """Simulate `scenario`; write its files into `out_dir` (if given)."""
+    """Simulate `scenario`; write its files into `out_dir` (if given).
+
+    `camera` is the recording's view (`replay_markers.CAMERA_VIEWS`). `live` serves
+    Meshcat on `port` (default: Drake's, the first free port from 7000; 0: any
+    free port), prints its URL on stderr and simulates at real time where the
+    machine allows; the Meshcat stays up as long as the returned run's handles.
+    """
     record = scenario.record if record is None else record
     out = Path(out_dir) if out_dir is not None else None
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
         (out / "scenario.yaml").write_text(dump_scenario(scenario))
     events: list[dict] = []
-    meshcat = Meshcat(MeshcatParams(host="localhost", port=0, show_stats_plot=False)) if record else None
+    meshcat = None
+    if live:
+        # Drake's default port (the first free one from 7000) unless one is given.
+        meshcat = Meshcat(MeshcatParams(host="localhost", port=port, show_stats_plot=True))
+        print(f"Meshcat (live): {meshcat.web_url()}", file=sys.stderr, flush=True)
+    elif record:
+        meshcat = Meshcat(MeshcatParams(host="localhost", port=0, show_stats_plot=False))
     handles = None
     sim = None
     monitor = None
@@ -128,15 +144,18 @@ def run(
     wall0 = time.perf_counter()
     build_s = None
     try:
-        handles = build_diagram(scenario, meshcat)
+        handles = build_diagram(scenario, meshcat, camera=camera)
         build_s = time.perf_counter() - wall0
         sim = Simulator(handles.diagram)
         ctx = sim.get_mutable_context()
         set_initial_state(handles, ctx)
         monitor = FallMonitor(handles, scenario)
         sim.set_monitor(monitor)
-        if meshcat is not None:
-            meshcat.StartRecording(frames_per_second=32.0, set_visualizations_while_recording=False)
+        if record:
+            # Live, the browser also follows the run as it goes.
+            meshcat.StartRecording(frames_per_second=RECORDING_FPS, set_visualizations_while_recording=live)
+        if live:
+            sim.set_target_realtime_rate(1.0)
         sim.Initialize()
         wall0 = time.perf_counter()
         step = max(scenario.duration / 10, 0.1)
@@ -185,7 +204,7 @@ def run(
         if len(log.get("t", [])) > 1:
             halves = {n: CONTACTS[n].half_size for n in handles.contact_names}
             plots.run_plots(log, out, scenario.pushes, halves)
-        if meshcat is not None:
+        if record:
             meshcat.StopRecording()
             meshcat.PublishRecording()
             (out / "recording.html").write_text(meshcat.StaticHtml())
