@@ -155,10 +155,13 @@ class ReplayMarkers(LeafSystem):
             self._add_support(n)
             self._add_contact(n)
         for name in self._push_bodies.values():
-            base = self.path("push", name)
-            self._add_arrow(base, PUSH_RADIUS, PUSH_RGBA)
-            m.SetProperty(base, "visible", False, context.get_time())
-            self._shown[base] = False
+            self._add_arrow(self.path("push", name), PUSH_RADIUS, PUSH_RGBA)
+            self._shown[self.path("push", name)] = False
+        # Everything that may be hidden starts hidden, in the first frame too: before
+        # its first key an animated property takes that key's value.
+        for path in self._shown:
+            m.SetProperty(path, "visible", False)
+            m.SetProperty(path, "visible", False, context.get_time())
         self._publish(context)
 
     def _add_support(self, name):
@@ -184,9 +187,7 @@ class ReplayMarkers(LeafSystem):
         for k in range(FRICTION_BINS):
             arrow = f"{base}/force_{k}"
             self._add_arrow(arrow, FORCE_RADIUS, friction_colour(k / (FRICTION_BINS - 1)))
-            m.SetProperty(arrow, "visible", False)
             self._shown[arrow] = False
-        m.SetProperty(base, "visible", False)
         self._shown[base] = False
 
     def _add_arrow(self, path, radius, rgba):
@@ -228,7 +229,7 @@ class ReplayMarkers(LeafSystem):
     def _publish_contact(self, name, poses, wrench, body, t):
         base = self.path("contacts", name, "wrench")
         f, tau = wrench[:3], wrench[3:]
-        loaded = bool(len(poses)) and f[2] > 1.0  # N: unloaded or before the first step
+        loaded = bool(len(poses)) and bool(f[2] > 1.0)  # N: unloaded or before the first step
         self._show(base, loaded, t)
         if not loaded:
             return
