@@ -10,9 +10,10 @@ moved, scaled or shown/hidden):
 - per contact: the support region (the sole or palm rectangle) outlined on its
   support, the measured CoP (a dot) and the measured contact force (an arrow from
   the CoP along the force), coloured by its friction ratio ‖f_t‖/f_n over μ in
-  `FRICTION_BINS` steps from green (0) to red (at μ or beyond); the colour is a
-  choice between that many arrows, one visible at a time, since a Meshcat
-  animation cannot change a colour;
+  `FRICTION_BINS` steps from green (0) to red (at μ or beyond). The colour is a
+  choice between that many arrows, one visible at a time: Meshcat's `color`
+  property is not animatable, and the animatable `material.color` would break a
+  live viewer (Meshcat sets it as a plain array there);
 - per pushed body: an arrow ending at the body's origin, along the push, visible
   while it acts.
 
