@@ -4,19 +4,20 @@
       state -> StateEstimator -> stabilizer -> WholeBodyQP -> PassivityTorqueController
       reaction forces -> ForceTorqueSensors (seeded noise) ----^              |
       PushGenerator -> applied spatial forces           actuation <-----------+
+    with a Meshcat: MeshcatVisualizer (robot, supports) and ReplayMarkers (CoM, CoPs,
+      supports, contact forces, pushes), at the recording rate
 """
 
 import dataclasses as dc
 
 import numpy as np
 from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams
-from pydrake.multibody.meshcat import ContactVisualizer, ContactVisualizerParams
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.systems.framework import DiagramBuilder
 
 from bfc_drake.compliant_shear import add_plant_with_shear_pads
 from bfc_drake.contact_model import static_normal_forces
-from bfc_drake.environment import add_contacts, add_supports, apply_collision_filters
+from bfc_drake.environment import add_contacts, add_supports, apply_collision_filters, scene_graph_config
 from bfc_drake.robot import (
     CONTACTS,
     add_robot,
@@ -39,6 +40,7 @@ from bfc_drake.systems.internal_force_regulator import InternalForceRegulator
 from bfc_drake.systems.logger import RunLogger
 from bfc_drake.systems.passivity import PassivityTorqueController
 from bfc_drake.systems.push import PushGenerator
+from bfc_drake.systems.replay_markers import RECORDING_FPS, ReplayMarkers, camera_pose
 from bfc_drake.systems.sensors import ForceTorqueSensors, StateEstimator
 from bfc_drake.systems.whole_body_qp import WholeBodyQP
 
@@ -63,6 +65,7 @@ class DiagramHandles:
     push: object
     logger: object
     meshcat: object = None
+    markers: object = None  # ReplayMarkers, with a meshcat
     info: dict = dc.field(default_factory=dict)
     regulator: object = None  # InternalForceRegulator, with internal_forces.mode: regulated
 
@@ -150,7 +153,7 @@ def add_plant(builder, scenario: Scenario):
     if scenario.plant.friction_model == "compliant_shear":
         plant, scene_graph, robot, contacts, _ = add_plant_with_shear_pads(builder, scenario)
         return plant, scene_graph, robot, contacts
-    plant, scene_graph = AddMultibodyPlant(make_plant_config(scenario), builder)
+    plant, scene_graph = AddMultibodyPlant(make_plant_config(scenario), scene_graph_config(), builder)
     plant.set_name("plant")
     robot = add_robot(plant)
     add_supports(plant, scenario)
@@ -160,8 +163,15 @@ def add_plant(builder, scenario: Scenario):
     return plant, scene_graph, robot, contacts
 
 
-def build_diagram(scenario: Scenario, meshcat: Meshcat | None = None) -> DiagramHandles:
-    """Build the plant, environment, sensors and controller stack of `scenario`."""
+def build_diagram(scenario: Scenario, meshcat: Meshcat | None = None,
+                  camera: str = "three_quarter") -> DiagramHandles:
+    """Build the plant, environment, sensors and controller stack of `scenario`.
+
+    With a `meshcat`: the robot and the environment (`MeshcatVisualizer`), the
+    controller's markers (`ReplayMarkers`: CoM, CoPs, supports, contact forces,
+    pushes), both published at the recording rate, and a camera pose (`camera`:
+    `three_quarter`, `side` or `front`, `replay_markers.camera_pose`).
+    """
     builder = DiagramBuilder()
     plant, scene_graph, robot, contacts = add_plant(builder, scenario)
 
@@ -263,14 +273,15 @@ def build_diagram(scenario: Scenario, meshcat: Meshcat | None = None) -> Diagram
     for name, port in logged.items():
         builder.Connect(port, logger.GetInputPort(name))
 
+    markers = None
     if meshcat is not None:
         MeshcatVisualizer.AddToBuilder(
-            builder, scene_graph, meshcat, MeshcatVisualizerParams(publish_period=1 / 32)
+            builder, scene_graph, meshcat, MeshcatVisualizerParams(publish_period=1 / RECORDING_FPS)
         )
-        ContactVisualizer.AddToBuilder(
-            builder, plant, meshcat,
-            ContactVisualizerParams(publish_period=1 / 32, newtons_per_meter=1000.0),
-        )
+        markers = add_replay_markers(builder, scenario, meshcat, plant, contacts, posture.com,
+                                     estimator, measured, push)
+        contact_points = [g.X_WC.translation() for g in contacts.values()]
+        meshcat.SetCameraPose(*camera_pose(camera, [posture.com, *contact_points]))
     diagram = builder.Build()
     diagram.set_name("bfc_drake_closed_loop")
     info = {
@@ -283,8 +294,24 @@ def build_diagram(scenario: Scenario, meshcat: Meshcat | None = None) -> Diagram
         diagram=diagram, plant=plant, scene_graph=scene_graph, controller_plant=controller_plant,
         robot=robot, contact_names=names, contacts=contacts, q0=posture.q, estimator=estimator,
         sensors=sensors, stabilizer=stabilizer, qp=qp, torque=torque, push=push, logger=logger,
-        meshcat=meshcat, info=info, regulator=regulator,
+        meshcat=meshcat, markers=markers, info=info, regulator=regulator,
     )
+
+
+def add_replay_markers(builder, scenario: Scenario, meshcat, plant, contacts, com_reference,
+                       estimator, measured_wrenches, push) -> ReplayMarkers:
+    """The `ReplayMarkers` of a closed loop, connected: estimated CoM, measured wrenches."""
+    markers = builder.AddNamedSystem("replay_markers", ReplayMarkers(
+        meshcat, plant, [c.name for c in scenario.contacts],
+        supports={n: g.X_WC for n, g in contacts.items()},
+        friction={c.name: c.friction for c in scenario.contacts},
+        com_reference=com_reference, push_bodies=[p.body for p in scenario.pushes],
+    ))
+    builder.Connect(estimator.GetOutputPort("com_state"), markers.GetInputPort("com_state"))
+    builder.Connect(measured_wrenches, markers.GetInputPort("wrenches"))
+    builder.Connect(plant.get_body_poses_output_port(), markers.GetInputPort("body_poses"))
+    builder.Connect(push.GetOutputPort("spatial_forces"), markers.GetInputPort("push_forces"))
+    return markers
 
 
 def _extra_log_ports(system) -> list[str]:
