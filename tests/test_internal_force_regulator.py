@@ -169,3 +169,35 @@ def test_closed_chain_internal_force_does_not_random_walk():
     assert regulated["num_events"] == 0
     for c in regulated["contacts"].values():
         assert c["friction_ratio_max"] < 0.1
+
+
+def _paper_run(name, *overrides):
+    path = ROOT / "scenarios" / f"{name}.yaml"
+    return run(load_scenario(path, ["record=false", "internal_forces.mode=regulated", *overrides]),
+               progress=False).metrics
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("plant", ["regularized", "stiction"])
+def test_scenario_a_with_regulation_meets_the_issue_targets(plant):
+    """Issue 8 §3: the paper's BFC with the regulation, (a): friction ratio ≤ 0.35 and the
+    internal force ≤ 50 N (measured 0.32/0.33 and 4 N on regularized, 0.33 and 6 N on
+    stiction; without the regulation 0.51 / 691 N and 0.78 / 551 N)."""
+    m = _paper_run("a_two_feet_push", f"plant.friction_model={plant}")
+    assert m["completed"] and not m["fell"]
+    assert m["internal_force_max_n"] <= 50.0, m["internal_force_max_n"]
+    for c in m["contacts"].values():
+        assert c["friction_ratio_max"] <= 0.35, m["contacts"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["b_four_table_push", "c_four_noncoplanar_push"])
+def test_scenarios_b_c_with_regulation_meet_the_issue_targets(name):
+    """(b) and (c) on their plant (regularized): every contact below 0.8 and slip under 1 mm
+    (measured: (b) max 0.71, slip ≤ 0.24 mm; (c) max 0.78 at the panel hand, slip ≤ 0.30 mm;
+    without the regulation (b) RH 0.92 and (c) LH 1.12 with 9.6 mm of slip)."""
+    m = _paper_run(name)
+    assert m["completed"] and not m["fell"]
+    for c in m["contacts"].values():
+        assert c["friction_ratio_max"] < 0.8, m["contacts"]
+        assert c["slip_max_m"] < 1e-3, m["contacts"]
