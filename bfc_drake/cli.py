@@ -212,7 +212,7 @@ def cmd_compare(args) -> int:
     controllers = tuple(c.strip() for c in args.controllers.split(","))
     bad = [c for c in controllers if c not in CONTROLLERS]
     if bad or len(set(controllers)) != len(controllers):
-        raise ScenarioError(f"--controllers: field 'controllers': expected distinct names from "
+        raise ScenarioError(f"{args.label}: field '--controllers': expected distinct names from "
                             f"{', '.join(CONTROLLERS)}, got {args.controllers!r}")
     scenario = _load(args)
     if args.no_record:
