@@ -1,6 +1,7 @@
 """Command line: `bfc-drake run | compare | tune | bench`.
 
     bfc-drake run [SCENARIO] [--out DIR] [--set key.path=value ...] [--no-record]
+                  [--camera three_quarter|side|front] [--live [--port N]]
     bfc-drake compare [SCENARIO] [--out DIR] [--set ...] [--no-record] [--controllers LIST]
     bfc-drake tune [SCENARIO] [--out DIR] [--set ...]
     bfc-drake bench [SCENARIO | --all] [--duration S] [--set ...] [--compare-layout]
@@ -22,11 +23,13 @@ if __name__ == "__main__" or sys.argv[0].endswith("bfc-drake"):
 import argparse  # noqa: E402
 import json  # noqa: E402
 import re  # noqa: E402
+import time  # noqa: E402
 import traceback  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_SCENARIO = "scenarios/stand_two_feet.yaml"
+CAMERA_VIEWS = ("three_quarter", "side", "front")  # = replay_markers.CAMERA_VIEWS (no pydrake here)
 
 EXIT_OK, EXIT_INTERNAL, EXIT_BAD_INPUT = 0, 1, 2
 
@@ -167,19 +170,39 @@ def verdict(metrics: dict, out_dir) -> str:
 
 def cmd_run(args) -> int:
     from bfc_drake import simulate
+    from bfc_drake.scenario import ScenarioError
+    from bfc_drake.validation import check_cli_number
 
+    if args.port is not None:
+        if not args.live:
+            raise ScenarioError(f"{args.label}: field '--port': applies with --live only")
+        check_cli_number(args.label, "--port", args.port, minimum=0, integer=True, maximum=65535)
     scenario = _load(args)
     out = _out_dir(args, Path("runs") / scenario.name)
     record = False if args.no_record else None
-    result = simulate.run(scenario, out, record=record)
+    result = simulate.run(scenario, out, record=record, camera=args.camera, live=args.live,
+                          port=args.port)
     print(verdict(result.metrics, out), flush=True)
     code = _interrupted()
     if code is not None:
         return code
+    status = EXIT_OK
     if result.metrics.get("error"):
         print(f"error: {_one_line(result.metrics['error'])}", file=sys.stderr)
-        return EXIT_INTERNAL
-    return EXIT_OK
+        status = EXIT_INTERNAL
+    if args.live and result.handles is not None and result.handles.meshcat is not None:
+        wait_for_interrupt(result.handles.meshcat)
+    return status
+
+
+def wait_for_interrupt(meshcat) -> None:
+    """Keep `meshcat` served (the run's files are written) until Ctrl-C."""
+    print(f"Meshcat: {meshcat.web_url()} (the run is over and its files are written; "
+          "the recording plays in the browser; Ctrl-C to quit)", file=sys.stderr, flush=True)
+    # The command line's handlers (bfc_drake.interrupt) record the first SIGINT/SIGTERM.
+    while interrupt.requested() is None:
+        time.sleep(0.2)
+    print("", file=sys.stderr)
 
 
 def cmd_compare(args) -> int:
@@ -189,7 +212,7 @@ def cmd_compare(args) -> int:
     controllers = tuple(c.strip() for c in args.controllers.split(","))
     bad = [c for c in controllers if c not in CONTROLLERS]
     if bad or len(set(controllers)) != len(controllers):
-        raise ScenarioError(f"--controllers: field 'controllers': expected distinct names from "
+        raise ScenarioError(f"{args.label}: field '--controllers': expected distinct names from "
                             f"{', '.join(CONTROLLERS)}, got {args.controllers!r}")
     scenario = _load(args)
     if args.no_record:
@@ -319,6 +342,13 @@ def make_parser() -> argparse.ArgumentParser:
                      help="run folder (default: runs/<scenario name> in the current directory)")
     run.add_argument("--no-record", action="store_true",
                      help="no Meshcat recording (no recording.html)")
+    run.add_argument("--camera", choices=CAMERA_VIEWS, default="three_quarter",
+                     help="the recording's camera (default: three_quarter)")
+    run.add_argument("--live", action="store_true",
+                     help="serve Meshcat (its URL is printed), simulate at real time, and stay "
+                          "open after the run until Ctrl-C")
+    run.add_argument("--port", type=int, default=None,
+                     help="Meshcat's port with --live (default: the first free one from 7000; 0: any)")
     run.set_defaults(func=cmd_run)
 
     comp = sub.add_parser("compare", help="run the BFC, the constrained BFC and/or the feet-damping "

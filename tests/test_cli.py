@@ -224,7 +224,7 @@ def test_bench(tmp_path):
         assert set(full[part]) == {"median", "p99", "mean"}, part
     from bfc_drake.scenario import LAYOUTS
     assert set(full["layouts"]) == set(LAYOUTS)
-    assert full["layouts"]["corners"]["ratio_to_default"] == 1.0
+    assert full["layouts"][full["contact_layout"]]["ratio_to_default"] == 1.0
     assert "| **measured step** |" in r.stdout and "| contact layout |" in r.stdout
 
 

@@ -5,9 +5,9 @@
 Prints each metric that differs by more than `--tol` (absolute, and relative to the
 larger magnitude when that exceeds 1), the largest difference found, and exits 1 if
 any differs. A key that only one file has is a difference unless its value is null
-(a metric added since, e.g. `stabilizer_stats`). Wall-clock fields (wall, build and design times, the real-time factor)
-are skipped: they measure the machine, not the run. Issue 9's behaviour check: the
-same scenario on main's code and on a branch's.
+(a metric added since, e.g. `stabilizer_stats`). Wall-clock fields (wall, build and
+design times, the real-time factor) are skipped: they measure the machine, not the
+run. Issue 9's behaviour check: the same scenario on main's code and on a branch's.
 """
 
 import argparse
