@@ -79,6 +79,7 @@ class RobotKinematics:
         self.context = plant.CreateDefaultContext()
         self._scratch = plant.CreateDefaultContext()  # Ṁ's perturbed positions
         self._x = None  # the state of the memo, a private copy
+        self._x_bytes = b""
         self._memo = {}
         self.contact_names = list(contact_names)
         self.frames = [plant.GetFrameByName(CONTACTS[n].frame) for n in self.contact_names]
@@ -99,10 +100,12 @@ class RobotKinematics:
     def set_state(self, x: np.ndarray) -> None:
         """Move to state x; the memo survives when x is the memo's state bit for bit."""
         x = np.asarray(x, dtype=float)
-        if self._x is not None and x.shape == self._x.shape and np.array_equal(x, self._x):
+        key = x.tobytes()
+        if self._x is not None and key == self._x_bytes:
             return
         self.plant.SetPositionsAndVelocities(self.context, x)
         self._x = x.copy()
+        self._x_bytes = key
         self._memo.clear()
 
     def _memoized(self, key, compute):
@@ -199,6 +202,10 @@ class RobotKinematics:
         bias = np.empty((n, 6))
         bias[:, :3] = (a_c - a_com - r @ skew(alpha_B).T - 2 * (rdot @ Sw_T) + w_x_r @ Sw_T) @ R
         bias[:, 3:] = (alpha_c - alpha_B - dw @ Sw_T) @ R
+        if self._x is not None:
+            # Stacked, for Jᵀ F and the estimator's contact_states.
+            flat = np.concatenate([p_rel, R_rel.reshape(n, 9), v_rel, w_rel], axis=1).reshape(-1)
+            self._memo["stacked"] = (J_W, R_WC, flat)
         return [ContactKinematics(X[k], p_rel[k], R_rel[k], v_rel[k], w_rel[k], J_rel[k], bias[k], J_W[k])
                 for k in range(n)]
 
@@ -210,14 +217,33 @@ class RobotKinematics:
         key = ("F", wrenches.tobytes())
         F = self._memo.get(key)
         if F is None:
-            F = 0.0
-            for k, c in enumerate(self.world_jacobians()):
-                R = c.X_WC.rotation().matrix()
-                f, tau = wrenches[6 * k:6 * k + 3], wrenches[6 * k + 3:6 * k + 6]
-                F = F + c.J_W.T @ np.concatenate([R @ tau, R @ f])
             if self._x is not None:
+                self.contacts()  # memoizes the stacked Jacobians
+                J_W, R_WC, _ = self._memo["stacked"]
+                w = wrenches.reshape(-1, 6)
+                G = np.empty_like(w)  # (R τ, R f) per contact: world, angular first
+                G[:, :3] = np.einsum("kij,kj->ki", R_WC, w[:, 3:])
+                G[:, 3:] = np.einsum("kij,kj->ki", R_WC, w[:, :3])
+                F = np.einsum("kij,ki->j", J_W, G)
                 self._memo[key] = F
+            else:
+                F = 0.0
+                for k, c in enumerate(self.world_jacobians()):
+                    R = c.X_WC.rotation().matrix()
+                    f, tau = wrenches[6 * k:6 * k + 3], wrenches[6 * k + 3:6 * k + 6]
+                    F = F + c.J_W.T @ np.concatenate([R @ tau, R @ f])
         return F
+
+    def contact_states(self) -> np.ndarray:
+        """The estimator's `contact_states` vector: per contact p_rel, R_rel (row-major),
+        v_rel, ω_rel, stacked."""
+        if self._x is not None:
+            self.contacts()
+            return self._memo["stacked"][2]
+        out = []
+        for k in self.contacts(with_jacobians=False):
+            out += [k.p_rel, k.R_rel.ravel(), k.v_rel, k.w_rel]
+        return np.concatenate(out)
 
     def com_jacobian_bias(self):
         """(J_com (3 × nv), its bias acceleration J̇_com v), world, from the dynamics.
@@ -260,6 +286,29 @@ class RobotKinematics:
         if eps == 1e-6 and self._x is not None and M is self._memo.get("dynamics", (None,))[0]:
             return self._memoized("coriolis", lambda: self._coriolis(M, Cv, eps))
         return self._coriolis(M, Cv, eps)
+
+    def coriolis_product(self, M: np.ndarray, Cv: np.ndarray, e: np.ndarray) -> np.ndarray:
+        """C e for the `coriolis_matrix` C, without forming C: ½Ṁe + (r (v·e) − v (r·e))/‖v‖²
+        (Ṁ memoized per state, as M and Cv are the state's own from `dynamics()`)."""
+        if not (self._x is not None and M is self._memo.get("dynamics", (None,))[0]):
+            return self.coriolis_matrix(M, Cv) @ e
+        Mdot = self._memoized("Mdot", lambda: self._mdot(1e-6))
+        v = self._x[self.plant.num_positions():]
+        out = 0.5 * (Mdot @ e)
+        vv = float(v @ v)
+        if vv > 1e-12:
+            r = Cv - 0.5 * (Mdot @ v)
+            out += (r * float(v @ e) - v * float(r @ e)) / vv
+        return out
+
+    def _mdot(self, eps):
+        p, c, s = self.plant, self.context, self._scratch
+        q = p.GetPositions(c)
+        qd = p.MapVelocityToQDot(c, p.GetVelocities(c))
+        p.SetPositions(s, q + eps * qd)
+        M_plus = p.CalcMassMatrix(s)
+        p.SetPositions(s, q - eps * qd)
+        return (M_plus - p.CalcMassMatrix(s)) / (2 * eps)
 
     def _coriolis(self, M, Cv, eps):
         p, c, s = self.plant, self.context, self._scratch

@@ -87,11 +87,11 @@ class PassivityTorqueController(LeafSystem):
         kin.set_state(x)
         v = x[self._nq:]
         M, Cv, tau_g = kin.dynamics()
-        C = kin.coriolis_matrix(M, Cv)
         tau = M @ a_dot_r + Cv - tau_g
         if self._use_wrenches:
             tau = tau - kin.generalized_contact_forces(wrenches)
-        tau = tau + (C + self._lambda * M) @ (alpha_r - v)
+        e = alpha_r - v
+        tau = tau + kin.coriolis_product(M, Cv, e) + self._lambda * (M @ e)
         return self._B.T @ tau
 
     def _calc(self, context, output):

@@ -103,10 +103,7 @@ class StateEstimator(LeafSystem):
 
     def _calc_contact_states(self, context, output: BasicVector):
         self._kin.set_state(self._est.Eval(context))
-        out = []
-        for k in self._kin.contacts(with_jacobians=False):
-            out += [k.p_rel, k.R_rel.ravel(), k.v_rel, k.w_rel]
-        output.SetFromVector(np.concatenate(out))
+        output.SetFromVector(self._kin.contact_states())
 
 
 def unpack_com_state(x: np.ndarray):

@@ -25,6 +25,7 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import LeafSystem, ValueProducer
+from scipy.linalg.lapack import dgesv as _gesv
 
 from bfc_drake.kinematics import RobotKinematics
 from bfc_drake.systems.hold import axis_sine
@@ -39,6 +40,15 @@ def generalized_contact_forces(contacts, wrenches) -> np.ndarray:
         R = k.X_WC.rotation().matrix()
         F = F + k.J_W.T @ np.concatenate([R @ tau, R @ f])
     return F
+
+
+def _solve_small(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """A x = b for a small square A (LAPACK gesv directly: numpy's solve costs ~10 µs of
+    wrapping for a 6 × 6)."""
+    lu, piv, x, info = _gesv(A, b)
+    if info != 0:
+        return np.linalg.solve(A, b)  # raises LinAlgError as before
+    return x
 
 
 def posture_reference(plant, q0: np.ndarray):
@@ -152,8 +162,8 @@ class WholeBodyQP(LeafSystem):
         vdot[jv] = qdd
         F = kin.generalized_contact_forces(wrenches) if np.isfinite(wrenches).all() else 0.0
         b_ = kin.base_v
-        rhs_b = (tau_g + F - Cv)[b_] - M[b_][:, jv] @ qdd
-        vdot[b_] = np.linalg.solve(M[b_, b_], rhs_b)
+        rhs_b = (tau_g + F - Cv)[b_] - M[b_, self._jv_index] @ qdd
+        vdot[b_] = _solve_small(M[b_, b_], rhs_b)
         return vdot, status
 
     def solve_contact_force(self, x, a_des, com_acc_des, wrench_des):
