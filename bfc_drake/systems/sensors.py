@@ -11,6 +11,7 @@ with seeded white noise.
 """
 
 import numpy as np
+from pydrake.common.eigen_geometry import Quaternion
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.math import SpatialForce
@@ -34,17 +35,21 @@ def biased_positions(plant, q: np.ndarray, base_rpy_bias_deg) -> np.ndarray:
     return biased_state(plant, x, bias_rotation(base_rpy_bias_deg))[:plant.num_positions()]
 
 
-def biased_state(plant, x: np.ndarray, R_bias: np.ndarray) -> np.ndarray:
+def base_state_indices(plant) -> tuple[int, int]:
+    """(first index of the base quaternion in x, first index of its velocities in x)."""
+    base = plant.GetBodyByName(BASE_BODY)
+    return base.floating_positions_start(), plant.num_positions() + base.floating_velocities_start_in_v()
+
+
+def biased_state(plant, x: np.ndarray, R_bias: np.ndarray, indices=None) -> np.ndarray:
     """The state as seen through an orientation bias: the world rotated about the base.
 
     The base orientation becomes R_bias·R and its world-frame velocities are
-    rotated alike; the base position is kept.
+    rotated alike; the base position is kept. `indices`: `base_state_indices(plant)`,
+    precomputed (the estimator's per-tick call).
     """
-    base = plant.GetBodyByName(BASE_BODY)
-    nq = plant.num_positions()
+    iq, iv = base_state_indices(plant) if indices is None else indices
     x = x.copy()
-    iq = base.floating_positions_start()
-    iv = nq + base.floating_velocities_start_in_v()
     quat = x[iq:iq + 4]
     R = RotationMatrix(_quat(quat)).matrix()
     q_new = RotationMatrix(R_bias @ R).ToQuaternion()
@@ -55,8 +60,6 @@ def biased_state(plant, x: np.ndarray, R_bias: np.ndarray) -> np.ndarray:
 
 
 def _quat(q):
-    from pydrake.common.eigen_geometry import Quaternion
-
     q = np.asarray(q, float)
     return Quaternion(q / np.linalg.norm(q))
 
@@ -70,6 +73,7 @@ class StateEstimator(LeafSystem):
         self._kin = RobotKinematics.shared(controller_plant, contact_names)
         self._R_bias = bias_rotation(base_rpy_bias_deg)
         self._biased = bool(np.any(np.asarray(base_rpy_bias_deg) != 0.0))
+        self._base_indices = base_state_indices(controller_plant)
         nx = controller_plant.num_multibody_states()
         self._state_in = self.DeclareVectorInputPort("plant_state", nx)
         est = self.DeclareCacheEntry(
@@ -93,7 +97,8 @@ class StateEstimator(LeafSystem):
 
     def _calc_estimate(self, context, value):
         x = self._state_in.Eval(context)
-        value.set_value(biased_state(self._plant, x, self._R_bias) if self._biased else x.copy())
+        value.set_value(biased_state(self._plant, x, self._R_bias, self._base_indices)
+                        if self._biased else x.copy())
 
     def _calc_com_state(self, context, output: BasicVector):
         self._kin.set_state(self._est.Eval(context))
