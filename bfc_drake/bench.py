@@ -71,12 +71,22 @@ def bench_scenario(scenario: Scenario, plant_steps: int = 300, repeats: int = 1,
     wall, parts = timer.per_step()
     callbacks = sum(parts.values()) if parts else np.zeros_like(wall)
     controller = sum((v for k, v in parts.items() if k in CONTROLLER_SYSTEMS), np.zeros_like(wall))
+    ticks = int(round(scenario.control_period / scenario.time_step))
+
+    def per_tick(v):  # sums over each control tick's plant steps
+        if ticks == 1:
+            return v
+        m = len(v) // ticks
+        return v[:m * ticks].reshape(m, ticks).sum(axis=1)
+
     report["steps_timed"] = int(len(wall))
+    report["steps_per_tick"] = ticks
     report["callback_calls_per_step"] = timer.calls / max(1, len(wall))
     report["measured_step_ms"] = stats_ms(wall)
-    report["systems_ms"] = {name: stats_ms(v) for name, v in parts.items()}
-    report["controller_stack_ms"] = stats_ms(controller)
-    report["callbacks_ms"] = stats_ms(callbacks)
+    # Per control tick (= per plant step at equal periods).
+    report["systems_ms"] = {name: stats_ms(per_tick(v)) for name, v in parts.items()}
+    report["controller_stack_ms"] = stats_ms(per_tick(controller))
+    report["callbacks_ms"] = stats_ms(per_tick(callbacks))
 
     # The plant step at the loop's own states: log sample k is the state (and the
     # torque) the plant step starting at t_k used; with the control period equal to
@@ -104,7 +114,6 @@ def bench_scenario(scenario: Scenario, plant_steps: int = 300, repeats: int = 1,
                   "patch_triangles": _triangles(lay, scenario)}
             for lay, s in samples.items()
         }
-    ticks = int(round(scenario.control_period / scenario.time_step))
     in_loop = pick[pick < len(wall)] if ticks == 1 else np.zeros(0, int)
     if len(in_loop):
         # Framework = the sampled step's wall time less its callbacks and its plant step.
@@ -113,14 +122,18 @@ def bench_scenario(scenario: Scenario, plant_steps: int = 300, repeats: int = 1,
     else:  # several plant steps per tick: the step index and the log index differ
         framework = wall - callbacks - np.median(plant_s)
     report["framework_ms"] = stats_ms(framework)
+    # Per plant step, the parts' medians; with several steps per tick the controller's
+    # series is bimodal (a tick's step, the held ones), so means.
+    stat = "median" if ticks == 1 else "mean"
+    report["parts_statistic"] = stat
     medians = {
-        "controller stack": report["controller_stack_ms"]["median"],
-        "other callbacks": stats_ms(callbacks - controller)["median"],
-        "plant step": report["plant_step_at_loop_states_ms"]["median"],
-        "framework": report["framework_ms"]["median"],
+        "controller stack": stats_ms(controller)[stat],
+        "other callbacks": stats_ms(callbacks - controller)[stat],
+        "plant step": report["plant_step_at_loop_states_ms"][stat],
+        "framework": report["framework_ms"][stat],
     }
     total = sum(medians.values())
-    step = report["measured_step_ms"]["median"]
+    step = report["measured_step_ms"][stat]
     report["parts_median_sum_ms"] = total
     report["parts_add_up"] = bool(abs(total - step) <= ADDS_UP * step)
     report["parts_median_error"] = (total - step) / step
@@ -157,14 +170,18 @@ def markdown(report: dict) -> str:
         return "\n".join(lines[:1])
     for name, s in sorted(r["systems_ms"].items(), key=lambda kv: -kv[1]["mean"]):
         row(name, s)
-    row("controller stack (per tick)", r["controller_stack_ms"], bold=True)
+    ticks = r.get("steps_per_tick", 1)
+    tick = "per tick" if ticks == 1 else f"per tick of {ticks} steps; the systems above too"
+    row(f"controller stack ({tick})", r["controller_stack_ms"], bold=True)
     row("all callbacks", r["callbacks_ms"])
     row(f"plant step at {r['plant_step_samples']} loop states", r["plant_step_at_loop_states_ms"], bold=True)
     row("framework (remainder)", r["framework_ms"])
     row("measured step", r["measured_step_ms"], bold=True)
     lines.append("")
-    lines.append(f"Medians of the parts add up to {r['parts_median_sum_ms']:.3f} ms against the median "
-                 f"step's {r['measured_step_ms']['median']:.3f} ms ({100 * r['parts_median_error']:+.1f} %"
+    stat = r.get("parts_statistic", "median")
+    lines.append(f"{stat.capitalize()}s of the parts per step add up to {r['parts_median_sum_ms']:.3f} ms "
+                 f"against the {stat} step's {r['measured_step_ms'][stat]:.3f} ms "
+                 f"({100 * r['parts_median_error']:+.1f} %"
                  f"{'' if r['parts_add_up'] else ', OUTSIDE 10 %'}); controller stack / plant step "
                  f"{r['controller_to_plant']:.2f}; {r['callback_calls_per_step']:.0f} timed callbacks "
                  "per step.")

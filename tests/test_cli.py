@@ -228,6 +228,20 @@ def test_bench(tmp_path):
     assert "| **measured step** |" in r.stdout and "| contact layout |" in r.stdout
 
 
+@pytest.mark.slow
+def test_bench_with_a_slower_controller(tmp_path):
+    """control_period 2 ms: the hold is a system of the stack, the systems' figures are per
+    tick (two plant steps), the parts add up by their means."""
+    r = cli("bench", SCENARIO, "--duration", "0.1", "--plant-steps", "5", "--set", "control_period=0.002",
+            cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    full = json.loads((tmp_path / "bench.json").read_text())
+    assert full["steps_per_tick"] == 2 and full["steps_timed"] == 100
+    assert "control_hold" in full["systems_ms"]
+    assert full["parts_statistic"] == "mean"
+    assert "per tick of 2 steps" in r.stdout
+
+
 def test_console_script_help():
     exe = shutil.which("bfc-drake", path=str(Path(sys.executable).parent))
     if exe is None:
