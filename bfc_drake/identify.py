@@ -32,9 +32,15 @@ from pydrake.multibody.plant import AddMultibodyPlant
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from bfc_drake.diagram import initial_posture, make_plant_config, static_normal_forces
-from bfc_drake.environment import add_contacts, add_supports, apply_collision_filters, scene_graph_config
-from bfc_drake.robot import BASE_BODY, CONTACTS, add_robot, contact_pose_target, make_controller_plant
+from bfc_drake.diagram import initial_posture, make_plant_config
+from bfc_drake.environment import (
+    add_contacts,
+    add_supports,
+    apply_collision_filters,
+    scene_graph_config,
+    static_contact_loads,
+)
+from bfc_drake.robot import BASE_BODY, CONTACTS, add_robot, make_controller_plant
 from bfc_drake.scenario import Scenario
 
 
@@ -129,15 +135,8 @@ def static_depth(scenario: Scenario, name: str) -> float:
     robot at the initial CoM, divided by the contact's stiffness. 5 mm if the
     contact carries no load.
     """
-    cp = make_controller_plant()
-    mass = cp.CalcTotalMass(cp.CreateDefaultContext())
-    targets = [contact_pose_target(c.position, c.rpy_deg) for c in scenario.contacts]
-    fn = static_normal_forces(
-        mass, np.asarray(scenario.initial.com),
-        [t.translation() for t in targets], [t.rotation().col(2) for t in targets],
-    )
     k = {c.name: c.stiffness for c in scenario.contacts}
-    f = dict(zip([c.name for c in scenario.contacts], fn, strict=True))[name]
+    f = static_contact_loads(scenario)[name]
     return float(f / k[name]) if f > 1e-6 else 5e-3
 
 

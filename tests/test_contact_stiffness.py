@@ -64,10 +64,14 @@ def test_unknown_contact_is_an_error():
         measure_contact_stiffness(load_scenario(SCENARIOS / "stand_two_feet.yaml"), "RH")
 
 
-@pytest.mark.parametrize("layout", ["corners", "flat"])
-def test_damping_in_sap_plant(layout):
-    """Rigid robot on two feet in the 1 ms SAP plant: c = (τ + δt)·k as requested."""
-    scenario = dc.replace(load_scenario(SCENARIOS / "stand_two_feet.yaml"), contact_layout=layout)
+@pytest.mark.parametrize("layout, model", [("corners", "stiction"), ("flat", "stiction"),
+                                           ("corners", "regularized")])
+def test_damping_in_the_plant(layout, model):
+    """Rigid robot on two feet in the 1 ms plant: c = (τ + δt)·k as requested (SAP), or with
+    Hunt–Crossley d calibrated per contact (regularized) the linearized normal damping at the
+    static load is Table I's c and the rotational damping the predicted c·k_rot/k_z."""
+    scenario = dc.replace(load_scenario(SCENARIOS / "stand_two_feet.yaml", [f"plant.friction_model={model}"]),
+                          contact_layout=layout)
     result = measure_contact_damping(scenario)
     for name, r in result.items():
         req, meas, pred = r["requested"], r["measured"], r["predicted"]
@@ -90,20 +94,6 @@ def test_regularized_model_keeps_the_normal_stiffness(scenario_name, contact):
     assert r["measured"]["k_z"] == pytest.approx(r["requested"]["k_z"], rel=0.02), r
     for axis in ("k_roll", "k_pitch"):
         assert r["measured"][axis] == pytest.approx(r["predicted"][axis], rel=0.02), (axis, r)
-
-
-def test_damping_in_regularized_plant():
-    """Hunt–Crossley d calibrated per contact: the linearized normal damping at the
-    static load is Table I's c, and the rotational damping the predicted c·k_rot/k_z."""
-    scenario = load_scenario(SCENARIOS / "stand_two_feet.yaml", REGULARIZED)
-    result = measure_contact_damping(scenario)
-    for name, r in result.items():
-        req, meas, pred = r["requested"], r["measured"], r["predicted"]
-        assert meas["k_z"] == pytest.approx(req["k_z"], rel=0.02), (name, r)
-        assert meas["c_z"] == pytest.approx(req["c_z"], rel=0.02), (name, r)
-        assert pred["c_z"] == pytest.approx(req["c_z"], rel=1e-9), (name, r)
-        for key in ("k_roll", "k_pitch", "c_roll", "c_pitch"):
-            assert meas[key] == pytest.approx(pred[key], rel=0.05), (name, key, r)
 
 
 @pytest.mark.parametrize("tolerance", [1e-3, 1e-2])
