@@ -181,8 +181,8 @@ def _paper_run(name, *overrides):
 @pytest.mark.parametrize("plant", ["regularized", "stiction"])
 def test_scenario_a_with_regulation_meets_the_issue_targets(plant):
     """Issue 8 §3: the paper's BFC with the regulation, (a): friction ratio ≤ 0.35 and the
-    internal force ≤ 50 N (measured 0.32/0.33 and 4 N on regularized, 0.33 and 6 N on
-    stiction; without the regulation 0.51 / 691 N and 0.78 / 551 N)."""
+    internal force ≤ 50 N (measured 0.32/0.33 and 5 N on regularized, 0.33 and 7 N on
+    stiction; without the regulation 0.54 / 681 N and 0.78 / 569 N)."""
     m = _paper_run("a_two_feet_push", f"plant.friction_model={plant}")
     assert m["completed"] and not m["fell"]
     assert m["internal_force_max_n"] <= 50.0, m["internal_force_max_n"]
@@ -194,7 +194,7 @@ def test_scenario_a_with_regulation_meets_the_issue_targets(plant):
 @pytest.mark.parametrize("name", ["b_four_table_push", "c_four_noncoplanar_push"])
 def test_scenarios_b_c_with_regulation_meet_the_issue_targets(name):
     """(b) and (c) on their plant (regularized): every contact below 0.8 and slip under 1 mm
-    (measured: (b) max 0.71, slip ≤ 0.24 mm; (c) max 0.78 at the panel hand, slip ≤ 0.30 mm;
+    (measured: (b) max 0.71, slip ≤ 0.27 mm; (c) max 0.78 at the panel hand, slip ≤ 0.30 mm;
     without the regulation (b) RH 0.92 and (c) LH 1.12 with 9.6 mm of slip)."""
     m = _paper_run(name)
     assert m["completed"] and not m["fell"]
