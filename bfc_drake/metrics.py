@@ -218,7 +218,8 @@ def compute_metrics(scenario, handles, log, fell, fall_time, fall_reason, comple
 def verdict_key(metrics: dict) -> str:
     """The run's outcome in one word (metrics.json `verdict`, README "Verdict").
 
-    error, interrupted, fell, lost_contact (a contact's normal force below 1 N),
+    error, interrupted, timed_out (stopped at the wall-time limit of a batch run),
+    fell, lost_contact (a contact's normal force below 1 N),
     slid (a loaded contact's friction ratio reached its μ: the Coulomb limit, where
     the contact slides), stood (simulated to the end with none of these), stopped.
     """
@@ -227,6 +228,8 @@ def verdict_key(metrics: dict) -> str:
         return "error"
     if metrics.get("interrupted"):
         return "interrupted"
+    if metrics.get("timed_out"):
+        return "timed_out"
     if metrics.get("fell"):
         return "fell"
     if any(c.get("lost_contact") for c in contacts):

@@ -5,7 +5,8 @@ final time), `plots/`, when recording `recording.html` (self-contained,
 `Meshcat.StaticHtml()`), and last `metrics.json`, atomically, with the real outcome
 (a failure to write the others included). What an earlier run wrote there is removed
 first. A fall (CoM too low or too far, a non-contact body touching the environment),
-a NaN, an exception or a signal (`bfc_drake.interrupt`) ends the run early; every
+a NaN, an exception, a signal (`bfc_drake.interrupt`) or the wall-time limit of
+`run(..., wall_time_limit=...)` (the run is then `timed_out`) ends the run early; every
 file is still written. A controller design that fails for the scenario's values is
 bad input (`validation.DesignError`), raised before anything is written.
 """
@@ -50,8 +51,10 @@ class FallMonitor:
 
     CHECK_PERIOD = 0.005  # s: the fall checks cost 0.4 ms; a fall takes far longer than this
 
-    def __init__(self, handles: DiagramHandles, scenario: Scenario):
+    def __init__(self, handles: DiagramHandles, scenario: Scenario, deadline: float | None = None):
         self.h = handles
+        self.deadline = deadline  # time.perf_counter() after which the run stops (timed out)
+        self.timed_out = False
         self._next_check = 0.0
         self.cfg = scenario.monitor
         self.com0 = np.asarray(handles.info["initial_com"])
@@ -68,6 +71,9 @@ class FallMonitor:
     def __call__(self, root_context):
         if interrupt.requested() is not None:
             return EventStatus.ReachedTermination(None, "interrupted")
+        if self.deadline is not None and time.perf_counter() > self.deadline:
+            self.timed_out = True
+            return EventStatus.ReachedTermination(None, "wall time limit")
         h = self.h
         plant_ctx = h.plant.GetMyContextFromRoot(root_context)
         x = h.plant.GetPositionsAndVelocities(plant_ctx, h.robot)
@@ -145,18 +151,24 @@ def run(
     record: bool | None = None,
     progress: bool = True,
     controller_label: str | None = None,
+    wall_time_limit: float | None = None,
 ) -> Run:
     """Simulate `scenario`; write its files into `out_dir` (if given).
+
+    `wall_time_limit` (s, from the call, the build included) stops the simulation at
+    the first step past it: the run is written with `completed: false`, `timed_out:
+    true` and the verdict `timed_out`.
 
     Raises `validation.DesignError` (before writing anything) when the controller's
     design fails for the scenario's values. A signal (`bfc_drake.interrupt`) stops
     the simulation at the next step; the folder is then written as interrupted.
     """
     with interrupt.protected():
-        return _run(scenario, out_dir, record, progress, controller_label)
+        return _run(scenario, out_dir, record, progress, controller_label, wall_time_limit)
 
 
-def _run(scenario, out_dir, record, progress, controller_label) -> Run:
+def _run(scenario, out_dir, record, progress, controller_label, wall_time_limit) -> Run:
+    deadline = None if wall_time_limit is None else time.perf_counter() + wall_time_limit
     record = scenario.record if record is None else record
     out = Path(out_dir) if out_dir is not None else None
     events: list[dict] = []
@@ -194,7 +206,7 @@ def _run(scenario, out_dir, record, progress, controller_label) -> Run:
         sim = Simulator(handles.diagram)
         ctx = sim.get_mutable_context()
         set_initial_state(handles, ctx)
-        monitor = FallMonitor(handles, scenario)
+        monitor = FallMonitor(handles, scenario, deadline)
         sim.set_monitor(monitor)
         if meshcat is not None:
             meshcat.StartRecording(frames_per_second=32.0, set_visualizations_while_recording=False)
@@ -202,7 +214,7 @@ def _run(scenario, out_dir, record, progress, controller_label) -> Run:
         wall0 = time.perf_counter()
         step = max(scenario.duration / 10, 0.1)
         t = 0.0
-        while (t < scenario.duration - 1e-9 and monitor.reason is None
+        while (t < scenario.duration - 1e-9 and monitor.reason is None and not monitor.timed_out
                and interrupt.requested() is None):
             t = min(t + step, scenario.duration)
             sim.AdvanceTo(t)
@@ -233,17 +245,21 @@ def _run(scenario, out_dir, record, progress, controller_label) -> Run:
     for sys_ in (handles.qp, handles.torque, handles.stabilizer, handles.regulator):
         events.extend(getattr(sys_, "events", []))
     signum = interrupt.requested()
+    timed_out = monitor is not None and monitor.timed_out
     metrics = metrics_mod.compute_metrics(
         scenario, handles, log,
         fell=monitor is not None and monitor.reason is not None,
         fall_time=monitor.time if monitor else None,
         fall_reason=monitor.reason if monitor else None,
-        completed=error is None and signum is None,
+        completed=error is None and signum is None and not timed_out,
         wall_time=wall, build_time=build_s, events=events,
         controller=controller_label or type(scenario.stabilizer).__name__,
         sim_time=ctx.get_time(),
     )
     metrics["interrupted"] = signum is not None
+    metrics["timed_out"] = timed_out
+    if timed_out:
+        metrics["wall_time_limit_s"] = wall_time_limit
     if signum is not None:
         metrics["signal"] = interrupt.name(signum)
     if error is not None:
