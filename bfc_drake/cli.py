@@ -1,9 +1,14 @@
-"""Command line: `bfc-drake run | compare | tune | bench`.
+"""Command line: `bfc-drake run | compare | tune | bench | batch | reproduce | atlas`.
 
     bfc-drake run [SCENARIO] [--out DIR] [--set key.path=value ...] [--no-record]
     bfc-drake compare [SCENARIO] [--out DIR] [--set ...] [--no-record]
     bfc-drake tune [SCENARIO] [--out DIR] [--set ...]
-    bfc-drake bench [SCENARIO] [--duration S] [--set key.path=value ...]
+    bfc-drake bench [SCENARIO] [--duration S] [--set key.path=value ...] [--batch N]
+    bfc-drake batch SCENARIO [SCENARIO ...] [--out DIR] [--set ...] [--bench]
+    bfc-drake reproduce [--out DIR] [--quick] [--set ...]
+    bfc-drake atlas [SCENARIO] [--controllers ...] [--directions 8] [--stiffness-errors ...]
+        [--resolution 10]
+    (batch, reproduce, atlas, bench --batch: [--workers N] [--scheduler ADDR] [--timeout S])
 
 Exit codes (README "Exit codes"): 0 when the run completed, whether or not the
 robot fell; 2 for bad input (one line `error: <file>: field '<field>': ...`, no
@@ -128,6 +133,10 @@ def verdict(metrics: dict, out_dir) -> str:
         head = f"INTERRUPTED ({metrics.get('signal', 'signal')})"
         if duration is not None:
             head += f" at {duration:.2f} s"
+    elif metrics.get("timed_out"):
+        head = f"TIMED OUT (wall time limit {metrics.get('wall_time_limit_s')} s)"
+        if duration is not None:
+            head += f" at {duration:.2f} s"
     elif metrics.get("fell"):
         t = metrics.get("fall_time_s")
         reason = metrics.get("fall_reason") or "fall"
@@ -222,6 +231,34 @@ def cmd_tune(args) -> int:
     return EXIT_OK
 
 
+def _bench_batch_command(loaded, args) -> int:
+    """`bench --batch N`: N runs of the scenario, serially and on the cluster."""
+    import dataclasses as dc
+
+    from bfc_drake.batch.tasks import ScenarioTask
+    from bfc_drake.scenario import ScenarioError, dump_scenario, validate
+    from bfc_drake.validation import check_cli_number
+
+    check_cli_number(args.label, "--batch", args.batch, minimum=1, integer=True, maximum=1000)
+    _check_batch_options(args)
+    scenario = dc.replace(loaded, duration=args.duration, record=False)
+    try:
+        validate(scenario, args.label)
+    except ScenarioError as e:
+        raise ScenarioError(str(e).replace("field 'duration'", "field '--duration'")) from None
+    out = Path("runs") / f"bench_batch_{scenario.name}"
+    args.out = None
+    out = _out_dir(args, out)
+
+    def tasks_in(folder: Path):
+        return [ScenarioTask(key=f"{scenario.name}_{i}", scenario_yaml=dump_scenario(scenario),
+                             out_dir=str((folder / f"run{i}").resolve()), record=False,
+                             wall_time_limit=args.timeout) for i in range(args.batch)]
+
+    measured = _bench_batch(tasks_in, out, args)
+    return _batch_exit_code(measured["batch"] or measured["serial"])
+
+
 def _time_system(system, root_context, repeats: int) -> float:
     """Mean time (s) to evaluate all of `system`'s outputs from fixed inputs.
 
@@ -278,6 +315,8 @@ def cmd_bench(args) -> int:
 
     loaded = _load(args)
     check_cli_number(args.label, "--duration", args.duration, minimum=0.0)
+    if args.batch is not None:
+        return _bench_batch_command(loaded, args)
     check_cli_number(args.label, "--repeats", args.repeats, minimum=1, integer=True, maximum=100_000)
     check_cli_number(args.label, "--plant-steps", args.plant_steps, minimum=1, integer=True,
                      maximum=100_000)
@@ -341,6 +380,213 @@ def cmd_bench(args) -> int:
     return EXIT_OK
 
 
+# --------------------------------------------------------------------------- batches (Dask)
+
+def _check_batch_options(args) -> None:
+    """--workers, --timeout, --scheduler: refused before any work (exit 2)."""
+    from bfc_drake.batch.runner import BatchSetupError, check_scheduler_address
+    from bfc_drake.scenario import ScenarioError
+    from bfc_drake.validation import check_cli_number
+
+    if args.workers is not None:
+        check_cli_number(args.label, "--workers", args.workers, minimum=1, integer=True, maximum=1024)
+    if args.timeout is not None:
+        check_cli_number(args.label, "--timeout", args.timeout, minimum=0.0)
+    if args.scheduler is not None:
+        try:
+            check_scheduler_address(args.scheduler)
+        except BatchSetupError as e:
+            raise ScenarioError(f"{args.label}: field '--scheduler': {e}") from None
+
+
+def _cluster(args):
+    """The started cluster of --workers / --scheduler; an unreachable scheduler is bad input."""
+    from bfc_drake.batch.runner import BatchCluster, BatchSetupError
+    from bfc_drake.scenario import ScenarioError
+
+    cluster = BatchCluster(workers=args.workers, scheduler=args.scheduler)
+    try:
+        cluster.start()
+    except BatchSetupError as e:
+        if args.scheduler is None:
+            raise RuntimeError(f"local cluster: {e}") from None
+        raise ScenarioError(f"{args.label}: field '--scheduler': {e}") from None
+    print(f"cluster: {cluster.describe()} (started in {cluster.start_time_s:.1f} s)", file=sys.stderr,
+          flush=True)
+    return cluster
+
+
+def _command_line(argv=None) -> str:
+    return "bfc-drake " + " ".join(sys.argv[1:] if argv is None else argv)
+
+
+def _batch_exit_code(results) -> int:
+    from bfc_drake.batch.tasks import STATUS_DONE
+
+    code = _interrupted("the finished runs' folders are written; the others were cancelled")
+    if code is not None:
+        return code
+    incomplete = [r for r in results if r.status != STATUS_DONE or r.verdict == "error"]
+    return EXIT_INTERNAL if incomplete else EXIT_OK
+
+
+def _bench_batch(tasks_in, out: Path, args) -> dict:
+    """The same runs serially in this process, then on the cluster: the speed-up, and
+    whether their metrics agree (wall-time fields excluded)."""
+    import os
+
+    from bfc_drake import simulate  # noqa: F401 - imported before the serial clock starts
+    from bfc_drake.batch import runner
+    from bfc_drake.batch.tasks import metrics_differences
+
+    load_before = os.getloadavg()
+    t0 = time.perf_counter()
+    serial = runner.run_serially(tasks_in(out / "serial"), desc="serial")
+    serial_wall = time.perf_counter() - t0
+    if interrupt.requested() is not None:
+        return {"serial": serial, "batch": [], "bench": None}
+    with _cluster(args) as cluster:
+        t0 = time.perf_counter()
+        batch = runner.run_tasks(tasks_in(out / "batch"), cluster, desc="batch")
+        batch_wall = time.perf_counter() - t0
+        describe, start_s, workers = cluster.describe(), cluster.start_time_s, cluster.n_workers
+    differences = {}
+    for a, b in zip(serial, batch, strict=True):
+        d = (metrics_differences(a.metrics, b.metrics) if a.metrics and b.metrics
+             else [f"status {a.status} / {b.status}"])
+        if d:
+            differences[a.key] = d[:20]
+    bench = {
+        "runs": len(serial), "workers": workers, "cluster": describe, "cluster_start_s": start_s,
+        "serial_wall_s": serial_wall, "batch_wall_s": batch_wall,
+        "speedup": serial_wall / batch_wall if batch_wall > 0 else None,
+        "load_average_before": list(load_before), "load_average_after": list(os.getloadavg()),
+        "cores": runner.available_cores(),
+        "identical_metrics": not differences, "differences": differences,
+    }
+    print(f"bench: {len(serial)} runs: serial {serial_wall:.1f} s, batch {batch_wall:.1f} s on "
+          f"{describe}: speed-up {bench['speedup']:.2f}x; metrics "
+          f"{'identical' if not differences else 'DIFFER: ' + ', '.join(differences)}; load average "
+          f"{load_before[0]:.2f} before, {bench['load_average_after'][0]:.2f} after", flush=True)
+    print(json.dumps({"batch_bench": bench}), flush=True)
+    return {"serial": serial, "batch": batch, "bench": bench}
+
+
+def _unique_names(scenarios) -> list[str]:
+    seen, names = {}, []
+    for s in scenarios:
+        seen[s.name] = seen.get(s.name, 0) + 1
+        names.append(s.name if seen[s.name] == 1 else f"{s.name}_{seen[s.name]}")
+    return names
+
+
+def cmd_batch(args) -> int:
+    from bfc_drake.batch import runner
+    from bfc_drake.batch.tasks import ScenarioTask
+    from bfc_drake.scenario import dump_scenario
+
+    args.label = "bfc-drake batch"
+    _check_batch_options(args)
+    scenarios = []
+    for arg in args.scenarios:
+        args.scenario = arg
+        scenarios.append(_load(args))
+    args.label = "bfc-drake batch"
+    out = _out_dir(args, Path("runs") / "batch")
+    names = _unique_names(scenarios)
+    record = False if args.no_record else None
+
+    def tasks_in(folder: Path):
+        return [ScenarioTask(key=n, scenario_yaml=dump_scenario(s), out_dir=str((folder / n).resolve()),
+                             record=record, wall_time_limit=args.timeout)
+                for n, s in zip(names, scenarios, strict=True)]
+
+    report = {"command": _command_line(), "runs": len(scenarios)}
+    if args.bench:
+        measured = _bench_batch(tasks_in, out, args)
+        results, report["bench"] = measured["batch"] or measured["serial"], measured["bench"]
+    else:
+        with _cluster(args) as cluster:
+            t0 = time.perf_counter()
+            results = runner.run_tasks(tasks_in(out), cluster)
+            report["wall_time_s"] = time.perf_counter() - t0
+            report["cluster"] = cluster.describe()
+    report["summary"] = runner.summarize(results)
+    report["results"] = [r.to_json() for r in results]
+    (out / "batch.json").write_text(json.dumps(report, indent=2))
+    for r in results:
+        print(f"{r.key}: " + (verdict(r.metrics, r.run_dir) if r.metrics else f"{r.status.upper()} "
+                              f"({_one_line(r.error)})"), flush=True)
+    print("\n".join(runner.summary_lines(report["summary"])), flush=True)
+    print(f"batch: {out / 'batch.json'}", flush=True)
+    return _batch_exit_code(results)
+
+
+def cmd_reproduce(args) -> int:
+    from bfc_drake.batch import reproduce, runner
+
+    args.label = "bfc-drake reproduce"
+    _check_batch_options(args)
+    out = _out_dir(args, Path("runs") / "reproduce")
+    record = False if args.no_record else None
+    reproduce.plan(REPO_ROOT / "scenarios", out, args.set, args.quick)  # bad --set: exit 2 now
+    with _cluster(args) as cluster:
+        report = reproduce.reproduce(out, cluster, REPO_ROOT / "scenarios", args.set, args.quick,
+                                     record, args.timeout, command=_command_line())
+    for c in report["claims"]:
+        judged = "; ".join(f"{reproduce.CONTROLLER_LABELS[k]}: {v['verdict']}"
+                           for k, v in c["judged"].items())
+        print(f"{c['id']} \"{c['quote']}\": {judged}", flush=True)
+    print("\n".join(runner.summary_lines(report["summary"])), flush=True)
+    print(f"report: {out / 'report.md'}", flush=True)
+    failed = [r for r in report["runs"] if r["status"] != "done" or r["verdict"] == "error"]
+    code = _interrupted("the finished runs' folders and the report of them are written")
+    if code is not None:
+        return code
+    return EXIT_INTERNAL if failed else EXIT_OK
+
+
+def cmd_atlas(args) -> int:
+    from bfc_drake.batch import atlas
+    from bfc_drake.scenario import ScenarioError
+    from bfc_drake.validation import check_cli_number
+
+    path = resolve_scenario_path(args.scenario or "scenarios/a_two_feet_push.yaml")
+    args.label = str(path)
+    _check_batch_options(args)
+    check_cli_number(args.label, "--directions", args.directions, minimum=1, integer=True, maximum=360)
+    check_cli_number(args.label, "--resolution", args.resolution, minimum=0.0)
+    if args.max_push is not None:
+        check_cli_number(args.label, "--max-push", args.max_push, minimum=0.0, maximum=1e5)
+    if args.duration is not None:
+        check_cli_number(args.label, "--duration", args.duration, minimum=0.0)
+    for e in args.stiffness_errors or []:
+        if not -1.0 < e < 1.0:
+            raise ScenarioError(f"{args.label}: field '--stiffness-errors': each must lie in (-1, 1), "
+                                f"got {e}")
+    if not path.is_file():
+        raise ScenarioError(f"{args.label}: file not found")
+    controllers = args.controllers
+    if controllers is None:  # every controller that has a scenario
+        has_constrained = path.with_name(f"{path.stem}_constrained.yaml").is_file()
+        controllers = [c for c in atlas.CONTROLLERS if c != "constrained" or has_constrained]
+    scenarios = atlas.controller_scenarios(path, controllers, args.set, args.label)  # exit 2 now
+    if args.max_push is not None and args.max_push < args.resolution:
+        raise ScenarioError(f"{args.label}: field '--max-push': below --resolution ({args.resolution:g})")
+    name = next(iter(scenarios.values())).name
+    out = _out_dir(args, Path("runs") / f"atlas_{name}")
+    with _cluster(args) as cluster:
+        result = atlas.atlas(path, out, cluster, controllers, args.directions, args.stiffness_errors,
+                             args.resolution, args.max_push, args.duration, args.criterion, args.set,
+                             args.timeout, command=_command_line(), label=args.label)
+    print((out / "atlas.md").read_text(), flush=True)
+    print(f"atlas: {out / 'atlas.json'}", flush=True)
+    code = _interrupted("the atlas of the finished probes is written")
+    if code is not None:
+        return code
+    return EXIT_INTERNAL if any(c["error"] for c in result["cells"]) else EXIT_OK
+
+
 class _Parser(argparse.ArgumentParser):
     """Bad command-line arguments: one line `error: bfc-drake ...: field '--opt': ...`, exit 2."""
 
@@ -391,8 +637,62 @@ def make_parser() -> argparse.ArgumentParser:
                        help="skip the per-system timing")
     bench.add_argument("--repeats", type=int, default=300, help="evaluations per system timed")
     bench.add_argument("--plant-steps", type=int, default=300, help="plant-alone steps timed")
+    bench.add_argument("--batch", type=int, default=None, metavar="N",
+                       help="instead: the batch speed-up, N runs of the scenario for --duration, "
+                            "serially and then on the cluster (--workers, --scheduler)")
+    batch_options(bench)
     bench.set_defaults(func=cmd_bench)
+
+    batch = sub.add_parser("batch", help="run scenarios as a batch on Dask (local cluster or --scheduler)")
+    batch.add_argument("scenarios", nargs="+", metavar="SCENARIO", help="scenario files (or names)")
+    batch.add_argument("--set", action="append", default=[], metavar="KEY.PATH=VALUE",
+                       help="override a field of every scenario (repeatable)")
+    batch.add_argument("--out", default=None, help="output folder (default: runs/batch)")
+    batch.add_argument("--no-record", action="store_true", help="no recordings")
+    batch.add_argument("--bench", action="store_true",
+                       help="also run the same runs serially first: speed-up and metric check")
+    batch_options(batch)
+    batch.set_defaults(func=cmd_batch)
+
+    rep = sub.add_parser("reproduce", help="every experiment of the paper's §V, and report.md")
+    rep.add_argument("--out", default=None, help="output folder (default: runs/reproduce)")
+    rep.add_argument("--quick", action="store_true",
+                     help="shortened runs (1.5 s: the first push kept), e.g. for CI")
+    rep.add_argument("--set", action="append", default=[], metavar="KEY.PATH=VALUE",
+                     help="override a field of every run (repeatable)")
+    rep.add_argument("--no-record", action="store_true", help="no recordings")
+    batch_options(rep)
+    rep.set_defaults(func=cmd_reproduce)
+
+    atl = sub.add_parser("atlas", help="largest push survived per direction, controller and model error")
+    atl.add_argument("scenario", nargs="?", default=None,
+                     help="scenario with pushes (default: scenarios/a_two_feet_push.yaml)")
+    atl.add_argument("--controllers", nargs="+", default=None, choices=("bfc", "constrained", "baseline"),
+                     help="default: bfc, constrained (if <scenario>_constrained.yaml exists), baseline")
+    atl.add_argument("--directions", type=int, default=8, help="horizontal directions, evenly spaced")
+    atl.add_argument("--stiffness-errors", type=float, nargs="+", default=None, metavar="E",
+                     help="model_error.stiffness levels (default: the scenario's)")
+    atl.add_argument("--resolution", type=float, default=10.0, help="bisection resolution (N), default 10")
+    atl.add_argument("--max-push", type=float, default=None,
+                     help="top of the bracket (N); default twice the scenario's largest push")
+    atl.add_argument("--duration", type=float, default=None, help="run duration (s); default the scenario's")
+    atl.add_argument("--criterion", choices=tuple(("stood", "upright")), default="stood",
+                     help="survived: verdict stood (default) or upright (only a fall fails)")
+    atl.add_argument("--set", action="append", default=[], metavar="KEY.PATH=VALUE",
+                     help="override a field of every run (repeatable)")
+    atl.add_argument("--out", default=None, help="output folder (default: runs/atlas_<scenario>)")
+    batch_options(atl)
+    atl.set_defaults(func=cmd_atlas)
     return parser
+
+
+def batch_options(p) -> None:
+    p.add_argument("--workers", type=int, default=None,
+                   help="local worker processes, one thread each (default: one per core)")
+    p.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
+                   help="run on this Dask scheduler instead of a local cluster")
+    p.add_argument("--timeout", type=float, default=None, metavar="S",
+                   help="stop a run after S s of wall time (reported as timed out)")
 
 
 def main(argv=None) -> int:

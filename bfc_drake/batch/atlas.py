@@ -1,0 +1,322 @@
+"""`bfc-drake atlas`: the largest push each controller survives, per direction and model error.
+
+For each controller (the scenario's BFC, the constrained BFC of its
+`<scenario>_constrained.yaml`, the feet-damping baseline), each stiffness error of
+the controller's model (`model_error.stiffness`) and each horizontal direction θ
+(0° = +x, forward; 90° = +y, left), the magnitude of the scenario's pushes is
+bisected (`PushBisection`) between 0 and `max_push` to `resolution` N: every push of
+the scenario keeps its body, start and duration and gets the force
+magnitude·(cos θ, sin θ, 0). A probe survives when its run's verdict is in
+`SURVIVAL[criterion]`. The bisection assumes survival is monotone in the magnitude,
+and that the unpushed run survives (it is not run).
+
+All cells bisect at once: each cell's next probe is submitted as soon as its last
+one returns, so the workers stay busy. Writes `atlas.json`, `atlas.md`,
+`atlas_polar.png` (max push against direction, one curve per controller, one panel
+per stiffness error) and `atlas_heatmap.png` (max push against stiffness error and
+direction, one panel per controller).
+"""
+
+import collections
+import dataclasses as dc
+import json
+import math
+import time
+from pathlib import Path
+
+from bfc_drake.batch.tasks import STATUS_DONE, ScenarioTask
+
+CONTROLLERS = ("bfc", "constrained", "baseline")
+SURVIVAL = {
+    "stood": ("stood",),  # the project's verdict: no fall, no lost contact, no sliding
+    "upright": ("stood", "slid", "lost_contact"),  # only a fall (or an error) counts
+}
+
+
+@dc.dataclass
+class PushBisection:
+    """Bisection of one cell's largest survived push, on a grid of `resolution` N.
+
+    `lo` is the largest magnitude known to survive (0 at first: the unpushed run,
+    assumed), `hi` the smallest known to fail (`max_push` at first, assumed and not
+    run: if every probe survives the result is `at_bracket_top`). Probes are grid
+    points strictly between them; it ends when `hi - lo <= resolution`.
+    """
+
+    max_push: float
+    resolution: float
+    lo: float = 0.0
+    hi: float | None = None
+    probes: list = dc.field(default_factory=list)  # (magnitude, survived, verdict)
+    error: str | None = None
+
+    def __post_init__(self):
+        if not (self.resolution > 0 and self.max_push > 0):
+            raise ValueError("max_push and resolution must be positive")
+        steps = math.ceil(self.max_push / self.resolution - 1e-9)
+        self.max_push = steps * self.resolution  # the bracket's top on the grid
+        if self.hi is None:
+            self.hi = self.max_push
+
+    @property
+    def done(self) -> bool:
+        return self.error is not None or self.hi - self.lo <= self.resolution * (1 + 1e-9)
+
+    def next_magnitude(self) -> float | None:
+        """The next magnitude to run, or None when the cell is done."""
+        if self.done:
+            return None
+        steps = round((self.hi - self.lo) / self.resolution)
+        return self.lo + (steps // 2) * self.resolution
+
+    def record(self, magnitude: float, survived: bool, verdict: str = "") -> None:
+        self.probes.append((magnitude, bool(survived), verdict))
+        if survived:
+            self.lo = max(self.lo, magnitude)
+        else:
+            self.hi = min(self.hi, magnitude)
+
+    @property
+    def at_bracket_top(self) -> bool:
+        """Every probe survived: the largest push is at least `lo`, perhaps beyond `max_push`."""
+        return not any(not s for _, s, _ in self.probes)
+
+    def max_probes(self) -> int:
+        return max(0, math.ceil(math.log2(max(1.0, (self.hi - self.lo) / self.resolution))))
+
+
+def search(bisections: dict, submit, completions) -> None:
+    """Drive every bisection to its end.
+
+    `submit(key, magnitude)` starts a probe of cell `key`; `completions` yields
+    `(key, magnitude, survived, verdict, error)` as probes finish (and may see probes
+    submitted while it is being iterated). A probe with an `error` (its task raised,
+    timed out or lost its worker) ends its cell with that error.
+    """
+    for key, b in bisections.items():
+        m = b.next_magnitude()
+        if m is not None:
+            submit(key, m)
+    for key, magnitude, survived, verdict, error in completions:
+        b = bisections[key]
+        if error is not None:
+            b.error = f"{magnitude:g} N: {error}"
+            continue
+        b.record(magnitude, survived, verdict)
+        m = b.next_magnitude()
+        if m is not None:
+            submit(key, m)
+
+
+def search_in_process(bisections: dict, survives) -> None:
+    """`search` with `survives(key, magnitude) -> bool` called in this process (tests)."""
+    queue = collections.deque()
+
+    def completions():
+        while queue:
+            key, m = queue.popleft()
+            ok = bool(survives(key, m))
+            yield key, m, ok, "stood" if ok else "fell", None
+
+    search(bisections, lambda key, m: queue.append((key, m)), completions())
+
+
+def pushed_scenario(scenario, magnitude: float, direction_deg: float):
+    """The scenario with each push's force set to `magnitude` along `direction_deg`."""
+    import copy
+
+    s = copy.deepcopy(scenario)
+    th = math.radians(direction_deg)
+    for p in s.pushes:
+        p.force = [magnitude * math.cos(th), magnitude * math.sin(th), 0.0]
+    return s
+
+
+def controller_scenarios(scenario_path: Path, controllers, overrides, label: str) -> dict:
+    """{controller: Scenario} of the atlas, loaded (and validated) before any run."""
+    from bfc_drake.compare import baseline_variant
+    from bfc_drake.scenario import ScenarioError, load_scenario
+
+    bfc = load_scenario(scenario_path, overrides)
+    if not bfc.pushes:
+        raise ScenarioError(f"{label}: field 'pushes': the atlas scales the scenario's pushes; it has none")
+    out = {}
+    for c in controllers:
+        if c == "bfc":
+            out[c] = bfc
+        elif c == "baseline":
+            out[c] = baseline_variant(bfc)
+        elif c == "constrained":
+            path = scenario_path.with_name(f"{scenario_path.stem}_constrained.yaml")
+            if not path.is_file():
+                raise ScenarioError(f"{label}: field '--controllers': no constrained scenario {path}")
+            out[c] = load_scenario(path, overrides)
+        else:
+            raise ScenarioError(f"{label}: field '--controllers': unknown controller '{c}', "
+                                f"allowed: {list(CONTROLLERS)}")
+    return out
+
+
+def atlas(scenario_path: Path, out: Path, cluster, controllers=CONTROLLERS, directions=8,
+          stiffness_errors=None, resolution=10.0, max_push=None, duration=None, criterion="stood",
+          overrides=(), timeout=None, progress=True, command: str = "", label: str = "") -> dict:
+    """Run the atlas on `cluster` (a started `runner.BatchCluster`); write its files."""
+    from bfc_drake.batch.runner import Batch
+    from bfc_drake.scenario import dump_scenario
+
+    out = Path(out)
+    overrides = list(overrides) + ([f"duration={duration}"] if duration is not None else [])
+    base = controller_scenarios(Path(scenario_path), controllers, overrides, label or str(scenario_path))
+    first = next(iter(base.values()))
+    if stiffness_errors is None:
+        stiffness_errors = [first.model_error.stiffness]
+    if max_push is None:
+        max_push = 2 * max(math.hypot(*p.force[:2]) for p in first.pushes)
+    angles = [360.0 * k / directions for k in range(directions)]
+    variants = {}
+    for c in controllers:
+        for e in stiffness_errors:
+            s = controller_scenarios(Path(scenario_path), [c], overrides + [f"model_error.stiffness={e}"],
+                                     label or str(scenario_path))[c]
+            variants[(c, e)] = s
+    bisections = {(c, e, a): PushBisection(max_push, resolution)
+                  for c in controllers for e in stiffness_errors for a in angles}
+    budget = {key: b.max_probes() for key, b in bisections.items()}  # the progress bar's total
+    finished = set()
+    batch = Batch(cluster, total=sum(budget.values()), desc="atlas", progress=progress)
+    survive = SURVIVAL[criterion]
+
+    def submit(key, magnitude):
+        c, e, a = key
+        s = pushed_scenario(variants[(c, e)], magnitude, a)
+        s.name = f"{s.name}_e{e:g}_d{a:g}_f{magnitude:g}"
+        batch.submit(ScenarioTask(
+            key=f"{c}/e{e:g}/d{a:g}/{magnitude:g}N", scenario_yaml=dump_scenario(s),
+            out_dir=str((out / "runs" / c / f"e{e:g}" / f"d{a:g}" / f"{magnitude:g}N").resolve()),
+            record=False, wall_time_limit=timeout,
+            info={"cell": [c, e, a], "magnitude": magnitude}))
+
+    def completions():
+        for r in batch.results():
+            c, e, a = r.info["cell"]
+            bad = r.status != STATUS_DONE or r.verdict in ("error", "interrupted", "timed_out")
+            yield ((c, e, a), r.info["magnitude"], r.verdict in survive, r.verdict,
+                   f"{r.status}, {r.verdict}: {r.error}" if bad else None)
+            b = bisections[(c, e, a)]
+            if b.done and (c, e, a) not in finished:  # fewer probes than the bound: shrink the total
+                finished.add((c, e, a))
+                batch.progress.add_total(len(b.probes) + (1 if b.error else 0) - budget[(c, e, a)])
+
+    t0 = time.perf_counter()
+    search(bisections, submit, completions())
+    wall = time.perf_counter() - t0
+    cells = [{"controller": c, "stiffness_error": e, "direction_deg": a,
+              "max_survived_n": b.lo, "first_failure_n": None if b.at_bracket_top else b.hi,
+              "at_bracket_top": b.at_bracket_top, "error": b.error,
+              "probes": [{"magnitude_n": m, "survived": s, "verdict": v} for m, s, v in b.probes]}
+             for (c, e, a), b in bisections.items()]
+    result = {
+        "scenario": first.name, "scenario_file": str(scenario_path), "command": command,
+        "controllers": list(controllers), "stiffness_errors": list(stiffness_errors),
+        "directions_deg": angles, "resolution_n": resolution, "max_push_n": max_push,
+        "duration_s": first.duration, "criterion": criterion, "survives_verdicts": list(survive),
+        "pushes": [{"body": p.body, "start": p.start, "duration": p.duration} for p in first.pushes],
+        "runs": sum(len(c["probes"]) for c in cells), "wall_time_s": wall, "cluster": cluster.describe(),
+        "cells": cells,
+    }
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "atlas.json").write_text(json.dumps(result, indent=2))
+    (out / "atlas.md").write_text(atlas_markdown(result))
+    polar_plot(result, out / "atlas_polar.png")
+    heat_map(result, out / "atlas_heatmap.png")
+    return result
+
+
+def _cell_text(cell) -> str:
+    if cell["error"]:
+        return "error"
+    return ("≥ " if cell["at_bracket_top"] else "") + f"{cell['max_survived_n']:g}"
+
+
+def atlas_markdown(result: dict) -> str:
+    angles = result["directions_deg"]
+    pushes = ", ".join(f"{p['body']} at {p['start']:g} s for {p['duration']:g} s" for p in result["pushes"])
+    lines = [f"# Push atlas: {result['scenario']}", "",
+             f"`{result['command']}`: the largest push survived (N) per direction (0° = +x forward, "
+             f"90° = +y left), bisected between 0 and {result['max_push_n']:g} N to "
+             f"{result['resolution_n']:g} N; every push of the scenario "
+             f"({pushes}) "
+             f"scaled to that magnitude; runs of {result['duration_s']:g} s; survived = verdict in "
+             f"{result['survives_verdicts']}. {result['runs']} runs, {result['wall_time_s']:.0f} s on "
+             f"{result['cluster']}. \"≥\": survived the largest magnitude tried.", "",
+             "| controller | stiffness error | " + " | ".join(f"{a:g}°" for a in angles) + " | min | mean |",
+             "|---|---|" + "---|" * (len(angles) + 2)]
+    by = {(c["controller"], c["stiffness_error"], c["direction_deg"]): c for c in result["cells"]}
+    for ctrl in result["controllers"]:
+        for e in result["stiffness_errors"]:
+            cells = [by[(ctrl, e, a)] for a in angles]
+            values = [c["max_survived_n"] for c in cells if not c["error"]]
+            stats = (f"{min(values):g} | {sum(values) / len(values):.0f}" if values else "- | -")
+            lines.append(f"| {ctrl} | {100 * e:g} % | " + " | ".join(_cell_text(c) for c in cells)
+                         + f" | {stats} |")
+    errors = [c for c in result["cells"] if c["error"]]
+    if errors:
+        lines += ["", "Cells ended by a failed probe:"]
+        lines += [f"- {c['controller']}, {100 * c['stiffness_error']:g} %, {c['direction_deg']:g}°: "
+                  f"{c['error']}" for c in errors]
+    return "\n".join(lines) + "\n"
+
+
+def polar_plot(result: dict, path: Path) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    errors = result["stiffness_errors"]
+    fig, axes = plt.subplots(1, len(errors), subplot_kw={"projection": "polar"},
+                             figsize=(4.5 * len(errors), 4.5), squeeze=False)
+    by = {(c["controller"], c["stiffness_error"], c["direction_deg"]): c for c in result["cells"]}
+    angles = result["directions_deg"]
+    for ax, e in zip(axes[0], errors, strict=True):
+        for ctrl in result["controllers"]:
+            r = [by[(ctrl, e, a)]["max_survived_n"] for a in angles]
+            th = np.radians(angles + angles[:1])
+            ax.plot(th, r + r[:1], marker="o", label=ctrl)
+        ax.set_title(f"stiffness error {100 * e:g} %", fontsize=10)
+        ax.set_rlim(0, result["max_push_n"])
+    axes[0][0].legend(loc="lower left", bbox_to_anchor=(-0.2, -0.2), fontsize=8)
+    fig.suptitle(f"{result['scenario']}: largest push survived (N) by direction", fontsize=11)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return Path(path)
+
+
+def heat_map(result: dict, path: Path) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    ctrls, errors, angles = result["controllers"], result["stiffness_errors"], result["directions_deg"]
+    by = {(c["controller"], c["stiffness_error"], c["direction_deg"]): c for c in result["cells"]}
+    fig, axes = plt.subplots(1, len(ctrls), figsize=(4.2 * len(ctrls), 0.6 * len(errors) + 2.2),
+                             squeeze=False)
+    for ax, ctrl in zip(axes[0], ctrls, strict=True):
+        grid = np.array([[by[(ctrl, e, a)]["max_survived_n"] for a in angles] for e in errors])
+        im = ax.imshow(grid, aspect="auto", origin="lower", vmin=0, vmax=result["max_push_n"], cmap="viridis")
+        ax.set_xticks(range(len(angles)), [f"{a:g}" for a in angles], fontsize=8)
+        ax.set_yticks(range(len(errors)), [f"{100 * e:g} %" for e in errors], fontsize=8)
+        ax.set_xlabel("direction (deg)")
+        ax.set_ylabel("stiffness error")
+        ax.set_title(ctrl, fontsize=10)
+        for i in range(len(errors)):
+            for j in range(len(angles)):
+                ax.text(j, i, f"{grid[i, j]:g}", ha="center", va="center", fontsize=7, color="w")
+    fig.colorbar(im, ax=axes[0].tolist(), label="largest push survived (N)")
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return Path(path)

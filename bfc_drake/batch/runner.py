@@ -1,0 +1,315 @@
+"""The batch runner: scenario tasks on Dask distributed.
+
+`BatchCluster` is where the tasks run: by default a `LocalCluster` of one
+single-threaded worker process per core (`workers=N` to change), or a running
+cluster at `scheduler="tcp://HOST:PORT"` (`dask scheduler` and `dask worker`, or
+dask-jobqueue on SLURM; README "Batches on a cluster"). `Batch` submits tasks to it
+and hands back their `TaskResult`s as they finish, with a progress bar on stderr;
+`run_tasks` runs a fixed list, `run_serially` the same list in this process (for
+the speed-up of `bfc-drake batch --bench`).
+
+Failures are contained: a task that raises, a run stopped at its wall-time limit
+(`timeout`) and a worker that dies under a task are results with their own status
+(`tasks.STATUSES`), and the batch goes on. A local cluster does not retry a task
+whose worker died (`distributed.scheduler.allowed-failures: 0`); a remote one
+follows its own configuration and reports the death once its retries are spent.
+"""
+
+import collections
+import logging
+import os
+import re
+import sys
+import time
+import uuid
+
+from bfc_drake import interrupt
+from bfc_drake.batch.tasks import (
+    STATUS_CANCELLED,
+    STATUS_DONE,
+    STATUS_RAISED,
+    STATUS_WORKER_DIED,
+    ScenarioTask,
+    TaskResult,
+    run_scenario_task,
+    warm_up,
+)
+
+# `dask scheduler` prints its address as tcp://HOST:PORT; Dask also takes tls://, ws://, wss://.
+SCHEDULER_ADDRESS = re.compile(r"(tcp|tls|ws|wss)://(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9._-]+):(\d{1,5})")
+CONNECT_TIMEOUT_S = 10.0
+POLL_S = 0.2
+
+
+class BatchSetupError(ValueError):
+    """The cluster cannot be had (a bad or unreachable scheduler address, no workers)."""
+
+
+def available_cores() -> int:
+    """The cores this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not Linux
+        return os.cpu_count() or 1
+
+
+def check_scheduler_address(address: str) -> str:
+    """`tcp://HOST:PORT` (or tls://, ws://, wss://), the port in 1..65535; else BatchSetupError."""
+    m = SCHEDULER_ADDRESS.fullmatch(address or "")
+    if m is None:
+        raise BatchSetupError(f"not a scheduler address (expected tcp://HOST:PORT): {address!r}")
+    if not 1 <= int(m.group(3)) <= 65535:
+        raise BatchSetupError(f"port {m.group(3)} out of range 1-65535: {address!r}")
+    return address
+
+
+def _quiet_dask_logs():
+    for name in ("distributed", "distributed.nanny", "distributed.scheduler", "distributed.worker",
+                 "distributed.core", "distributed.comm", "distributed.client"):
+        logging.getLogger(name).setLevel(logging.ERROR)
+
+
+class BatchCluster:
+    """A Dask client on a local cluster or a running one; use as a context manager.
+
+    Args:
+        workers: local worker processes (one thread each); None = one per core.
+            Ignored with `scheduler`.
+        scheduler: address of a running scheduler, `tcp://HOST:PORT`.
+        connect_timeout: seconds to reach the scheduler and find a worker there.
+    """
+
+    def __init__(self, workers: int | None = None, scheduler: str | None = None,
+                 connect_timeout: float = CONNECT_TIMEOUT_S):
+        self.workers = workers
+        self.scheduler = scheduler
+        self.connect_timeout = connect_timeout
+        self.cluster = None
+        self.client = None
+        self.start_time_s = None
+
+    def __enter__(self):
+        self.start()
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def start(self) -> None:
+        import dask
+        from distributed import Client, LocalCluster
+
+        _quiet_dask_logs()
+        t0 = time.perf_counter()
+        if self.scheduler is not None:
+            check_scheduler_address(self.scheduler)
+            try:
+                self.client = Client(self.scheduler, timeout=f"{self.connect_timeout}s",
+                                     set_as_default=False)
+            except (OSError, TimeoutError, ValueError) as e:
+                raise BatchSetupError(
+                    f"cannot connect to the scheduler at {self.scheduler} within "
+                    f"{self.connect_timeout:g} s ({type(e).__name__}: {' '.join(str(e).split())})"
+                ) from None
+            try:
+                self.client.wait_for_workers(1, timeout=self.connect_timeout)
+            except (TimeoutError, OSError):
+                self.close()
+                raise BatchSetupError(f"the scheduler at {self.scheduler} has no workers "
+                                      f"(waited {self.connect_timeout:g} s)") from None
+        else:
+            n = self.workers or available_cores()
+            dask.config.set({
+                # A worker that dies under a run is reported, not retried on another one.
+                "distributed.scheduler.allowed-failures": 0,
+                # One task per single-threaded worker at a time: none waits behind another.
+                "distributed.scheduler.worker-saturation": 1.0,
+            })
+            self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                        dashboard_address=None, silence_logs=logging.CRITICAL,
+                                        memory_limit=0, scheduler_kwargs={"dashboard": False})
+            self.client = Client(self.cluster, set_as_default=False)
+        # Every worker imports the simulation before the first task (a remote worker
+        # without the package fails here, with its own message).
+        try:
+            self.client.run(warm_up)
+        except Exception as e:  # noqa: BLE001 - the worker's error, reported as setup
+            self.close()
+            raise BatchSetupError(f"the workers cannot import bfc_drake: {type(e).__name__}: {e}") from None
+        self.start_time_s = time.perf_counter() - t0
+
+    def close(self) -> None:
+        for thing in (self.client, self.cluster):
+            if thing is not None:
+                try:
+                    thing.close()
+                except Exception:  # noqa: BLE001 - closing is best effort
+                    pass
+        self.client = self.cluster = None
+
+    @property
+    def n_workers(self) -> int:
+        return len(self.client.scheduler_info(n_workers=-1)["workers"]) if self.client else 0
+
+    def describe(self) -> str:
+        where = self.scheduler or "local cluster"
+        return f"{where}, {self.n_workers} worker(s)"
+
+
+def _task_on_worker(task_function, task: ScenarioTask) -> TaskResult:
+    """The task as it runs on a worker: its result tagged with the worker's address."""
+    result = task_function(task)
+    try:
+        from distributed import get_worker
+
+        result.worker = get_worker().address
+    except ValueError:  # not on a worker
+        pass
+    return result
+
+
+def _failed(task: ScenarioTask, status: str, error: str) -> TaskResult:
+    return TaskResult(task.key, status, None, task.out_dir, error, info=dict(task.info))
+
+
+class Progress:
+    """done / total, stood / fell / failed, elapsed and ETA, on stderr (tqdm)."""
+
+    def __init__(self, total: int, desc: str, enabled: bool = True):
+        from tqdm import tqdm
+
+        self.counts = collections.Counter()
+        self.bar = tqdm(total=total, desc=desc, unit="run", file=sys.stderr, disable=not enabled,
+                        dynamic_ncols=True, mininterval=0.5, smoothing=0.1)
+
+    def add_total(self, n: int) -> None:
+        self.bar.total += n
+        self.bar.refresh()
+
+    def done(self, result: TaskResult) -> None:
+        self.counts[result.verdict] += 1
+        failed = sum(v for k, v in self.counts.items() if k not in ("stood", "fell"))
+        self.bar.set_postfix_str(f"stood {self.counts['stood']}, fell {self.counts['fell']}, "
+                                 f"failures {failed}", refresh=False)
+        self.bar.update(1)
+
+    def close(self) -> None:
+        self.bar.close()
+
+
+class Batch:
+    """Tasks submitted to a cluster, their results as they finish.
+
+    More tasks can be submitted while iterating (the atlas's bisection does).
+    `task_function(task) -> TaskResult` runs on the workers (default
+    `run_scenario_task`); it must be importable there.
+    """
+
+    def __init__(self, cluster: BatchCluster, task_function=run_scenario_task, total: int = 0,
+                 desc: str = "runs", progress: bool = True):
+        from distributed import as_completed
+
+        self.client = cluster.client
+        self.task_function = task_function
+        self.progress = Progress(total, desc, progress)
+        self._tasks = {}
+        self._completed = as_completed([], loop=self.client.loop, with_results=False)
+        self.interrupted = False
+
+    def submit(self, task: ScenarioTask, count_in_total: bool = False) -> None:
+        future = self.client.submit(_task_on_worker, self.task_function, task, pure=False,
+                                    key=f"{task.key}-{uuid.uuid4().hex[:8]}")
+        self._tasks[future.key] = (future, task)
+        self._completed.add(future)
+        if count_in_total:
+            self.progress.add_total(1)
+
+    def _result(self, future) -> TaskResult:
+        from distributed import KilledWorker
+
+        _, task = self._tasks.pop(future.key)
+        if future.status == "cancelled":
+            return _failed(task, STATUS_CANCELLED, "cancelled")
+        try:
+            return future.result()
+        except KilledWorker as e:
+            return _failed(task, STATUS_WORKER_DIED, f"the worker running it died ({e})")
+        except Exception as e:  # noqa: BLE001 - the task's own exception, as a result
+            return _failed(task, STATUS_RAISED, f"{type(e).__name__}: {' '.join(str(e).split())}")
+
+    def results(self):
+        """Yield each TaskResult as its task finishes, until none is left. A signal
+        (`bfc_drake.interrupt`) cancels what is left: those come back `cancelled`."""
+        try:
+            while not self._completed.is_empty():
+                if interrupt.requested() is not None and not self.interrupted:
+                    self.interrupted = True
+                    for future, _ in list(self._tasks.values()):
+                        future.cancel()
+                if not self._completed.has_ready():
+                    time.sleep(POLL_S)
+                    continue
+                for future in self._completed.next_batch(block=False):
+                    result = self._result(future)
+                    self.progress.done(result)
+                    yield result
+        finally:
+            self.progress.close()
+
+
+def run_tasks(tasks: list[ScenarioTask], cluster: BatchCluster, task_function=run_scenario_task,
+              progress: bool = True, desc: str = "runs") -> list[TaskResult]:
+    """Run `tasks` on `cluster`; their results in the order of `tasks`."""
+    batch = Batch(cluster, task_function, total=len(tasks), desc=desc, progress=progress)
+    for task in tasks:
+        batch.submit(task)
+    by_key = {r.key: r for r in batch.results()}
+    return [by_key[t.key] for t in tasks]
+
+
+def run_serially(tasks: list[ScenarioTask], task_function=run_scenario_task,
+                 progress: bool = True, desc: str = "serial") -> list[TaskResult]:
+    """The same tasks one after the other in this process (the speed-up's reference)."""
+    bar = Progress(len(tasks), desc, progress)
+    results = []
+    try:
+        for task in tasks:
+            if interrupt.requested() is not None:
+                results.append(_failed(task, STATUS_CANCELLED, "cancelled"))
+                continue
+            try:
+                results.append(task_function(task))
+            except Exception as e:  # noqa: BLE001 - as a batch task's
+                results.append(_failed(task, STATUS_RAISED,
+                                       f"{type(e).__name__}: {' '.join(str(e).split())}"))
+            bar.done(results[-1])
+    finally:
+        bar.close()
+    return results
+
+
+def summarize(results: list[TaskResult]) -> dict:
+    """Counts by status and verdict, and every task that did not end in a run that stood."""
+    problems = [{"key": r.key, "status": r.status, "verdict": r.verdict, "error": r.error,
+                 "run_dir": r.run_dir}
+                for r in results if r.status != STATUS_DONE or r.verdict != "stood"]
+    return {
+        "tasks": len(results),
+        "by_status": dict(collections.Counter(r.status for r in results)),
+        "by_verdict": dict(collections.Counter(r.verdict for r in results)),
+        "not_stood": problems,
+    }
+
+
+def summary_lines(summary: dict) -> list[str]:
+    """The summary as text: one line of counts, then one line per task that did not stand."""
+    counts = ", ".join(f"{v} {k}" for k, v in sorted(summary["by_verdict"].items()))
+    lines = [f"batch: {summary['tasks']} task(s): {counts}"]
+    for p in summary["not_stood"]:
+        what = p["verdict"] if p["status"] == STATUS_DONE else p["status"]
+        line = f"  {p['key']}: {what}"
+        if p["error"] and (p["status"] in (STATUS_RAISED, STATUS_WORKER_DIED) or p["verdict"] == "error"):
+            line += f" ({p['error']})"
+        lines.append(line)
+    return lines
+

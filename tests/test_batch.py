@@ -1,0 +1,234 @@
+"""Batches on Dask (`bfc_drake.batch`): the atlas's bisection, batch = serial metrics, failures
+contained, a bad scheduler refused, `reproduce --quick` end to end (README "Batches")."""
+
+import json
+import math
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from bfc_drake.batch.atlas import PushBisection, search_in_process
+from bfc_drake.batch.claims import CLAIMS, TABLE_II, Missing, RunFacts, evaluate_claims
+from bfc_drake.batch.reproduce import EXPERIMENTS
+from bfc_drake.batch.tasks import (
+    STATUS_DONE,
+    STATUS_RAISED,
+    STATUS_TIMED_OUT,
+    STATUS_WORKER_DIED,
+    ScenarioTask,
+    metrics_differences,
+    run_scenario_task,
+)
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def cli(*args, cwd=ROOT, timeout=600):
+    return subprocess.run([sys.executable, "-m", "bfc_drake.cli", *map(str, args)], cwd=cwd,
+                          capture_output=True, text=True, timeout=timeout)
+
+
+def _error_lines(stderr: str) -> list[str]:
+    return [line for line in stderr.splitlines() if line.strip()]
+
+
+# --------------------------------------------------------------------------- bisection (no Drake)
+
+@pytest.mark.parametrize("threshold, resolution, max_push", [
+    (317.0, 10.0, 500.0), (0.0, 10.0, 500.0), (9.99, 10.0, 500.0), (250.0, 10.0, 500.0),
+    (123.4, 1.0, 640.0), (499.0, 25.0, 500.0),
+])
+def test_bisection_finds_a_known_threshold_to_the_resolution(threshold, resolution, max_push):
+    b = PushBisection(max_push, resolution)
+    calls = []
+
+    def survives(key, m):
+        calls.append(m)
+        return m <= threshold
+
+    search_in_process({"cell": b}, survives)
+    assert b.done and b.error is None
+    assert b.lo <= threshold < b.hi, (b.lo, b.hi)
+    assert b.hi - b.lo <= resolution + 1e-9
+    assert b.at_bracket_top == (threshold >= b.max_push - resolution)
+    assert len(calls) <= math.ceil(math.log2(b.max_push / resolution))
+    assert len(set(calls)) == len(calls), "a magnitude probed twice"
+
+
+def test_bisection_survives_the_whole_bracket():
+    b = PushBisection(300.0, 20.0)
+    search_in_process({"cell": b}, lambda key, m: True)
+    assert b.at_bracket_top and b.lo == 280.0 and b.hi == 300.0
+
+
+def test_bisection_of_many_cells_at_once_keeps_them_apart():
+    thresholds = {("bfc", 0.2, a): 50.0 + 3.7 * a for a in range(0, 360, 45)}
+    cells = {k: PushBisection(2000.0, 10.0) for k in thresholds}
+    search_in_process(cells, lambda key, m: m <= thresholds[key])
+    for k, b in cells.items():
+        assert b.lo <= thresholds[k] < b.hi and b.hi - b.lo <= 10.0
+
+
+def test_metrics_differences_sees_the_last_digit_and_skips_wall_times():
+    a = {"com_error_max_m": 0.05252617863028825, "wall_time_s": 5.4, "contacts": {"RF": {"cop": [0.1, 0.2]}}}
+    b = json.loads(json.dumps(a))
+    b["wall_time_s"] = 9.9
+    assert metrics_differences(a, b) == []
+    b["contacts"]["RF"]["cop"][1] = math.nextafter(0.2, 1.0)
+    assert metrics_differences(a, b) == ["contacts.RF.cop.[1]: 0.2 != 0.20000000000000004"]
+
+
+# --------------------------------------------------------------------------- claims (no Drake)
+
+def test_every_claim_is_judged_or_not_measured_from_metrics():
+    def run(fell=False, ratio=0.1, margin=0.01, slid=False, contacts=("RF", "LF")):
+        m = {"fell": fell, "fall_time_s": 1.0 if fell else None, "completed": not fell,
+             "verdict": "fell" if fell else "stood", "duration_s": 5.0, "com_error_max_m": 0.05,
+             "com_error_final_m": 0.002, "contacts": {n: {
+                 "friction_ratio_max": ratio, "cop_margin_min_m": margin, "slid": slid,
+                 "slip_final_m": 0.0, "lost_contact": False} for n in contacts}}
+        return RunFacts(m, 0.001, 0.003, {n: 0.01 for n in contacts})
+
+    four = ("RF", "LF", "RH", "LH")
+    runs = {(e, c): run(contacts=four if e in ("b", "c") else ("RF", "LF"))
+            for e in ("a", "a_k50", "a_k70", "a_rigid", "b", "c") for c in ("bfc", "feet_damping")}
+    runs[("a", "feet_damping")] = run(fell=True)
+    rows = evaluate_claims(runs)
+    assert [r["id"] for r in rows] == [c.id for c in CLAIMS]
+    by_id = {r["id"]: r for r in rows}
+    assert by_id["A1"]["judged"]["bfc"]["verdict"] == "reproduces"
+    assert by_id["A2"]["judged"]["feet_damping"]["verdict"] == "reproduces"  # the baseline fell
+    assert by_id["A6"]["judged"]["bfc"]["verdict"] == "reproduces"  # 0.1 <= 0.176
+    assert "constrained_bfc" not in by_id["A1"]["judged"], "no constrained run was planned"
+    # A planned run that did not run: not measured, never a verdict.
+    planned = set(runs) | {("b", "constrained_bfc")}
+    rows = evaluate_claims(runs, planned)
+    b4 = {r["id"]: r for r in rows}["B4"]["judged"]
+    assert b4["constrained_bfc"]["verdict"] == "not measured"
+    assert b4["bfc"]["verdict"] == "does not reproduce"  # 0.1 against Table II's 0.19-0.37
+    assert set(TABLE_II) == {"b", "c"}
+    with pytest.raises(Missing):
+        CLAIMS[0].evaluate({}, "bfc")
+
+
+# --------------------------------------------------------------------------- the runner (Drake, Dask)
+
+def _short_scenario_yaml(duration=0.3):
+    from bfc_drake.scenario import dump_scenario, load_scenario
+
+    return dump_scenario(load_scenario(ROOT / "scenarios/stand_two_feet.yaml",
+                                       [f"duration={duration}", "record=false"]))
+
+
+def _dies_or_runs(task):
+    """A task function whose worker dies when the task asks for it."""
+    if task.info.get("die"):
+        os._exit(3)
+    return run_scenario_task(task)
+
+
+@pytest.mark.slow
+def test_failures_are_results_and_the_batch_finishes(tmp_path):
+    import cloudpickle
+
+    from bfc_drake.batch.runner import BatchCluster, run_tasks, summarize, summary_lines
+
+    cloudpickle.register_pickle_by_value(sys.modules[__name__])  # the workers cannot import tests/
+    good = _short_scenario_yaml(0.3)
+    tasks = [
+        ScenarioTask("raises", "duration: fast\n", out_dir=str(tmp_path / "raises")),
+        ScenarioTask("times_out", good, ("duration=20",), str(tmp_path / "times_out"), wall_time_limit=1.5),
+        ScenarioTask("dies", good, out_dir=str(tmp_path / "dies"), info={"die": True}),
+        ScenarioTask("stands", good, out_dir=str(tmp_path / "stands")),
+    ]
+    with BatchCluster(workers=2) as cluster:
+        results = run_tasks(tasks, cluster, task_function=_dies_or_runs, progress=False)
+    by_key = {r.key: r for r in results}
+    assert by_key["raises"].status == STATUS_RAISED
+    assert "field 'duration'" in by_key["raises"].error and "raises" in by_key["raises"].error
+    timed = by_key["times_out"]
+    assert timed.status == STATUS_TIMED_OUT and timed.verdict == "timed_out"
+    assert 0 < timed.metrics["duration_s"] < 20
+    on_disk = json.loads((tmp_path / "times_out" / "metrics.json").read_text())
+    assert on_disk["timed_out"] is True and on_disk["completed"] is False
+    assert by_key["dies"].status == STATUS_WORKER_DIED
+    assert by_key["stands"].status == STATUS_DONE and by_key["stands"].verdict == "stood"
+    summary = summarize(results)
+    listed = {p["key"] for p in summary["not_stood"]}
+    assert listed == {"raises", "times_out", "dies"}
+    text = "\n".join(summary_lines(summary))
+    assert "raises: raised" in text and "times_out: timed_out" in text and "dies: worker_died" in text
+
+
+@pytest.mark.slow
+def test_batch_metrics_equal_a_serial_run_to_the_last_digit(tmp_path):
+    sets = ["--set", "duration=0.65", "--no-record"]  # through the push's start (0.5 s)
+    batch = cli("batch", "scenarios/a_two_feet_push.yaml", "scenarios/stand_two_feet.yaml",
+                "--workers", "2", "--out", tmp_path / "batch", *sets)
+    assert batch.returncode == 0, batch.stderr[-3000:]
+    for name, scenario in (("a_two_feet_push", "scenarios/a_two_feet_push.yaml"),
+                           ("stand_two_feet", "scenarios/stand_two_feet.yaml")):
+        serial = cli("run", scenario, "--out", tmp_path / "serial" / name, *sets)
+        assert serial.returncode == 0, serial.stderr[-3000:]
+        a = json.loads((tmp_path / "serial" / name / "metrics.json").read_text())
+        b = json.loads((tmp_path / "batch" / name / "metrics.json").read_text())
+        assert a["com_error_max_m"] is not None
+        assert metrics_differences(a, b) == []
+    summary = json.loads((tmp_path / "batch" / "batch.json").read_text())
+    returned = {r["key"]: r["metrics"] for r in summary["results"]}
+    on_disk = json.loads((tmp_path / "batch" / "a_two_feet_push" / "metrics.json").read_text())
+    assert metrics_differences(returned["a_two_feet_push"], on_disk) == []
+
+
+@pytest.mark.parametrize("address, what", [
+    ("not-an-address", "not a scheduler address"),
+    ("tcp://127.0.0.1:99999", "out of range"),
+    ("tcp://127.0.0.1:1", "cannot connect"),
+])
+def test_bad_scheduler_exits_2_with_one_line(tmp_path, address, what):
+    r = cli("reproduce", "--quick", "--scheduler", address, "--out", tmp_path / "out", timeout=120)
+    assert r.returncode == 2, r.stderr[-2000:]
+    lines = _error_lines(r.stderr)
+    assert len(lines) == 1, r.stderr
+    assert lines[0].startswith("error: ") and "'--scheduler'" in lines[0] and what in lines[0]
+    assert "Traceback" not in r.stderr
+    assert not (tmp_path / "out" / "runs").exists()
+
+
+@pytest.mark.slow
+def test_reproduce_quick_writes_every_file_and_names_every_claim(tmp_path):
+    out = tmp_path / "reproduce"
+    r = cli("reproduce", "--quick", "--workers", "2", "--no-record", "--set", "duration=0.6", "--out", out)
+    assert r.returncode == 0, r.stderr[-3000:]
+    report = json.loads((out / "report.json").read_text())
+    md = (out / "report.md").read_text()
+    assert report["quick"] is True
+    assert [c["id"] for c in report["claims"]] == [c.id for c in CLAIMS]
+    for claim in CLAIMS:
+        assert f'"{claim.quote}"' in md, claim.id
+        row = next(c for c in report["claims"] if c["id"] == claim.id)
+        assert row["judged"], claim.id
+        for judged in row["judged"].values():
+            assert judged["verdict"] in ("reproduces", "does not reproduce")  # every run ran
+    experiments = {"a", "a_k50", "a_k70", "a_rigid", "b", "c"}
+    runs = {(x["experiment"], x["controller"]): x for x in report["runs"]}
+    assert {e for e, _ in runs} == experiments
+    for e in experiments:
+        assert {(e, "bfc"), (e, "feet_damping")} <= set(runs)
+    for exp in EXPERIMENTS:
+        constrained = ROOT / "scenarios" / f"{exp.scenario}_constrained.yaml"
+        assert ((exp.key, "constrained_bfc") in runs) == constrained.is_file()
+    for x in runs.values():
+        assert (out / x["run_dir"] / "metrics.json").is_file()
+        assert f"]({x['run_dir']})" in md
+        assert x["duration_s"] == pytest.approx(0.6)
+    for f in report["figures"]:
+        assert (out / f["file"]).stat().st_size > 1000 and f"]({f['file']})" in md
+    names = {f["file"] for f in report["figures"]}
+    for fig in (3, 4, 5, 6, 7, 8):
+        assert any(re.match(rf"fig{fig}_", n) for n in names), fig
+    assert "## Table II" in md and len(report["table_ii"]) == 8
