@@ -22,6 +22,7 @@ import re
 import sys
 import time
 import uuid
+import warnings
 
 from bfc_drake import interrupt
 from bfc_drake.batch.tasks import (
@@ -125,6 +126,9 @@ class BatchCluster:
                 # One task per single-threaded worker at a time: none waits behind another.
                 "distributed.scheduler.worker-saturation": 1.0,
             })
+            # The scheduler's HTTP endpoint (health, metrics) moves to a free port if 8787 is
+            # taken (another cluster on this machine): not worth a warning.
+            warnings.filterwarnings("ignore", message="Port 8787 is already in use")
             self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                                         dashboard_address=None, silence_logs=logging.CRITICAL,
                                         memory_limit=0, scheduler_kwargs={"dashboard": False})
