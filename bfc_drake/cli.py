@@ -571,10 +571,10 @@ def cmd_atlas(args) -> int:
                                 f"got {e}")
     if not path.is_file():
         raise ScenarioError(f"{args.label}: file not found")
-    controllers = args.controllers
-    if controllers is None:  # every controller that has a scenario
-        has_constrained = path.with_name(f"{path.stem}_constrained.yaml").is_file()
-        controllers = [c for c in atlas.CONTROLLERS if c != "constrained" or has_constrained]
+    if args.controllers is None:  # every controller that has a scenario
+        controllers = atlas.default_controllers(path)
+    else:
+        controllers = [c.strip() for c in args.controllers.split(",")]
     scenarios = atlas.controller_scenarios(path, controllers, args.set, args.label)  # exit 2 now
     if args.max_push is not None and args.max_push < args.resolution:
         raise ScenarioError(f"{args.label}: field '--max-push': below --resolution ({args.resolution:g})")
@@ -675,8 +675,9 @@ def make_parser() -> argparse.ArgumentParser:
     atl = sub.add_parser("atlas", help="largest push survived per direction, controller and model error")
     atl.add_argument("scenario", nargs="?", default=None,
                      help="scenario with pushes (default: scenarios/a_two_feet_push.yaml)")
-    atl.add_argument("--controllers", nargs="+", default=None, choices=("bfc", "constrained", "baseline"),
-                     help="default: bfc, constrained (if <scenario>_constrained.yaml exists), baseline")
+    atl.add_argument("--controllers", default=None, metavar="LIST",
+                     help="comma-separated, from bfc, constrained, feet_damping (default: all three, "
+                          "constrained only if scenarios/<name>_constrained.yaml exists)")
     atl.add_argument("--directions", type=int, default=8, help="horizontal directions, evenly spaced")
     atl.add_argument("--stiffness-errors", type=float, nargs="+", default=None, metavar="E",
                      help="model_error.stiffness levels (default: the scenario's)")

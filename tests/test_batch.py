@@ -103,12 +103,12 @@ def test_every_claim_is_judged_or_not_measured_from_metrics():
     assert by_id["A1"]["judged"]["bfc"]["verdict"] == "reproduces"
     assert by_id["A2"]["judged"]["feet_damping"]["verdict"] == "reproduces"  # the baseline fell
     assert by_id["A6"]["judged"]["bfc"]["verdict"] == "reproduces"  # 0.1 <= 0.176
-    assert "constrained_bfc" not in by_id["A1"]["judged"], "no constrained run was planned"
+    assert "constrained" not in by_id["A1"]["judged"], "no constrained run was planned"
     # A planned run that did not run: not measured, never a verdict.
-    planned = set(runs) | {("b", "constrained_bfc")}
+    planned = set(runs) | {("b", "constrained")}
     rows = evaluate_claims(runs, planned)
     b4 = {r["id"]: r for r in rows}["B4"]["judged"]
-    assert b4["constrained_bfc"]["verdict"] == "not measured"
+    assert b4["constrained"]["verdict"] == "not measured"
     assert b4["bfc"]["verdict"] == "does not reproduce"  # 0.1 against Table II's 0.19-0.37
     assert set(TABLE_II) == {"b", "c"}
     with pytest.raises(Missing):
@@ -221,7 +221,7 @@ def test_reproduce_quick_writes_every_file_and_names_every_claim(tmp_path):
         assert {(e, "bfc"), (e, "feet_damping")} <= set(runs)
     for exp in EXPERIMENTS:
         constrained = ROOT / "scenarios" / f"{exp.scenario}_constrained.yaml"
-        assert ((exp.key, "constrained_bfc") in runs) == constrained.is_file()
+        assert ((exp.key, "constrained") in runs) == constrained.is_file()
     for x in runs.values():
         assert (out / x["run_dir"] / "metrics.json").is_file()
         assert f"]({x['run_dir']})" in md

@@ -1,7 +1,8 @@
 """`bfc-drake atlas`: the largest push each controller survives, per direction and model error.
 
-For each controller (the scenario's BFC, the constrained BFC of its
-`<scenario>_constrained.yaml`, the feet-damping baseline), each stiffness error of
+For each controller (`compare.controller_variants`: the scenario's
+BFC, the constrained BFC with the QP fields of its `<scenario>_constrained.yaml`, the
+feet-damping baseline), each stiffness error of
 the controller's model (`model_error.stiffness`) and each horizontal direction θ
 (0° = +x, forward; 90° = +y, left), the magnitude of the scenario's pushes is
 bisected (`PushBisection`) between 0 and `max_push` to `resolution` N: every push of
@@ -26,7 +27,7 @@ from pathlib import Path
 
 from bfc_drake.batch.tasks import STATUS_DONE, ScenarioTask
 
-CONTROLLERS = ("bfc", "constrained", "baseline")
+CONTROLLERS = ("bfc", "constrained", "feet_damping")  # compare.CONTROLLERS
 SURVIVAL = {
     "stood": ("stood",),  # the project's verdict: no fall, no lost contact, no sliding
     "upright": ("stood", "slid", "lost_contact"),  # only a fall (or an error) counts
@@ -133,28 +134,29 @@ def pushed_scenario(scenario, magnitude: float, direction_deg: float):
 
 
 def controller_scenarios(scenario_path: Path, controllers, overrides, label: str) -> dict:
-    """{controller: Scenario} of the atlas, loaded (and validated) before any run."""
-    from bfc_drake.compare import baseline_variant
+    """{controller: Scenario} of the atlas (`compare.controller_variants` of the scenario
+    with `overrides`), loaded and validated before any run."""
+    from bfc_drake.compare import controller_variants
     from bfc_drake.scenario import ScenarioError, load_scenario
 
-    bfc = load_scenario(scenario_path, overrides)
-    if not bfc.pushes:
+    scenario = load_scenario(scenario_path, overrides)
+    if not scenario.pushes:
         raise ScenarioError(f"{label}: field 'pushes': the atlas scales the scenario's pushes; it has none")
-    out = {}
-    for c in controllers:
-        if c == "bfc":
-            out[c] = bfc
-        elif c == "baseline":
-            out[c] = baseline_variant(bfc)
-        elif c == "constrained":
-            path = scenario_path.with_name(f"{scenario_path.stem}_constrained.yaml")
-            if not path.is_file():
-                raise ScenarioError(f"{label}: field '--controllers': no constrained scenario {path}")
-            out[c] = load_scenario(path, overrides)
-        else:
-            raise ScenarioError(f"{label}: field '--controllers': unknown controller '{c}', "
-                                f"allowed: {list(CONTROLLERS)}")
-    return out
+    try:
+        return controller_variants(scenario, controllers)
+    except ValueError as e:
+        field = "stabilizer" if "stabilizer" in str(e) else "--controllers"
+        raise ScenarioError(f"{label}: field '{field}': {e}") from None
+
+
+def default_controllers(scenario_path: Path) -> list[str]:
+    """bfc, constrained (when `<scenario>_constrained.yaml` exists), feet_damping."""
+    from bfc_drake.compare import SCENARIOS_DIR
+    from bfc_drake.scenario import load_scenario
+
+    name = load_scenario(scenario_path).name
+    has = (SCENARIOS_DIR / f"{name}_constrained.yaml").is_file() or name.endswith("_constrained")
+    return [c for c in CONTROLLERS if c != "constrained" or has]
 
 
 def atlas(scenario_path: Path, out: Path, cluster, controllers=CONTROLLERS, directions=8,

@@ -29,7 +29,8 @@ STRUGGLE_BEFORE_PUSH_M = 0.010  # "struggling even before any perturbation": CoM
 COP_FLUCTUATION_RATIO = 1.0  # "large fluctuations in the foot CoP": its std above the BFC's
 
 # The judged controllers (run keys); the report's columns.
-BFC, CONSTRAINED, BASELINE = "bfc", "constrained_bfc", "feet_damping"
+# The names of `compare.CONTROLLERS`.
+BFC, CONSTRAINED, BASELINE = "bfc", "constrained", "feet_damping"
 
 
 class Missing(Exception):

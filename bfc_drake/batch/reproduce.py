@@ -47,6 +47,7 @@ EXPERIMENTS = (
     Experiment("b", "b_four_table_push", "(b) hands on a table, 5 deg bias, 200 + 250 N (Figs. 6-7)"),
     Experiment("c", "c_four_noncoplanar_push", "(c) hand on a 45 deg panel, 200 + 250 N (Figs. 6, 8)"),
 )
+# compare.LABELS, in the report's column order.
 CONTROLLER_LABELS = {
     claims_mod.BFC: "balance-force (BFC)",
     claims_mod.BASELINE: "feet damping (baseline)",
@@ -62,7 +63,7 @@ def plan(scenarios_dir: Path, out: Path, overrides=(), quick=False, record=None,
     refused with its field). The quick duration comes first, so a `--set duration=`
     of the caller wins.
     """
-    from bfc_drake.compare import baseline_variant
+    from bfc_drake.compare import baseline_variant, constrained_variant
     from bfc_drake.scenario import dump_scenario, load_scenario
 
     overrides = ([f"duration={QUICK_DURATION_S}"] if quick else []) + list(overrides)
@@ -71,9 +72,10 @@ def plan(scenarios_dir: Path, out: Path, overrides=(), quick=False, record=None,
         bfc = load_scenario(scenarios_dir / f"{exp.scenario}.yaml", overrides)
         scenarios[(exp.key, claims_mod.BFC)] = bfc
         scenarios[(exp.key, claims_mod.BASELINE)] = baseline_variant(bfc)
-        constrained = scenarios_dir / f"{exp.scenario}_constrained.yaml"
-        if constrained.is_file():
-            scenarios[(exp.key, claims_mod.CONSTRAINED)] = load_scenario(constrained, overrides)
+        if (scenarios_dir / f"{exp.scenario}_constrained.yaml").is_file():
+            # Its QP fields around this BFC (compare.constrained_variant): the same plant,
+            # pushes and overrides as the BFC run.
+            scenarios[(exp.key, claims_mod.CONSTRAINED)] = constrained_variant(bfc)
     for (exp, controller), scenario in scenarios.items():
         tasks.append(ScenarioTask(
             key=f"{exp}/{controller}", scenario_yaml=dump_scenario(scenario),
