@@ -305,15 +305,16 @@ def heat_map(result: dict, path: Path) -> Path:
 
     ctrls, errors, angles = result["controllers"], result["stiffness_errors"], result["directions_deg"]
     by = {(c["controller"], c["stiffness_error"], c["direction_deg"]): c for c in result["cells"]}
-    fig, axes = plt.subplots(1, len(ctrls), figsize=(4.2 * len(ctrls), 0.6 * len(errors) + 2.2),
-                             squeeze=False)
-    for ax, ctrl in zip(axes[0], ctrls, strict=True):
+    fig, axes = plt.subplots(1, len(ctrls), figsize=(4.2 * len(ctrls), 0.6 * len(errors) + 2.4),
+                             squeeze=False, constrained_layout=True)
+    for k, (ax, ctrl) in enumerate(zip(axes[0], ctrls, strict=True)):
         grid = np.array([[by[(ctrl, e, a)]["max_survived_n"] for a in angles] for e in errors])
         im = ax.imshow(grid, aspect="auto", origin="lower", vmin=0, vmax=result["max_push_n"], cmap="viridis")
         ax.set_xticks(range(len(angles)), [f"{a:g}" for a in angles], fontsize=8)
         ax.set_yticks(range(len(errors)), [f"{100 * e:g} %" for e in errors], fontsize=8)
         ax.set_xlabel("direction (deg)")
-        ax.set_ylabel("stiffness error")
+        if k == 0:
+            ax.set_ylabel("stiffness error (model)")
         ax.set_title(ctrl, fontsize=10)
         for i in range(len(errors)):
             for j in range(len(angles)):
