@@ -214,7 +214,8 @@ def test_reproduce_quick_writes_every_file_and_names_every_claim(tmp_path):
         assert row["judged"], claim.id
         for judged in row["judged"].values():
             assert judged["verdict"] in ("reproduces", "does not reproduce")  # every run ran
-    experiments = {"a", "a_k50", "a_k70", "a_rigid", "b", "c"}
+    experiments = {e.key for e in EXPERIMENTS}
+    assert {"a", "a_k50", "a_k70", "a_rigid", "a_rigid_k50", "a_rigid_k70", "b", "c"} == experiments
     runs = {(x["experiment"], x["controller"]): x for x in report["runs"]}
     assert {e for e, _ in runs} == experiments
     for e in experiments:

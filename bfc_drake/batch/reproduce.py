@@ -1,7 +1,7 @@
 """`bfc-drake reproduce`: every experiment of the paper's §V as one batch, and its report.
 
-The experiments (`EXPERIMENTS`): scenario (a) on the soft pads, its −50 % and −70 %
-stiffness variants (Fig. 5), (a) on near-rigid pads, (b) and (c). Each runs with the
+The experiments (`EXPERIMENTS`): scenario (a) on the soft pads and on near-rigid pads, each
+with the controller's stiffness 20 %, 50 % and 70 % low (Fig. 5), (b) and (c). Each runs with the
 paper's BFC, with the feet-damping baseline in its place (`compare.baseline_variant`,
 the scenario's tuned `baseline:`), and with the constrained BFC where a
 `<scenario>_constrained.yaml` exists next to it. `--quick` runs each for
@@ -32,11 +32,13 @@ QUICK_DURATION_S = 1.5
 
 @dc.dataclass(frozen=True)
 class Experiment:
-    """One experiment of §V: a scenario file of `scenarios/` and what it stands for."""
+    """One experiment of §V: a scenario file of `scenarios/`, the overrides that make it
+    (before the caller's), and what it stands for."""
 
     key: str
     scenario: str
     title: str
+    overrides: tuple[str, ...] = ()
 
 
 EXPERIMENTS = (
@@ -44,6 +46,10 @@ EXPERIMENTS = (
     Experiment("a_k50", "a_two_feet_push_k50", "(a), controller stiffness -50 % (Fig. 5)"),
     Experiment("a_k70", "a_two_feet_push_k70", "(a), controller stiffness -70 % (Fig. 5)"),
     Experiment("a_rigid", "a_two_feet_push_rigid", "(a) on near-rigid pads, k = 1e6 N/m"),
+    Experiment("a_rigid_k50", "a_two_feet_push_rigid", "(a) on near-rigid pads, controller stiffness -50 %",
+               ("model_error.stiffness=0.5", "name=a_two_feet_push_rigid_k50")),
+    Experiment("a_rigid_k70", "a_two_feet_push_rigid", "(a) on near-rigid pads, controller stiffness -70 %",
+               ("model_error.stiffness=0.7", "name=a_two_feet_push_rigid_k70")),
     Experiment("b", "b_four_table_push", "(b) hands on a table, 5 deg bias, 200 + 250 N (Figs. 6-7)"),
     Experiment("c", "c_four_noncoplanar_push", "(c) hand on a 45 deg panel, 200 + 250 N (Figs. 6, 8)"),
 )
@@ -69,10 +75,10 @@ def plan(scenarios_dir: Path, out: Path, overrides=(), quick=False, record=None,
     overrides = ([f"duration={QUICK_DURATION_S}"] if quick else []) + list(overrides)
     scenarios, tasks = {}, []
     for exp in EXPERIMENTS:
-        bfc = load_scenario(scenarios_dir / f"{exp.scenario}.yaml", overrides)
+        bfc = load_scenario(scenarios_dir / f"{exp.scenario}.yaml", list(exp.overrides) + overrides)
         scenarios[(exp.key, claims_mod.BFC)] = bfc
         scenarios[(exp.key, claims_mod.BASELINE)] = baseline_variant(bfc)
-        if (scenarios_dir / f"{exp.scenario}_constrained.yaml").is_file():
+        if (scenarios_dir / f"{exp.scenario}_constrained.yaml").is_file() and not exp.overrides:
             # Its QP fields around this BFC (compare.constrained_variant): the same plant,
             # pushes and overrides as the BFC run.
             scenarios[(exp.key, claims_mod.CONSTRAINED)] = constrained_variant(bfc)
@@ -126,6 +132,12 @@ def _figures(out: Path, logs: dict, scenarios: dict) -> list[dict]:
                 if logs.get((e, claims_mod.BFC))}
     com("fig5_com_error_stiffness.png", variants, "a",
         "(a) CoM x error, BFC, controller stiffness -20/-50/-70 % (cf. Fig. 5)")
+    for controller in (claims_mod.BFC, claims_mod.BASELINE):
+        rigid = {f"stiffness {label}": logs[(e, controller)]
+                 for e, label in (("a_rigid", "-20 %"), ("a_rigid_k50", "-50 %"), ("a_rigid_k70", "-70 %"))
+                 if logs.get((e, controller))}
+        com(f"fig5_com_error_stiffness_rigid_{controller}.png", rigid, "a_rigid",
+            f"(a) on near-rigid pads, {CONTROLLER_LABELS[controller]}, controller stiffness -20/-50/-70 %")
     for exp in ("b", "c"):
         com(f"fig6_com_error_{exp}.png", overlay(exp), exp, f"({exp}) CoM x error (cf. Fig. 6)")
     for exp, contact, fig in (("b", "RF", 7), ("b", "LH", 7), ("c", "RF", 8), ("c", "RH", 8)):
