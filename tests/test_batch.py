@@ -233,3 +233,30 @@ def test_reproduce_quick_writes_every_file_and_names_every_claim(tmp_path):
     for fig in (3, 4, 5, 6, 7, 8):
         assert any(re.match(rf"fig{fig}_", n) for n in names), fig
     assert "## Table II" in md and len(report["table_ii"]) == 8
+
+
+@pytest.mark.slow
+def test_atlas_writes_its_files(tmp_path):
+    out = tmp_path / "atlas"
+    r = cli("atlas", "scenarios/a_two_feet_push.yaml", "--controllers", "bfc,feet_damping",
+            "--directions", "2", "--resolution", "200", "--max-push", "400", "--duration", "0.55",
+            "--workers", "2", "--out", out)
+    assert r.returncode == 0, r.stderr[-3000:]
+    atlas = json.loads((out / "atlas.json").read_text())
+    assert atlas["directions_deg"] == [0.0, 180.0] and atlas["controllers"] == ["bfc", "feet_damping"]
+    assert len(atlas["cells"]) == 4 and atlas["runs"] == 4  # one probe (200 N) per cell
+    for cell in atlas["cells"]:
+        probe = cell["probes"][0]
+        assert probe["magnitude_n"] == 200.0 and cell["error"] is None
+        assert cell["max_survived_n"] == (200.0 if probe["survived"] else 0.0)
+    md = (out / "atlas.md").read_text()
+    assert "| bfc | 20 % |" in md and "| feet_damping | 20 % |" in md
+    for png in ("atlas_polar.png", "atlas_heatmap.png"):
+        assert (out / png).stat().st_size > 1000
+
+
+def test_atlas_bad_controller_exits_2(tmp_path):
+    r = cli("atlas", "scenarios/a_two_feet_push.yaml", "--controllers", "bfc,nope", "--out", tmp_path / "a")
+    assert r.returncode == 2, r.stderr[-2000:]
+    lines = _error_lines(r.stderr)
+    assert len(lines) == 1 and "'--controllers'" in lines[0] and "nope" in lines[0]
