@@ -519,9 +519,9 @@ def cmd_batch(args) -> int:
     report["summary"] = runner.summarize(results)
     report["results"] = [r.to_json() for r in results]
     (out / "batch.json").write_text(json.dumps(report, indent=2))
-    for r in results:
-        print(f"{r.key}: " + (verdict(r.metrics, r.run_dir) if r.metrics else f"{r.status.upper()} "
-                              f"({_one_line(r.error)})"), flush=True)
+    for r in results:  # the verdict line names the run's scenario
+        print(verdict(r.metrics, r.run_dir) if r.metrics else
+              f"{r.key}: {r.status.upper()} ({_one_line(r.error)})", flush=True)
     print("\n".join(runner.summary_lines(report["summary"])), flush=True)
     print(f"batch: {out / 'batch.json'}", flush=True)
     return _batch_exit_code(results)
