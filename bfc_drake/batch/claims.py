@@ -108,7 +108,7 @@ def _stands(runs, controller, experiments):
         f = _run(runs, e, controller)
         m = f.metrics
         if f.stood_up:
-            texts.append(f"({e}) stood {m.get('duration_s', 0):.2f} s")
+            texts.append(f"({e}) no fall in {m.get('duration_s', 0):.2f} s (verdict {m.get('verdict')})")
         else:
             why = (f"fell at {m['fall_time_s']:.2f} s" if m.get("fell") and m.get("fall_time_s") is not None
                    else m.get("verdict", "did not run"))
