@@ -4,19 +4,22 @@
       state -> StateEstimator -> stabilizer -> WholeBodyQP -> PassivityTorqueController
       reaction forces -> ForceTorqueSensors (seeded noise) ----^              |
       PushGenerator -> applied spatial forces           actuation <-----------+
+    with a Meshcat: MeshcatVisualizer (robot, supports) and ReplayMarkers (CoM, CoPs,
+      supports, contact forces, pushes), at the recording rate
+      (actuation held between ticks by ControlHold when the
+       control period is longer than the time step)
 """
 
 import dataclasses as dc
 
 import numpy as np
 from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams
-from pydrake.multibody.meshcat import ContactVisualizer, ContactVisualizerParams
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.systems.framework import DiagramBuilder
 
 from bfc_drake.compliant_shear import add_plant_with_shear_pads
 from bfc_drake.contact_model import static_normal_forces
-from bfc_drake.environment import add_contacts, add_supports, apply_collision_filters
+from bfc_drake.environment import add_contacts, add_supports, apply_collision_filters, scene_graph_config
 from bfc_drake.robot import (
     CONTACTS,
     add_robot,
@@ -33,12 +36,14 @@ from bfc_drake.scenario import (
 )
 from bfc_drake.systems.balance_force import BalanceForceController, single_rigid_body
 from bfc_drake.systems.constrained_balance_force import ConstrainedBalanceForceController
+from bfc_drake.systems.control_hold import ControlHold
 from bfc_drake.systems.feet_damping import FeetDampingStabilizer
 from bfc_drake.systems.hold import HoldStabilizer
 from bfc_drake.systems.internal_force_regulator import InternalForceRegulator
 from bfc_drake.systems.logger import RunLogger
 from bfc_drake.systems.passivity import PassivityTorqueController
 from bfc_drake.systems.push import PushGenerator
+from bfc_drake.systems.replay_markers import RECORDING_FPS, ReplayMarkers, camera_pose
 from bfc_drake.systems.sensors import ForceTorqueSensors, StateEstimator
 from bfc_drake.systems.whole_body_qp import WholeBodyQP
 
@@ -63,8 +68,10 @@ class DiagramHandles:
     push: object
     logger: object
     meshcat: object = None
+    markers: object = None  # ReplayMarkers, with a meshcat
     info: dict = dc.field(default_factory=dict)
     regulator: object = None  # InternalForceRegulator, with internal_forces.mode: regulated
+    hold: object = None  # ControlHold, when the control period is longer than the time step
 
 
 def make_plant_config(scenario: Scenario) -> MultibodyPlantConfig:
@@ -150,7 +157,7 @@ def add_plant(builder, scenario: Scenario):
     if scenario.plant.friction_model == "compliant_shear":
         plant, scene_graph, robot, contacts, _ = add_plant_with_shear_pads(builder, scenario)
         return plant, scene_graph, robot, contacts
-    plant, scene_graph = AddMultibodyPlant(make_plant_config(scenario), builder)
+    plant, scene_graph = AddMultibodyPlant(make_plant_config(scenario), scene_graph_config(), builder)
     plant.set_name("plant")
     robot = add_robot(plant)
     add_supports(plant, scenario)
@@ -160,8 +167,15 @@ def add_plant(builder, scenario: Scenario):
     return plant, scene_graph, robot, contacts
 
 
-def build_diagram(scenario: Scenario, meshcat: Meshcat | None = None) -> DiagramHandles:
-    """Build the plant, environment, sensors and controller stack of `scenario`."""
+def build_diagram(scenario: Scenario, meshcat: Meshcat | None = None,
+                  camera: str = "three_quarter") -> DiagramHandles:
+    """Build the plant, environment, sensors and controller stack of `scenario`.
+
+    With a `meshcat`: the robot and the environment (`MeshcatVisualizer`), the
+    controller's markers (`ReplayMarkers`: CoM, CoPs, supports, contact forces,
+    pushes), both published at the recording rate, and a camera pose (`camera`:
+    `three_quarter`, `side` or `front`, `replay_markers.camera_pose`).
+    """
     builder = DiagramBuilder()
     plant, scene_graph, robot, contacts = add_plant(builder, scenario)
 
@@ -238,7 +252,15 @@ def build_diagram(scenario: Scenario, meshcat: Meshcat | None = None) -> Diagram
         builder.Connect(measured, torque.GetInputPort("contact_wrenches"))
     builder.Connect(qp.GetOutputPort("reference_acceleration"),
                     torque.GetInputPort("reference_acceleration"))
-    builder.Connect(torque.GetOutputPort("actuation"), plant.get_actuation_input_port(robot))
+    hold = None
+    if int(round(scenario.control_period / scenario.time_step)) > 1:
+        # Control slower than the plant: the torques are held between ticks.
+        hold = builder.AddNamedSystem("control_hold", ControlHold(
+            torque.GetOutputPort("actuation").size(), scenario.control_period))
+        builder.Connect(torque.GetOutputPort("actuation"), hold.GetInputPort("actuation_in"))
+        builder.Connect(hold.GetOutputPort("actuation"), plant.get_actuation_input_port(robot))
+    else:
+        builder.Connect(torque.GetOutputPort("actuation"), plant.get_actuation_input_port(robot))
     builder.Connect(push.GetOutputPort("spatial_forces"), plant.get_applied_spatial_force_input_port())
 
     period = scenario.control_period
@@ -263,14 +285,15 @@ def build_diagram(scenario: Scenario, meshcat: Meshcat | None = None) -> Diagram
     for name, port in logged.items():
         builder.Connect(port, logger.GetInputPort(name))
 
+    markers = None
     if meshcat is not None:
         MeshcatVisualizer.AddToBuilder(
-            builder, scene_graph, meshcat, MeshcatVisualizerParams(publish_period=1 / 32)
+            builder, scene_graph, meshcat, MeshcatVisualizerParams(publish_period=1 / RECORDING_FPS)
         )
-        ContactVisualizer.AddToBuilder(
-            builder, plant, meshcat,
-            ContactVisualizerParams(publish_period=1 / 32, newtons_per_meter=1000.0),
-        )
+        markers = add_replay_markers(builder, scenario, meshcat, plant, contacts, posture.com,
+                                     estimator, measured, push)
+        contact_points = [g.X_WC.translation() for g in contacts.values()]
+        meshcat.SetCameraPose(*camera_pose(camera, [posture.com, *contact_points]))
     diagram = builder.Build()
     diagram.set_name("bfc_drake_closed_loop")
     info = {
@@ -283,8 +306,24 @@ def build_diagram(scenario: Scenario, meshcat: Meshcat | None = None) -> Diagram
         diagram=diagram, plant=plant, scene_graph=scene_graph, controller_plant=controller_plant,
         robot=robot, contact_names=names, contacts=contacts, q0=posture.q, estimator=estimator,
         sensors=sensors, stabilizer=stabilizer, qp=qp, torque=torque, push=push, logger=logger,
-        meshcat=meshcat, info=info, regulator=regulator,
+        meshcat=meshcat, markers=markers, info=info, regulator=regulator, hold=hold,
     )
+
+
+def add_replay_markers(builder, scenario: Scenario, meshcat, plant, contacts, com_reference,
+                       estimator, measured_wrenches, push) -> ReplayMarkers:
+    """The `ReplayMarkers` of a closed loop, connected: estimated CoM, measured wrenches."""
+    markers = builder.AddNamedSystem("replay_markers", ReplayMarkers(
+        meshcat, plant, [c.name for c in scenario.contacts],
+        supports={n: g.X_WC for n, g in contacts.items()},
+        friction={c.name: c.friction for c in scenario.contacts},
+        com_reference=com_reference, push_bodies=[p.body for p in scenario.pushes],
+    ))
+    builder.Connect(estimator.GetOutputPort("com_state"), markers.GetInputPort("com_state"))
+    builder.Connect(measured_wrenches, markers.GetInputPort("wrenches"))
+    builder.Connect(plant.get_body_poses_output_port(), markers.GetInputPort("body_poses"))
+    builder.Connect(push.GetOutputPort("spatial_forces"), markers.GetInputPort("push_forces"))
+    return markers
 
 
 def _extra_log_ports(system) -> list[str]:

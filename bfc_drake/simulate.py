@@ -28,6 +28,7 @@ from bfc_drake import metrics as metrics_mod
 from bfc_drake.diagram import DiagramHandles, build_diagram, set_initial_state
 from bfc_drake.robot import CONTACTS
 from bfc_drake.scenario import Scenario, dump_scenario
+from bfc_drake.systems.replay_markers import RECORDING_FPS
 from bfc_drake.validation import DesignError, design_error_fields
 
 
@@ -78,7 +79,7 @@ class FallMonitor:
         plant_ctx = h.plant.GetMyContextFromRoot(root_context)
         x = h.plant.GetPositionsAndVelocities(plant_ctx, h.robot)
         t = root_context.get_time()
-        if not np.all(np.isfinite(x)):
+        if not np.isfinite(x).all():
             return self._stop(t, "non-finite plant state")
         if t < self._next_check:
             return EventStatus.Succeeded()
@@ -151,9 +152,16 @@ def run(
     record: bool | None = None,
     progress: bool = True,
     controller_label: str | None = None,
+    camera: str = "three_quarter",
+    live: bool = False,
+    port: int | None = None,
+    profiler=None,
     wall_time_limit: float | None = None,
 ) -> Run:
     """Simulate `scenario`; write its files into `out_dir` (if given).
+
+    `profiler`: a `profiling.CallbackTimer` that times every system's callbacks and
+    the monitor during the simulation (`bfc-drake bench`).
 
     `wall_time_limit` (s, from the call, the build included) stops the simulation at
     the first step past it: the run is written with `completed: false`, `timed_out:
@@ -162,17 +170,30 @@ def run(
     Raises `validation.DesignError` (before writing anything) when the controller's
     design fails for the scenario's values. A signal (`bfc_drake.interrupt`) stops
     the simulation at the next step; the folder is then written as interrupted.
+
+    `camera` is the recording's view (`replay_markers.CAMERA_VIEWS`). `live` serves
+    Meshcat on `port` (default: Drake's, the first free port from 7000; 0: any
+    free port), prints its URL on stderr and simulates at real time where the
+    machine allows; the Meshcat stays up as long as the returned run's handles.
     """
     with interrupt.protected():
-        return _run(scenario, out_dir, record, progress, controller_label, wall_time_limit)
+        return _run(scenario, out_dir, record, progress, controller_label, camera, live, port,
+                    profiler, wall_time_limit)
 
 
-def _run(scenario, out_dir, record, progress, controller_label, wall_time_limit) -> Run:
+def _run(scenario, out_dir, record, progress, controller_label, camera="three_quarter", live=False,
+         port=None, profiler=None, wall_time_limit=None) -> Run:
     deadline = None if wall_time_limit is None else time.perf_counter() + wall_time_limit
     record = scenario.record if record is None else record
     out = Path(out_dir) if out_dir is not None else None
     events: list[dict] = []
-    meshcat = Meshcat(MeshcatParams(host="localhost", port=0, show_stats_plot=False)) if record else None
+    meshcat = None
+    if live:
+        # Drake's default port (the first free one from 7000) unless one is given.
+        meshcat = Meshcat(MeshcatParams(host="localhost", port=port, show_stats_plot=True))
+        print(f"Meshcat (live): {meshcat.web_url()}", file=sys.stderr, flush=True)
+    elif record:
+        meshcat = Meshcat(MeshcatParams(host="localhost", port=0, show_stats_plot=False))
     handles = None
     sim = None
     monitor = None
@@ -180,7 +201,11 @@ def _run(scenario, out_dir, record, progress, controller_label, wall_time_limit)
     wall0 = time.perf_counter()
     build_s = None
     try:
-        handles = build_diagram(scenario, meshcat)
+        if profiler is not None:
+            with profiler.install():
+                handles = build_diagram(scenario, meshcat, camera=camera)
+        else:
+            handles = build_diagram(scenario, meshcat, camera=camera)
         build_s = time.perf_counter() - wall0
     except Exception as e:  # noqa: BLE001 - a design failure is bad input; others are reported
         fields = design_error_fields(e, scenario.stabilizer)
@@ -207,10 +232,15 @@ def _run(scenario, out_dir, record, progress, controller_label, wall_time_limit)
         ctx = sim.get_mutable_context()
         set_initial_state(handles, ctx)
         monitor = FallMonitor(handles, scenario, deadline)
-        sim.set_monitor(monitor)
-        if meshcat is not None:
-            meshcat.StartRecording(frames_per_second=32.0, set_visualizations_while_recording=False)
+        sim.set_monitor(monitor if profiler is None else profiler.monitor(monitor))
+        if record:
+            # Live, the browser also follows the run as it goes.
+            meshcat.StartRecording(frames_per_second=RECORDING_FPS, set_visualizations_while_recording=live)
+        if live:
+            sim.set_target_realtime_rate(1.0)
         sim.Initialize()
+        if profiler is not None:
+            profiler.reset()  # the steps, not the initialization
         wall0 = time.perf_counter()
         step = max(scenario.duration / 10, 0.1)
         t = 0.0
@@ -265,7 +295,7 @@ def _run(scenario, out_dir, record, progress, controller_label, wall_time_limit)
     if error is not None:
         metrics["error"] = error
     if out is not None:
-        _write_run_folder(out, scenario, handles, metrics, log, meshcat, failures)
+        _write_run_folder(out, scenario, handles, metrics, log, meshcat if record else None, failures)
     metrics["verdict"] = metrics_mod.verdict_key(metrics)
     return Run(scenario, out, metrics, log, handles)
 

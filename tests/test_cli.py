@@ -204,16 +204,42 @@ def test_default_scenario_from_any_directory(tmp_path):
 
 @pytest.mark.slow
 def test_bench(tmp_path):
-    r = cli("bench", SCENARIO, "--duration", "0.1", "--repeats", "20", "--plant-steps", "20",
+    r = cli("bench", SCENARIO, "--duration", "0.1", "--plant-steps", "20", "--compare-layout",
             cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     report = json.loads(r.stdout.strip().splitlines()[-1])["bench"]
     for key in ("build_time_s", "wall_time_s", "realtime_factor", "step_ms", "plant_step_ms",
                 "controller_tick_ms"):
         assert report[key] > 0, key
-    assert set(report["system_ms"]) == {"state_estimator", "ft_sensors", "stabilizer",
-                                        "whole_body_qp", "passivity_torque"}
+    assert {"state_estimator", "ft_sensors", "stabilizer", "whole_body_qp", "passivity_torque",
+            "logger", "fall_monitor"} <= set(report["system_ms"])
+    assert isinstance(report["parts_add_up"], bool)
     assert not (tmp_path / "runs").exists(), "bench writes no run folder"
+    full = json.loads((tmp_path / "bench.json").read_text())
+    assert full["realtime_factor"] == report["realtime_factor"]
+    assert full["steps_timed"] == 100
+    assert full["plant_step_samples"] == 20
+    for part in ("controller_stack_ms", "plant_step_at_loop_states_ms", "framework_ms",
+                 "measured_step_ms"):
+        assert set(full[part]) == {"median", "p99", "mean"}, part
+    from bfc_drake.scenario import LAYOUTS
+    assert set(full["layouts"]) == set(LAYOUTS)
+    assert full["layouts"][full["contact_layout"]]["ratio_to_default"] == 1.0
+    assert "| **measured step** |" in r.stdout and "| contact layout |" in r.stdout
+
+
+@pytest.mark.slow
+def test_bench_with_a_slower_controller(tmp_path):
+    """control_period 2 ms: the hold is a system of the stack, the systems' figures are per
+    tick (two plant steps), the parts add up by their means."""
+    r = cli("bench", SCENARIO, "--duration", "0.1", "--plant-steps", "5", "--set", "control_period=0.002",
+            cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    full = json.loads((tmp_path / "bench.json").read_text())
+    assert full["steps_per_tick"] == 2 and full["steps_timed"] == 100
+    assert "control_hold" in full["systems_ms"]
+    assert full["parts_statistic"] == "mean"
+    assert "per tick of 2 steps" in r.stdout
 
 
 def test_console_script_help():

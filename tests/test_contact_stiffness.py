@@ -44,11 +44,30 @@ def test_static_stiffness(scenario_name, contact, layout, representation):
         assert measured[axis] == pytest.approx(predicted[axis], rel=0.05), (axis, r)
 
 
-def test_corner_feet_match_design_numbers():
-    """design.md: centred corner patches give k_pitch 397.6 and k_roll 127.6 per foot."""
-    r = measure_contact_stiffness(load_scenario(SCENARIOS / "stand_two_feet.yaml"), "RF")
-    assert r["measured"]["k_pitch"] == pytest.approx(397.6, abs=0.5)
-    assert r["measured"]["k_roll"] == pytest.approx(127.6, abs=0.5)
+@pytest.mark.parametrize("layout, k_pitch, k_roll", [
+    ("corners", 397.08, 127.08),  # 1 x 1 cells (issue 9)
+    ("corners_2x2", 397.58, 127.58),  # 2 x 2 cells (design.md, before issue 9)
+])
+def test_corner_feet_match_design_numbers(layout, k_pitch, k_roll):
+    """Centred corner patches: k_pitch and k_roll per foot, per tessellation."""
+    scenario = dc.replace(load_scenario(SCENARIOS / "stand_two_feet.yaml"), contact_layout=layout)
+    r = measure_contact_stiffness(scenario, "RF")
+    assert r["measured"]["k_pitch"] == pytest.approx(k_pitch, abs=0.01)
+    assert r["measured"]["k_roll"] == pytest.approx(k_roll, abs=0.01)
+    assert r["measured"]["k_z"] == pytest.approx(30000.0, rel=1e-6)
+
+
+@pytest.mark.parametrize("scenario_name, contact", CASES[:4])
+def test_corner_tessellation_keeps_the_stiffness_within_one_percent(scenario_name, contact):
+    """Issue 9: the coarser corner patches keep k_z, k_roll and k_pitch within 1 % of
+    the 2 x 2-cell patches, and the four patches in one mesh give the same numbers as
+    four meshes."""
+    base = load_scenario(SCENARIOS / f"{scenario_name}.yaml")
+    k = {lay: measure_contact_stiffness(dc.replace(base, contact_layout=lay), contact)["measured"]
+         for lay in ("corners", "corners_1x1_patches", "corners_2x2")}
+    for key in ("k_z", "k_roll", "k_pitch"):
+        assert k["corners"][key] == pytest.approx(k["corners_2x2"][key], rel=0.01), (key, k)
+        assert k["corners"][key] == pytest.approx(k["corners_1x1_patches"][key], rel=1e-9), (key, k)
 
 
 def test_stiffness_is_linear_in_depth():
@@ -64,10 +83,14 @@ def test_unknown_contact_is_an_error():
         measure_contact_stiffness(load_scenario(SCENARIOS / "stand_two_feet.yaml"), "RH")
 
 
-@pytest.mark.parametrize("layout", ["corners", "flat"])
-def test_damping_in_sap_plant(layout):
-    """Rigid robot on two feet in the 1 ms SAP plant: c = (τ + δt)·k as requested."""
-    scenario = dc.replace(load_scenario(SCENARIOS / "stand_two_feet.yaml"), contact_layout=layout)
+@pytest.mark.parametrize("layout, model", [("corners", "stiction"), ("flat", "stiction"),
+                                           ("corners", "regularized")])
+def test_damping_in_the_plant(layout, model):
+    """Rigid robot on two feet in the 1 ms plant: c = (τ + δt)·k as requested (SAP), or with
+    Hunt–Crossley d calibrated per contact (regularized) the linearized normal damping at the
+    static load is Table I's c and the rotational damping the predicted c·k_rot/k_z."""
+    scenario = dc.replace(load_scenario(SCENARIOS / "stand_two_feet.yaml", [f"plant.friction_model={model}"]),
+                          contact_layout=layout)
     result = measure_contact_damping(scenario)
     for name, r in result.items():
         req, meas, pred = r["requested"], r["measured"], r["predicted"]
@@ -90,20 +113,6 @@ def test_regularized_model_keeps_the_normal_stiffness(scenario_name, contact):
     assert r["measured"]["k_z"] == pytest.approx(r["requested"]["k_z"], rel=0.02), r
     for axis in ("k_roll", "k_pitch"):
         assert r["measured"][axis] == pytest.approx(r["predicted"][axis], rel=0.02), (axis, r)
-
-
-def test_damping_in_regularized_plant():
-    """Hunt–Crossley d calibrated per contact: the linearized normal damping at the
-    static load is Table I's c, and the rotational damping the predicted c·k_rot/k_z."""
-    scenario = load_scenario(SCENARIOS / "stand_two_feet.yaml", REGULARIZED)
-    result = measure_contact_damping(scenario)
-    for name, r in result.items():
-        req, meas, pred = r["requested"], r["measured"], r["predicted"]
-        assert meas["k_z"] == pytest.approx(req["k_z"], rel=0.02), (name, r)
-        assert meas["c_z"] == pytest.approx(req["c_z"], rel=0.02), (name, r)
-        assert pred["c_z"] == pytest.approx(req["c_z"], rel=1e-9), (name, r)
-        for key in ("k_roll", "k_pitch", "c_roll", "c_pitch"):
-            assert meas[key] == pytest.approx(pred[key], rel=0.05), (name, key, r)
 
 
 @pytest.mark.parametrize("tolerance", [1e-3, 1e-2])
