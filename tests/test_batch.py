@@ -142,11 +142,18 @@ def test_failures_are_results_and_the_batch_finishes(tmp_path):
     tasks = [
         ScenarioTask("raises", "duration: fast\n", out_dir=str(tmp_path / "raises")),
         ScenarioTask("times_out", good, ("duration=20",), str(tmp_path / "times_out"), wall_time_limit=1.5),
-        ScenarioTask("dies", good, out_dir=str(tmp_path / "dies"), info={"die": True}),
         ScenarioTask("stands", good, out_dir=str(tmp_path / "stands")),
     ]
     with BatchCluster(workers=2) as cluster:
         results = run_tasks(tasks, cluster, task_function=_dies_or_runs, progress=False)
+        # The dying worker in a batch of its own: Dask fails every task that was on that
+        # worker when it died, so a task sharing it would race with it.
+        results += run_tasks([ScenarioTask("dies", good, out_dir=str(tmp_path / "dies"), info={"die": True})],
+                             cluster, task_function=_dies_or_runs, progress=False)
+        # The cluster goes on after it (its nanny restarts the worker).
+        after = run_tasks([ScenarioTask("after", good, out_dir=str(tmp_path / "after"))], cluster,
+                          task_function=_dies_or_runs, progress=False)
+    assert after[0].status == STATUS_DONE and after[0].verdict == "stood"
     by_key = {r.key: r for r in results}
     assert by_key["raises"].status == STATUS_RAISED
     assert "field 'duration'" in by_key["raises"].error and "raises" in by_key["raises"].error
