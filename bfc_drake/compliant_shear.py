@@ -262,18 +262,10 @@ def _tangential_release(scenario: Scenario, cp, pads: ShearPads, q0, offset, dur
     m_z about the pad origin: along the springs) and the pad's own slip on the
     support (x, y, yaw), which e leaves out.
     """
-    from pydrake.systems.analysis import Simulator
-
-    from bfc_drake.identify import contact_wrench
+    from bfc_drake.identify import contact_wrench, locked_robot_simulator
 
     plant = cp.plant
-    sim = Simulator(cp.diagram)
-    ctx = plant.GetMyMutableContextFromRoot(sim.get_mutable_context())
-    plant.SetPositions(ctx, cp.robot, q0)
-    for i in plant.GetJointIndices(cp.robot):
-        joint = plant.get_joint(i)
-        if joint.num_velocities() == 1:
-            joint.Lock(ctx)
+    sim, ctx = locked_robot_simulator(cp, q0)
     q = plant.GetPositions(ctx)
     for joints in pads.joints.values():
         for joint, value in zip(joints, offset, strict=True):

@@ -216,8 +216,12 @@ def measure_contact_stiffness(
     }
 
 
-def _rigid_kick_response(scenario: Scenario, cp: ContactPlant, q0, kick, duration):
-    """Per contact: (depth, roll, pitch), their rates and (F_z, −M_x, −M_y), per step."""
+def locked_robot_simulator(cp: ContactPlant, q0):
+    """A Simulator of `cp` with the robot rigid: at q0, zero torques, every joint locked.
+
+    Returns (simulator, plant context). Used by the identification experiments (the
+    kick, the creep, `compliant_shear`'s spring release).
+    """
     plant = cp.plant
     sim = Simulator(cp.diagram)
     ctx = plant.GetMyMutableContextFromRoot(sim.get_mutable_context())
@@ -227,6 +231,13 @@ def _rigid_kick_response(scenario: Scenario, cp: ContactPlant, q0, kick, duratio
         joint = plant.get_joint(i)
         if joint.num_velocities() == 1:
             joint.Lock(ctx)
+    return sim, ctx
+
+
+def _rigid_kick_response(scenario: Scenario, cp: ContactPlant, q0, kick, duration):
+    """Per contact: (depth, roll, pitch), their rates and (F_z, −M_x, −M_y), per step."""
+    plant = cp.plant
+    sim, ctx = locked_robot_simulator(cp, q0)
     base = plant.GetBodyByName(BASE_BODY)
     v = np.zeros(plant.num_velocities())
     iv = base.floating_velocities_start_in_v()
@@ -365,15 +376,8 @@ def measure_creep(scenario: Scenario, load_ratio: float = 0.3, direction=(1.0, 0
         F.p_BoBq_B = frames[n].GetFixedPoseInBodyFrame().translation()
         F.F_Bq_W = SpatialForce(np.zeros(3), load_ratio * mu[n] * max(loads[n], 0.0) * d)
         forces.append(F)
-    sim = Simulator(cp.diagram)
-    ctx = plant.GetMyMutableContextFromRoot(sim.get_mutable_context())
-    plant.get_actuation_input_port(cp.robot).FixValue(ctx, np.zeros(plant.num_actuated_dofs()))
+    sim, ctx = locked_robot_simulator(cp, q0)
     plant.get_applied_spatial_force_input_port().FixValue(ctx, forces)
-    plant.SetPositions(ctx, cp.robot, q0)
-    for i in plant.GetJointIndices(cp.robot):
-        joint = plant.get_joint(i)
-        if joint.num_velocities() == 1:
-            joint.Lock(ctx)
     dt = plant.time_step()
     steps = int(round(duration / dt))
     p = np.zeros((steps + 1, len(names), 3))
