@@ -17,6 +17,7 @@ from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.systems.framework import DiagramBuilder
 
+from bfc_drake import compiled_kernels
 from bfc_drake.compliant_shear import add_plant_with_shear_pads
 from bfc_drake.contact_model import static_normal_forces
 from bfc_drake.environment import add_contacts, add_supports, apply_collision_filters, scene_graph_config
@@ -296,6 +297,7 @@ def build_diagram(scenario: Scenario, meshcat: Meshcat | None = None,
         meshcat.SetCameraPose(*camera_pose(camera, [posture.com, *contact_points]))
     diagram = builder.Build()
     diagram.set_name("bfc_drake_closed_loop")
+    compiled_kernels.warm_up()  # the kernels' loading is part of the build, not of the first tick
     info = {
         "initial_com": posture.com.tolist(),
         "ik_contact_errors": posture.contact_errors,

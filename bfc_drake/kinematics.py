@@ -32,6 +32,8 @@ import weakref
 import numpy as np
 from pydrake.multibody.tree import JacobianWrtVariable
 
+from bfc_drake.compiled_kernels import generalized_contact_forces as compiled_generalized_contact_forces
+from bfc_drake.compiled_kernels import relative_contact_kinematics
 from bfc_drake.robot import BASE_BODY, CONTACTS
 
 
@@ -39,9 +41,6 @@ def cross(a, b) -> np.ndarray:
     """a × b for 3-vectors (np.cross costs ~50 µs a call here: too slow per tick)."""
     return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
 
-
-def skew(w: np.ndarray) -> np.ndarray:
-    return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
 
 
 @dc.dataclass
@@ -92,9 +91,12 @@ class RobotKinematics:
         mask = np.ones(self.nv, bool)
         mask[self.base_v] = False
         self.joint_v = np.flatnonzero(mask)
-        # The floating joint's velocities are (ω_WB, v_WBo), both in world.
+        # The floating joint's velocities are (ω_WB, v_WBo), both in world; its
+        # positions start with the quaternion q_WB (w, x, y, z).
+        self._base_q = self.base.floating_positions_start()
         self._base_lin = slice(self.base_v.start + 3, self.base_v.start + 6)
         self.mass = plant.CalcTotalMass(self.context)
+        self._zero3 = np.zeros(3)
         self._gravity = np.asarray(plant.gravity_field().gravity_vector(), float)
 
     def set_state(self, x: np.ndarray) -> None:
@@ -116,20 +118,33 @@ class RobotKinematics:
                 self._memo[key] = value
         return value
 
+    def _state(self) -> np.ndarray:
+        """The state of the memo, or the context's when it was set by hand."""
+        return self._x if self._x is not None else self.plant.GetPositionsAndVelocities(self.context)
+
     def com(self):
-        """(p_com, v_com), world."""
+        """(p_com, v_com), world. v_com = J_com v, with `com_jacobian_bias`'s J_com."""
         def compute():
-            p, c = self.plant, self.context
-            return (p.CalcCenterOfMassPositionInWorld(c),
-                    p.CalcCenterOfMassTranslationalVelocityInWorld(c))
+            v = self._state()[self.plant.num_positions():]
+            return self.plant.CalcCenterOfMassPositionInWorld(self.context), self.com_jacobian_bias()[0] @ v
         return self._memoized("com", compute)
 
     def base_pose_velocity(self):
-        """(R_WB as a 3×3 array, ω_WB in world)."""
+        """(R_WB as a 3×3 array, ω_WB in world), from the floating joint's state: its
+        quaternion (as Drake's RotationMatrix of a quaternion, 2/‖q‖² scaled) and its
+        angular velocity, which is ω_WB in world."""
         def compute():
-            c = self.context
-            return (self.base.EvalPoseInWorld(c).rotation().matrix(),
-                    self.base.EvalSpatialVelocityInWorld(c).rotational())
+            x = self._state()
+            w, a, b, c = x[self._base_q:self._base_q + 4]
+            s = 2.0 / (w * w + a * a + b * b + c * c)
+            sa, sb, sc = s * a, s * b, s * c
+            wa, wb, wc = w * sa, w * sb, w * sc
+            aa, ab, ac, bb, bc, cc = a * sa, a * sb, a * sc, b * sb, b * sc, c * sc
+            R = np.array([[1.0 - bb - cc, ab - wc, ac + wb],
+                          [ab + wc, 1.0 - aa - cc, bc - wa],
+                          [ac - wb, bc + wa, 1.0 - aa - bb]])
+            i = self.plant.num_positions() + self.base_v.start
+            return R, x[i:i + 3].copy()
         return self._memoized("base", compute)
 
     def world_jacobians(self) -> list:
@@ -156,58 +171,45 @@ class RobotKinematics:
         return self._memoized("contacts_J", lambda: self._contacts(True))
 
     def _contacts(self, with_jacobians: bool) -> list[ContactKinematics]:
-        """Module docstring's formulas, for all contacts at once (n × 3 arrays).
+        """Module docstring's formulas, for all contacts at once
+        (`compiled_kernels.relative_contact_kinematics`).
 
         The CoM's Jacobian and bias acceleration come from the floating base's
         translational rows of M and C v (`com_jacobian_bias`), which are needed anyway.
         """
         p, c, W = self.plant, self.context, self.world
         kV = JacobianWrtVariable.kV
+        zero = self._zero3
         R, w = self.base_pose_velocity()
-        RT = R.T
         p_com, v_com = self.com()
         n = len(self.frames)
-        X = [frame.CalcPoseInWorld(c) for frame in self.frames]
-        V = [frame.CalcSpatialVelocityInWorld(c) for frame in self.frames]
-        r = np.array([x.translation() for x in X]) - p_com  # (n, 3)
-        w_c = np.array([v.rotational() for v in V])
-        rdot = np.array([v.translational() for v in V]) - v_com
-        R_WC = np.array([x.rotation().matrix() for x in X])  # (n, 3, 3)
-        p_rel = r @ R  # rows: Rᵀ r
-        Sw_T = skew(w).T  # rows @ Sw_T: ω × each row
-        w_x_r = r @ Sw_T
-        v_rel = (rdot - w_x_r) @ R
-        R_rel = RT @ R_WC
-        dw = w_c - w
-        w_rel = dw @ R
-        if not with_jacobians:
-            return [ContactKinematics(X[k], p_rel[k], R_rel[k], v_rel[k], w_rel[k], None, None, None)
-                    for k in range(n)]
+        poses = [frame.CalcPoseInWorld(c) for frame in self.frames]
+        X = np.array([x.GetAsMatrix34() for x in poses])  # (n, 3, 4): [R_WC | p_WC]
         J_com, a_com = self.com_jacobian_bias()
-        J_B = p.CalcJacobianSpatialVelocity(c, kV, self.base_frame, np.zeros(3), W, W)
-        alpha_B = p.CalcBiasSpatialAcceleration(c, kV, self.base_frame, np.zeros(3), W, W).rotational()
-        J_wB = J_B[:3]
-        J_W = np.array([p.CalcJacobianSpatialVelocity(c, kV, f, np.zeros(3), W, W) for f in self.frames])
-        A = [p.CalcBiasSpatialAcceleration(c, kV, f, np.zeros(3), W, W) for f in self.frames]
-        a_c = np.array([a.translational() for a in A])
-        alpha_c = np.array([a.rotational() for a in A])
-        J_rel = np.empty((n, 6, self.nv))
-        # S(r) J_ω, row by row: (r × J_ω columns).
-        Sr = np.empty((n, 3, self.nv))
-        Sr[:, 0] = r[:, 1, None] * J_wB[2] - r[:, 2, None] * J_wB[1]
-        Sr[:, 1] = r[:, 2, None] * J_wB[0] - r[:, 0, None] * J_wB[2]
-        Sr[:, 2] = r[:, 0, None] * J_wB[1] - r[:, 1, None] * J_wB[0]
-        J_rel[:, :3] = RT @ (J_W[:, 3:] - J_com + Sr)
-        J_rel[:, 3:] = RT @ (J_W[:, :3] - J_wB)
-        bias = np.empty((n, 6))
-        bias[:, :3] = (a_c - a_com - r @ skew(alpha_B).T - 2 * (rdot @ Sw_T) + w_x_r @ Sw_T) @ R
-        bias[:, 3:] = (alpha_c - alpha_B - dw @ Sw_T) @ R
+        J_B = p.CalcJacobianSpatialVelocity(c, kV, self.base_frame, zero, W, W)
+        alpha_B = p.CalcBiasSpatialAcceleration(c, kV, self.base_frame, zero, W, W).rotational()
+        J_W = np.array([p.CalcJacobianSpatialVelocity(c, kV, f, zero, W, W) for f in self.frames])
+        A = np.array([p.CalcBiasSpatialAcceleration(c, kV, f, zero, W, W).get_coeffs() for f in self.frames])
+        v = self._state()[self.plant.num_positions():]
+        p_rel, R_rel, v_rel, w_rel, J_rel, bias, flat = relative_contact_kinematics(
+            X, v, J_W, A, J_B, alpha_B, R, w, p_com, v_com, J_com, a_com)
         if self._x is not None:
-            # Stacked, for Jᵀ F and the estimator's contact_states.
-            flat = np.concatenate([p_rel, R_rel.reshape(n, 9), v_rel, w_rel], axis=1).reshape(-1)
-            self._memo["stacked"] = (J_W, R_WC, flat)
-        return [ContactKinematics(X[k], p_rel[k], R_rel[k], v_rel[k], w_rel[k], J_rel[k], bias[k], J_W[k])
+            # Stacked, for Jᵀ F, the QP and the estimator's contact_states.
+            self._memo["stacked"] = (J_W, X, flat)
+            self._memo["relative"] = (J_rel, bias)
+        if not with_jacobians:
+            return [ContactKinematics(poses[k], p_rel[k], R_rel[k], v_rel[k], w_rel[k], None, None, None)
+                    for k in range(n)]
+        return [ContactKinematics(poses[k], p_rel[k], R_rel[k], v_rel[k], w_rel[k], J_rel[k], bias[k], J_W[k])
                 for k in range(n)]
+
+    def relative_jacobians(self):
+        """(J_rel (n, 6, nv), bias (n, 6)): `contacts()`'s, stacked."""
+        if self._x is None:
+            cs = self.contacts()
+            return np.array([c.J_rel for c in cs]), np.array([c.bias_rel for c in cs])
+        self.contacts()
+        return self._memo["relative"]
 
     def generalized_contact_forces(self, wrenches: np.ndarray) -> np.ndarray:
         """F of eq. (3), Σ J_cᵀ (R_c τ, R_c f), for wrenches (f, τ) per contact in the
@@ -219,12 +221,8 @@ class RobotKinematics:
         if F is None:
             if self._x is not None:
                 self.contacts()  # memoizes the stacked Jacobians
-                J_W, R_WC, _ = self._memo["stacked"]
-                w = wrenches.reshape(-1, 6)
-                G = np.empty_like(w)  # (R τ, R f) per contact: world, angular first
-                G[:, :3] = np.einsum("kij,kj->ki", R_WC, w[:, 3:])
-                G[:, 3:] = np.einsum("kij,kj->ki", R_WC, w[:, :3])
-                F = np.einsum("kij,ki->j", J_W, G)
+                J_W, X, _ = self._memo["stacked"]
+                F = compiled_generalized_contact_forces(J_W, X, wrenches)
                 self._memo[key] = F
             else:
                 F = 0.0
@@ -278,7 +276,7 @@ class RobotKinematics:
     def coriolis_matrix(self, M: np.ndarray, Cv: np.ndarray, eps: float = 1e-6) -> np.ndarray:
         """A C(q, v) with C v = bias and Ṁ − 2C skew (drake_idioms.md §3).
 
-        Ṁ by central differences along q̇ (in a scratch context); r = Cv − ½Ṁv has
+        Ṁ by central differences along q̇ (in a scratch context, `_mdot`); r = Cv − ½Ṁv has
         vᵀr = 0, and C = ½Ṁ + (r vᵀ − v rᵀ)/‖v‖² adds the skew part that restores
         C v = bias. Memoized per state for the default `eps` (M and Cv are then the
         state's own, from `dynamics()`).
@@ -292,7 +290,7 @@ class RobotKinematics:
         (Ṁ memoized per state, as M and Cv are the state's own from `dynamics()`)."""
         if not (self._x is not None and M is self._memo.get("dynamics", (None,))[0]):
             return self.coriolis_matrix(M, Cv) @ e
-        Mdot = self._memoized("Mdot", lambda: self._mdot(1e-6))
+        Mdot = self.mass_matrix_derivative()
         v = self._x[self.plant.num_positions():]
         out = 0.5 * (Mdot @ e)
         vv = float(v @ v)
@@ -301,25 +299,26 @@ class RobotKinematics:
             out += (r * float(v @ e) - v * float(r @ e)) / vv
         return out
 
+    def mass_matrix_derivative(self) -> np.ndarray:
+        """Ṁ at the state, by central differences along q̇ (`_mdot`), memoized."""
+        return self._memoized("Mdot", lambda: self._mdot(1e-6))
+
     def _mdot(self, eps):
+        """Ṁ by central differences along q̇, in the scratch context. (A forward
+        difference would save a mass matrix a tick, but its O(ε) error breaks
+        C v = bias at 1e-6: `tests/test_kinematics.py`.)"""
         p, c, s = self.plant, self.context, self._scratch
-        q = p.GetPositions(c)
-        qd = p.MapVelocityToQDot(c, p.GetVelocities(c))
+        x = self._state()
+        q = x[:p.num_positions()]
+        qd = p.MapVelocityToQDot(c, x[p.num_positions():])
         p.SetPositions(s, q + eps * qd)
         M_plus = p.CalcMassMatrix(s)
         p.SetPositions(s, q - eps * qd)
         return (M_plus - p.CalcMassMatrix(s)) / (2 * eps)
 
     def _coriolis(self, M, Cv, eps):
-        p, c, s = self.plant, self.context, self._scratch
-        q = p.GetPositions(c)
-        v = p.GetVelocities(c)
-        qd = p.MapVelocityToQDot(c, v)
-        p.SetPositions(s, q + eps * qd)
-        M_plus = p.CalcMassMatrix(s)
-        p.SetPositions(s, q - eps * qd)
-        M_minus = p.CalcMassMatrix(s)
-        Mdot = (M_plus - M_minus) / (2 * eps)
+        v = self.plant.GetVelocities(self.context)
+        Mdot = self._mdot(eps)
         C = 0.5 * Mdot
         vv = float(v @ v)
         if vv > 1e-12:

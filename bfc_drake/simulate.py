@@ -25,6 +25,7 @@ from pydrake.systems.framework import EventStatus
 
 from bfc_drake import interrupt, plots
 from bfc_drake import metrics as metrics_mod
+from bfc_drake.compiled_kernels import all_finite
 from bfc_drake.diagram import DiagramHandles, build_diagram, set_initial_state
 from bfc_drake.robot import CONTACTS
 from bfc_drake.scenario import Scenario, dump_scenario
@@ -79,7 +80,7 @@ class FallMonitor:
         plant_ctx = h.plant.GetMyContextFromRoot(root_context)
         x = h.plant.GetPositionsAndVelocities(plant_ctx, h.robot)
         t = root_context.get_time()
-        if not np.isfinite(x).all():
+        if not all_finite(x):
             return self._stop(t, "non-finite plant state")
         if t < self._next_check:
             return EventStatus.Succeeded()

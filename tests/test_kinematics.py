@@ -230,3 +230,26 @@ def test_shared_kinematics_are_memoized_per_state():
     e = np.random.default_rng(4).standard_normal(len(Cv2))
     Ce = a.coriolis_matrix(M2, Cv2) @ e
     np.testing.assert_allclose(a.coriolis_product(M2, Cv2, e), Ce, rtol=0, atol=1e-9 * np.abs(Ce).max())
+
+
+@pytest.mark.parametrize("seed", [0, 4])
+def test_base_pose_velocity_and_com_velocity_from_the_state_equal_drakes(kin, seed):
+    """Issue 9: R_WB from the floating joint's quaternion (not unit: Drake's 2/‖q‖²
+    scaling), ω_WB from its velocities and v_com = J_com v."""
+    q, v = random_state(kin, seed, speed=2.0)
+    i = kin.plant.GetBodyByName("pelvis").floating_positions_start()
+    q[i:i + 4] *= 1.03
+    for memoized in (False, True):
+        k = RobotKinematics(kin.plant, NAMES)
+        plant, ctx = k.plant, k.context
+        if memoized:
+            k.set_state(np.concatenate([q, v]))
+        else:
+            plant.SetPositionsAndVelocities(ctx, np.concatenate([q, v]))
+        R, w = k.base_pose_velocity()
+        np.testing.assert_allclose(R, k.base.EvalPoseInWorld(ctx).rotation().matrix(), rtol=0, atol=1e-15)
+        np.testing.assert_allclose(w, k.base.EvalSpatialVelocityInWorld(ctx).rotational(), rtol=0, atol=0)
+        p_com, v_com = k.com()
+        np.testing.assert_array_equal(p_com, plant.CalcCenterOfMassPositionInWorld(ctx))
+        v_ref = plant.CalcCenterOfMassTranslationalVelocityInWorld(ctx)
+        np.testing.assert_allclose(v_com, v_ref, rtol=0, atol=1e-13 * (1 + np.abs(v_ref).max()))

@@ -17,15 +17,24 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
+from bfc_drake.compiled_kernels import all_finite
+from bfc_drake.compiled_kernels import blended_error as compiled_blended_error
 from bfc_drake.contact_model import controller_stiffness_matrices
 from bfc_drake.reduced_model import (
     ContactSpec,
     ReducedState,
-    blended_error,
     design_balance_force_controller,
 )
 from bfc_drake.robot import BASE_BODY, CONTACTS
 from bfc_drake.systems.sensors import COM_STATE_SIZE, CONTACT_STATE_SIZE, biased_positions
+
+
+def blended_error_arguments(gains) -> tuple:
+    """x*, z* and the blend of `gains` as `compiled_kernels.blended_error` takes them."""
+    xs, m = gains.x_star, gains.model
+    return (xs.p_com, xs.v_com, gains.RT_star, xs.omega, xs.p_c, gains.RcbT_star, xs.v_c, xs.omega_cb,
+            m.K_fp_inv, m.K_tp_inv, gains.zf_star, gains.zt_star, np.asarray(gains.W, float),
+            np.asarray(gains.z_index, np.int64))
 
 
 def single_rigid_body(plant, q0):
@@ -82,17 +91,27 @@ class BalanceForceController(LeafSystem):
         self._wrench_in = self.DeclareVectorInputPort("measured_wrenches", 6 * n)
         ny = self.gains.K.shape[1]
         inputs = {self.all_input_ports_ticket()}
+        self._blend = (None, None)  # (gains, their `blended_error_arguments`)
         # y^Δ once per tick, for u and for the log.
         self._y_delta = self.DeclareCacheEntry(
             "y_delta",
             ValueProducer(allocate=lambda: AbstractValue.Make(np.zeros(ny)),
-                          calc=lambda c, v: v.set_value(
-                              blended_error(self.gains, self._state(c), self._wrenches(c)))),
+                          calc=lambda c, v: v.set_value(self.blended_error(
+                              self._com_in.Eval(c), self._contacts_in.Eval(c), self._wrench_in.Eval(c)))),
             prerequisites_of_calc=inputs,
         )
         self.DeclareVectorOutputPort("desired_contact_accelerations", 6 * n, self._calc_u,
                                      prerequisites_of_calc=inputs)
         self.DeclareVectorOutputPort("log_y_delta", ny, self._calc_y, prerequisites_of_calc=inputs)
+
+    def blended_error(self, com_state, contact_states, wrenches) -> np.ndarray:
+        """y^Δ (eq. 16) from the estimator's and the sensors' vectors: `reduced_model.
+        blended_error`'s arithmetic, compiled (`compiled_kernels.blended_error`)."""
+        gains, args = self._blend
+        if gains is not self.gains:  # a subclass may redesign the gains after __init__
+            args = blended_error_arguments(self.gains)
+            self._blend = (self.gains, args)
+        return compiled_blended_error(com_state, contact_states, wrenches, *args)
 
     def _state(self, context) -> ReducedState:
         return ReducedState.from_array(
@@ -106,15 +125,16 @@ class BalanceForceController(LeafSystem):
         output.SetFromVector(self._y_delta.Eval(context))
 
     def _calc_u(self, context, output):
-        wr = self._wrenches(context)
-        if not np.any(wr):
+        wr = self._wrench_in.Eval(context)
+        if not np.count_nonzero(wr):
             # The reaction port reads zero before the first plant step: use the
             # equilibrium wrenches rather than "no force at all".
-            y = blended_error(self.gains, self._state(context), self.gains.wrenches_local)
+            y = self.blended_error(self._com_in.Eval(context), self._contacts_in.Eval(context),
+                                   self.gains.wrenches_local.reshape(-1))
         else:
             y = self._y_delta.Eval(context)
         u = self.gains.u_star - self.gains.K @ y
-        if not np.isfinite(u).all():
+        if not all_finite(u):
             if len(self.events) < 1000:
                 self.events.append({"time": context.get_time(), "system": "BalanceForceController",
                                     "kind": "nan_guard", "detail": "non-finite u; output u*"})

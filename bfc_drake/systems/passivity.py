@@ -12,6 +12,7 @@ argument for δτ needs. Drake writes eq. (2) as M v̇ + C v = τ_g + Bu + Jᵀ 
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
+from bfc_drake.compiled_kernels import all_finite, passivity_torques, saturate
 from bfc_drake.kinematics import RobotKinematics
 
 
@@ -32,6 +33,7 @@ class PassivityTorqueController(LeafSystem):
         nx = controller_plant.num_multibody_states()
         self._nq = controller_plant.num_positions()
         nv = controller_plant.num_velocities()
+        self._zero_v = np.zeros(nv)
         self._u_max = np.array([
             controller_plant.get_joint_actuator(i).effort_limit()
             for i in controller_plant.GetJointActuatorIndices()
@@ -66,7 +68,7 @@ class PassivityTorqueController(LeafSystem):
     def _integrate(self, context, discrete_state):
         a_r = context.get_discrete_state(self._alpha_r).value()
         a_dot = self._accel_in.Eval(context)
-        if np.isfinite(a_dot).all():
+        if all_finite(a_dot):
             x = self._state_in.Eval(context)
             a_new = a_r + self._period * a_dot
             if self._leak > 0:
@@ -83,26 +85,21 @@ class PassivityTorqueController(LeafSystem):
             discrete_state.set_value(self._alpha_r, x[self._nq:])
 
     def torques(self, x, a_dot_r, alpha_r, wrenches):
+        """The module docstring's τ, before saturation (`compiled_kernels.passivity_torques`)."""
         kin = self._kin
         kin.set_state(x)
-        v = x[self._nq:]
         M, Cv, tau_g = kin.dynamics()
-        tau = M @ a_dot_r + Cv - tau_g
-        if self._use_wrenches:
-            tau = tau - kin.generalized_contact_forces(wrenches)
-        e = alpha_r - v
-        tau = tau + kin.coriolis_product(M, Cv, e) + self._lambda * (M @ e)
-        return self._B.T @ tau
+        F = kin.generalized_contact_forces(wrenches) if self._use_wrenches else self._zero_v
+        return passivity_torques(M, Cv, tau_g, F, kin.mass_matrix_derivative(), x[self._nq:], a_dot_r,
+                                 alpha_r - x[self._nq:], self._lambda, self._B)
 
     def _calc(self, context, output):
         x = self._state_in.Eval(context)
         a_dot = self._accel_in.Eval(context)
         wr = self._wrench_in.Eval(context)
         a_r = context.get_discrete_state(self._alpha_r).value()
-        u = self.torques(x, a_dot, a_r, wr)
-        if not np.isfinite(u).all():
-            if len(self.events) < 1000:
-                self.events.append({"time": context.get_time(), "system": "PassivityTorque",
-                                    "kind": "nan_guard", "detail": "non-finite torque; output 0"})
-            u = np.zeros_like(u)
-        output.SetFromVector(np.clip(u, -self._u_max, self._u_max))
+        u, finite = saturate(self.torques(x, a_dot, a_r, wr), self._u_max)
+        if not finite and len(self.events) < 1000:
+            self.events.append({"time": context.get_time(), "system": "PassivityTorque",
+                                "kind": "nan_guard", "detail": "non-finite torque; output 0"})
+        output.SetFromVector(u)

@@ -17,6 +17,7 @@ from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.math import SpatialForce
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
+from bfc_drake.compiled_kernels import sensor_wrenches
 from bfc_drake.kinematics import RobotKinematics
 from bfc_drake.robot import BASE_BODY, CONTACTS
 
@@ -124,6 +125,14 @@ def unpack_contact_states(x: np.ndarray):
     return out
 
 
+NOISE_BLOCK = 250  # ticks whose noise is drawn at once
+
+
+def tick_noise(seed: int, tick: int, size: int) -> np.ndarray:
+    """Unit white noise of one tick: `default_rng([seed, tick])`'s first `size` normals."""
+    return np.random.default_rng([seed, tick]).standard_normal(size)
+
+
 class ForceTorqueSensors(LeafSystem):
     """6-axis F/T sensors at the ankle and wrist welds, with seeded white noise.
 
@@ -148,6 +157,7 @@ class ForceTorqueSensors(LeafSystem):
         self._noisy = bool(np.any(self._std > 0))
         self._seed = seed
         self._period = period
+        self._noise_block = (0, np.zeros((0, 6 * n)))  # (first tick, unit noise per tick)
         self._reaction_in = self.DeclareAbstractInputPort(
             "reaction_forces", AbstractValue.Make([SpatialForce()])
         )
@@ -195,12 +205,21 @@ class ForceTorqueSensors(LeafSystem):
         """The noise of the sample at `time`: white, seeded, a pure function of the tick.
 
         Keyed by (seed, tick) rather than drawn in a discrete update: the value is the
-        same however often it is evaluated, and re-running a run reproduces it.
+        same however often it is evaluated, and re-running a run reproduces it. The
+        generators of NOISE_BLOCK ticks are drawn together (issue 9: one generator per
+        tick costs ~60 µs inside the loop, where nothing is in the CPU's caches, and
+        ~11 µs a tick in a tight loop); the values are those of `tick_noise`.
         """
         if not self._noisy:
             return np.zeros(len(self._std))
         tick = int(round(time / self._period))
-        return np.random.default_rng([self._seed, tick]).standard_normal(len(self._std)) * self._std
+        start, block = self._noise_block
+        if not start <= tick < start + len(block):
+            start = tick
+            size = len(self._std)
+            block = np.array([tick_noise(self._seed, k, size) for k in range(tick, tick + NOISE_BLOCK)])
+            self._noise_block = (start, block)
+        return block[tick - start] * self._std
 
     def true_wrenches(self, context) -> np.ndarray:
         reactions = self._reaction_in.Eval(context)
@@ -209,21 +228,10 @@ class ForceTorqueSensors(LeafSystem):
         if not reactions:
             return np.zeros(6 * n)
         # Per contact: F on the child at the weld (contact) frame, in that frame; the
-        # child's statics F_contact + F_weld + weight = 0.
-        F = [reactions[ji] for ji in self._joint_index]
-        f_weld = np.array([Fk.translational() for Fk in F])
-        t_weld = np.array([Fk.rotational() for Fk in F])
-        R_WC = np.array([poses[bi].rotation().matrix() for bi in self._body_index])
-        mg_C = np.einsum("kji,kj->ki", R_WC, self._mg_W)  # R_WCᵀ m g, per contact
-        p = self._p_CScm
-        arm = np.empty((n, 3))  # p_CScm × mg_C
-        arm[:, 0] = p[:, 1] * mg_C[:, 2] - p[:, 2] * mg_C[:, 1]
-        arm[:, 1] = p[:, 2] * mg_C[:, 0] - p[:, 0] * mg_C[:, 2]
-        arm[:, 2] = p[:, 0] * mg_C[:, 1] - p[:, 1] * mg_C[:, 0]
-        out = np.empty((n, 6))
-        out[:, :3] = -f_weld - mg_C
-        out[:, 3:] = -t_weld - arm
-        return out.reshape(-1)
+        # child's statics F_contact + F_weld + weight = 0 (`compiled_kernels.sensor_wrenches`).
+        F = np.array([reactions[ji].get_coeffs() for ji in self._joint_index])  # (τ, f)
+        X = np.array([poses[bi].GetAsMatrix34() for bi in self._body_index])
+        return sensor_wrenches(F, X, self._mg_W, self._p_CScm)
 
     def _calc_measured(self, context, output):
         output.SetFromVector(self._true.Eval(context) + self.noise(context.get_time()))

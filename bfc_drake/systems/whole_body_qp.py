@@ -25,8 +25,8 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import LeafSystem, ValueProducer
-from scipy.linalg.lapack import dgesv as _gesv
 
+from bfc_drake.compiled_kernels import all_finite, base_acceleration, interior_box_qp, whole_body_qp_terms
 from bfc_drake.kinematics import RobotKinematics
 from bfc_drake.systems.hold import axis_sine
 from bfc_drake.systems.sensors import unpack_wrenches
@@ -40,15 +40,6 @@ def generalized_contact_forces(contacts, wrenches) -> np.ndarray:
         R = k.X_WC.rotation().matrix()
         F = F + k.J_W.T @ np.concatenate([R @ tau, R @ f])
     return F
-
-
-def _solve_small(A: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """A x = b for a small square A (LAPACK gesv directly: numpy's solve costs ~10 µs of
-    wrapping for a 6 × 6)."""
-    lu, piv, x, info = _gesv(A, b)
-    if info != 0:
-        return np.linalg.solve(A, b)  # raises LinAlgError as before
-    return x
 
 
 def posture_reference(plant, q0: np.ndarray):
@@ -80,15 +71,8 @@ class WholeBodyQP(LeafSystem):
         self._iq, self._iv, self._q_ref = posture_reference(controller_plant, np.asarray(q0))
         assert np.array_equal(self._iv, self._kin.joint_v), "joints must fill the non-base v's"
         nj = len(self._iv)
-        # The joint columns, as a slice when contiguous (a view, no copy).
-        contiguous = nj and np.array_equal(self._iv, np.arange(self._iv[0], self._iv[0] + nj))
-        self._jv_index = slice(int(self._iv[0]), int(self._iv[0]) + nj) if contiguous else self._iv
-        n6 = 6 * self._n
-        self._A = np.zeros((n6 + nj, nj))
-        self._A[n6:] = np.eye(nj)
-        self._b = np.zeros(n6 + nj)
-        self._Wt = np.concatenate([np.full(n6, config.contact_weight), np.full(nj, config.posture_weight)])
-        self._reg = config.regularization * np.eye(nj)
+        self._base_v = np.arange(self._kin.base_v.start, self._kin.base_v.stop)
+        self._zero_v = np.zeros(self._nv)
         self._bound = np.full(nj, config.max_joint_acceleration)
         self._no_rows = np.zeros((0, nj))
         self.events = []
@@ -128,43 +112,35 @@ class WholeBodyQP(LeafSystem):
                                 "kind": kind, "detail": detail})
 
     def solve(self, x, u_des, wrenches, time=0.0):
-        """Returns (α̇_r, status) for a state, desired contact accelerations and wrenches."""
+        """Returns (α̇_r, status) for a state, desired contact accelerations and wrenches
+        (`compiled_kernels.whole_body_qp_terms` and `base_acceleration`)."""
         cfg = self._cfg
         kin = self._kin
         kin.set_state(x)
         q, v = x[:self._nq], x[self._nq:]
-        contacts = kin.contacts()
-        jv = self._iv
-        n6 = 6 * len(contacts)
-        nj = len(jv)
-        # ‖W (A q̈ − b)‖²: the contact rows (J_rel's joint columns), then the posture rows
-        # (the identity, filled once).
-        A, b, Wt = self._A, self._b, self._Wt
-        for k, c in enumerate(contacts):
-            A[6 * k:6 * k + 6] = c.J_rel[:, self._jv_index]
-        np.subtract(u_des, np.concatenate([c.bias_rel for c in contacts]), out=b[:n6])
-        b[n6:] = cfg.posture_kp * (self._q_ref - q[self._iq]) - cfg.posture_kd * v[jv]
-        H = A.T @ (Wt[:, None] * A) + self._reg
-        f = -A.T @ (Wt * b)
+        J_rel, bias = kin.relative_jacobians()
+        H, f = whole_body_qp_terms(J_rel, bias, u_des, q, v, self._iq, self._iv, self._q_ref,
+                                   cfg.posture_kp, cfg.posture_kd, cfg.contact_weight,
+                                   cfg.posture_weight, cfg.regularization)
         status = "ok"
-        if not (np.isfinite(H).all() and np.isfinite(f).all()):
-            qdd, status = np.zeros(nj), "nan_input"
+        bound = self._bound
+        if not (all_finite(H) and all_finite(f)):
+            qdd, status = np.zeros(len(self._iv)), "nan_input"
         else:
-            bound = self._bound
-            qdd, _, exitflag, _ = daqp.solve(H, f, self._no_rows, bound, -bound)
-            if exitflag < 1 or not np.isfinite(qdd).all():
+            # The box is seldom active: then the QP's solution is H's own (DAQP's to
+            # round-off), and DAQP is only called when a bound binds.
+            qdd, inside = interior_box_qp(H, f, bound)
+            exitflag = 1
+            if not inside:
+                qdd, _, exitflag, _ = daqp.solve(H, f, self._no_rows, bound, -bound)
+            if exitflag < 1 or not all_finite(qdd):
                 status = f"qp_failed(exitflag={exitflag})"
                 qdd = np.clip(np.linalg.lstsq(H, -f, rcond=None)[0], -bound, bound)
                 if not np.isfinite(qdd).all():
-                    qdd = np.zeros(nj)
+                    qdd = np.zeros(len(self._iv))
         M, Cv, tau_g = kin.dynamics()
-        vdot = np.zeros(self._nv)
-        vdot[jv] = qdd
-        F = kin.generalized_contact_forces(wrenches) if np.isfinite(wrenches).all() else 0.0
-        b_ = kin.base_v
-        rhs_b = (tau_g + F - Cv)[b_] - M[b_, self._jv_index] @ qdd
-        vdot[b_] = _solve_small(M[b_, b_], rhs_b)
-        return vdot, status
+        F = kin.generalized_contact_forces(wrenches) if all_finite(wrenches) else self._zero_v
+        return base_acceleration(M, tau_g, F, Cv, qdd, self._base_v, self._iv), status
 
     def solve_contact_force(self, x, a_des, com_acc_des, wrench_des):
         """Contact-force mode: min Σ‖tasks‖² over ξ = (v̇, w) subject to eq. (2)'s base rows.
@@ -277,7 +253,7 @@ class WholeBodyQP(LeafSystem):
         x = self._state_in.Eval(context)
         u = self._accel_in.Eval(context)
         wr = self._wrench_in.Eval(context)
-        if not np.isfinite(x).all() or not np.isfinite(u).all():
+        if not (all_finite(x) and all_finite(u)):
             self._record(context, "nan_guard", "non-finite state or desired accelerations")
             output.SetFromVector(np.zeros(self._nv))
             return
