@@ -34,6 +34,7 @@ from pathlib import Path  # noqa: E402
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_SCENARIO = "scenarios/stand_two_feet.yaml"
+DEFAULT_BENCH_JSON = "runs/bench/bench.json"  # under the ignored runs/, as every output
 CAMERA_VIEWS = ("three_quarter", "side", "front")  # = replay_markers.CAMERA_VIEWS (no pydrake here)
 
 EXIT_OK, EXIT_INTERNAL, EXIT_BAD_INPUT = 0, 1, 2
@@ -321,7 +322,13 @@ def cmd_bench(args) -> int:
         except ScenarioError as e:  # the duration is --duration's
             raise ScenarioError(str(e).replace("field 'duration'", "field '--duration'")) from None
         scenarios.append(scenario)
-    json_path = Path(args.json)
+    json_path = Path(args.json or DEFAULT_BENCH_JSON)
+    if args.json is None and not json_path.parent.exists():
+        try:
+            json_path.parent.mkdir(parents=True)
+        except OSError as e:
+            raise ScenarioError(f"{args.label}: field '--json': cannot create its folder {json_path.parent}: "
+                                f"{e.strerror}") from None
     check_out_file(json_path, args.label, "--json")
     reports = []
     for scenario in scenarios:
@@ -629,8 +636,9 @@ def make_parser() -> argparse.ArgumentParser:
                        help="logged states at which the plant step is timed, default 300")
     bench.add_argument("--compare-layout", action="store_true",
                        help="also time the plant step at the same states for every contact layout")
-    bench.add_argument("--json", default="bench.json",
-                       help="the report file (default: bench.json in the current directory)")
+    bench.add_argument("--json", default=None,
+                       help=f"the report file (default: {DEFAULT_BENCH_JSON} in the current directory, "
+                            "its folder created)")
     bench.add_argument("--batch", type=int, default=None, metavar="N",
                        help="instead: the batch speed-up, N runs of the scenario for --duration, "
                             "serially and then on the cluster (--workers, --scheduler)")

@@ -214,8 +214,9 @@ def test_bench(tmp_path):
     assert {"state_estimator", "ft_sensors", "stabilizer", "whole_body_qp", "passivity_torque",
             "logger", "fall_monitor"} <= set(report["system_ms"])
     assert isinstance(report["parts_add_up"], bool)
-    assert not (tmp_path / "runs").exists(), "bench writes no run folder"
-    full = json.loads((tmp_path / "bench.json").read_text())
+    assert [p.name for p in (tmp_path / "runs").iterdir()] == ["bench"], "bench writes no run folder"
+    assert [p.name for p in tmp_path.iterdir()] == ["runs"], "nothing outside runs/"
+    full = json.loads((tmp_path / "runs" / "bench" / "bench.json").read_text())
     assert full["realtime_factor"] == report["realtime_factor"]
     assert full["steps_timed"] == 100
     assert full["plant_step_samples"] == 20
@@ -235,7 +236,7 @@ def test_bench_with_a_slower_controller(tmp_path):
     r = cli("bench", SCENARIO, "--duration", "0.1", "--plant-steps", "5", "--set", "control_period=0.002",
             cwd=tmp_path)
     assert r.returncode == 0, r.stderr
-    full = json.loads((tmp_path / "bench.json").read_text())
+    full = json.loads((tmp_path / "runs" / "bench" / "bench.json").read_text())
     assert full["steps_per_tick"] == 2 and full["steps_timed"] == 100
     assert "control_hold" in full["systems_ms"]
     assert full["parts_statistic"] == "mean"
