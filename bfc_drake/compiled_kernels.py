@@ -34,8 +34,8 @@ def relative_contact_kinematics(X, v, J_W, A, J_B, alpha_B, R, w, p_com, v_com, 
 
     X: (n, 3, 4) contact poses [R_WC | p_WC]; v: the generalized velocities; J_W:
     (n, 6, nv) the contacts' spatial velocity Jacobians (ω, v rows: V = J_W v); A: (n, 6)
-    their bias accelerations (α, a); J_B, alpha_B: the base's Jacobian and bias angular
-    acceleration; R, w: the base's orientation and angular velocity; p_com, v_com,
+    their bias accelerations (α, a); J_B, alpha_B: the base's angular velocity Jacobian
+    (3, nv) and bias angular acceleration; R, w: the base's orientation and angular velocity; p_com, v_com,
     J_com, a_com: the CoM's; all in world.
 
     Returns p_rel (n, 3), R_rel (n, 3, 3), v_rel (n, 3), w_rel (n, 3), J_rel (n, 6, nv),
@@ -283,9 +283,8 @@ def warm_up(nv: int = 32, nu: int = 26, n: int = 2) -> None:
     """Load (or compile) every kernel for the argument types of the closed loop.
 
     Numba compiles one specialization per argument layout, on first call. These calls
-    use the loop's own layouts: Drake returns matrices column-major (M, Ṁ, J_B, J_com,
-    B), `np.array` stacks row-major, and the base's bias acceleration arrives
-    read-only. `build_diagram` calls this, so that the loading (~0.3 s; ~11 s to
+    use the loop's own layouts: Drake returns matrices column-major (M, Ṁ, J_com, B)
+    and `np.array` stacks row-major. `build_diagram` calls this, so that the loading (~0.3 s; ~11 s to
     compile them all on a fresh checkout) is part of the build and not of the first
     tick; `tests/test_compiled_kernels.py` checks that a closed loop then adds no
     specialization.
@@ -293,18 +292,13 @@ def warm_up(nv: int = 32, nu: int = 26, n: int = 2) -> None:
     def col(shape):
         return np.asfortranarray(np.eye(*shape))
 
-    def ro(size):
-        a = np.zeros(size)
-        a.flags.writeable = False
-        return a
-
     z1 = np.zeros(nv)
     idx = np.arange(6, nv, dtype=np.int64)
     X = np.zeros((n, 3, 4))
     X[:, :, :3] = np.eye(3)
     J_W = np.zeros((n, 6, nv))
-    relative_contact_kinematics(X, z1, J_W, np.zeros((n, 6)), col((6, nv)), ro(3), np.eye(3), np.zeros(3),
-                                np.zeros(3), np.zeros(3), col((3, nv)), np.zeros(3))
+    relative_contact_kinematics(X, z1, J_W, np.zeros((n, 6)), np.zeros((3, nv)), np.zeros(3), np.eye(3),
+                                np.zeros(3), np.zeros(3), np.zeros(3), col((3, nv)), np.zeros(3))
     generalized_contact_forces(J_W, X, np.zeros(6 * n))
     M = col((nv, nv))
     passivity_torques(M, z1, z1, z1, col((nv, nv)), z1, z1, z1, 1.0, col((nv, nu)))

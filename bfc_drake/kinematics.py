@@ -28,6 +28,7 @@ caches intact. The returned arrays are shared: callers must not modify them.
 
 import dataclasses as dc
 import weakref
+from typing import NamedTuple
 
 import numpy as np
 from pydrake.multibody.tree import JacobianWrtVariable
@@ -55,6 +56,21 @@ class ContactKinematics:
     J_rel: np.ndarray  # (6, nv): rows (p̈_rel, ω̇_rel)
     bias_rel: np.ndarray  # (6,)
     J_W: np.ndarray  # (6, nv) spatial velocity Jacobian [ω; v] of the contact frame, in world
+
+
+class StackedContacts(NamedTuple):
+    """All contacts' kinematics at one state, stacked along the first axis."""
+
+    poses: list  # RigidTransform X_WC per contact
+    X: np.ndarray  # (n, 3, 4): [R_WC | p_WC]
+    J_W: np.ndarray  # (n, 6, nv)
+    p_rel: np.ndarray  # (n, 3)
+    R_rel: np.ndarray  # (n, 3, 3)
+    v_rel: np.ndarray  # (n, 3)
+    w_rel: np.ndarray  # (n, 3)
+    J_rel: np.ndarray  # (n, 6, nv)
+    bias: np.ndarray  # (n, 6)
+    flat: np.ndarray  # the estimator's contact_states (n·18)
 
 
 _SHARED = weakref.WeakKeyDictionary()  # plant -> {contact names: RobotKinematics}
@@ -98,6 +114,29 @@ class RobotKinematics:
         self.mass = plant.CalcTotalMass(self.context)
         self._zero3 = np.zeros(3)
         self._gravity = np.asarray(plant.gravity_field().gravity_vector(), float)
+        self._base_angular = self._constant_base_angular_terms()
+
+    def _constant_base_angular_terms(self):
+        """(J_ω of the base, its bias α) when they do not depend on the state: for a
+        floating joint whose velocities start with ω_WB in world, J_ω selects them and
+        J̇_ω v = 0. Checked against Drake at a few states (else (None, None): Drake's,
+        per tick)."""
+        p, W, kV = self.plant, self.world, JacobianWrtVariable.kV
+        J = np.zeros((3, self.nv))
+        J[:, self.base_v.start:self.base_v.start + 3] = np.eye(3)
+        alpha = np.zeros(3)
+        ctx = p.CreateDefaultContext()
+        rng = np.random.default_rng(0)
+        for _ in range(3):
+            x = p.GetPositionsAndVelocities(ctx)
+            x[:p.num_positions()] += 0.1 * rng.standard_normal(p.num_positions())
+            x[p.num_positions():] = rng.standard_normal(self.nv)
+            p.SetPositionsAndVelocities(ctx, x)
+            J_B = p.CalcJacobianSpatialVelocity(ctx, kV, self.base_frame, np.zeros(3), W, W)[:3]
+            a_B = p.CalcBiasSpatialAcceleration(ctx, kV, self.base_frame, np.zeros(3), W, W).rotational()
+            if not (np.array_equal(J_B, J) and np.array_equal(a_B, alpha)):
+                return None, None
+        return J, alpha
 
     def set_state(self, x: np.ndarray) -> None:
         """Move to state x; the memo survives when x is the memo's state bit for bit."""
@@ -165,12 +204,21 @@ class RobotKinematics:
     def contacts(self, with_jacobians: bool = True) -> list[ContactKinematics]:
         """Each contact's relative kinematics; with Jacobians and bias terms on request
         (the positions and velocities are the same numbers either way)."""
+        def build(jacobians):
+            k = self._stacked()
+            return [ContactKinematics(k.poses[i], k.p_rel[i], k.R_rel[i], k.v_rel[i], k.w_rel[i],
+                                      *((k.J_rel[i], k.bias[i], k.J_W[i]) if jacobians else (None,) * 3))
+                    for i in range(len(self.frames))]
         if self._x is None:  # a context set by hand: as asked, not memoized
-            return self._contacts(with_jacobians)
+            return build(with_jacobians)
         # Memoized: with Jacobians always, since the QP needs them at the same state.
-        return self._memoized("contacts_J", lambda: self._contacts(True))
+        return self._memoized("contacts_J", lambda: build(True))
 
-    def _contacts(self, with_jacobians: bool) -> list[ContactKinematics]:
+    def _stacked(self) -> StackedContacts:
+        """All contacts at once, memoized (`_compute_stacked`)."""
+        return self._memoized("stacked", self._compute_stacked)
+
+    def _compute_stacked(self) -> StackedContacts:
         """Module docstring's formulas, for all contacts at once
         (`compiled_kernels.relative_contact_kinematics`).
 
@@ -182,34 +230,23 @@ class RobotKinematics:
         zero = self._zero3
         R, w = self.base_pose_velocity()
         p_com, v_com = self.com()
-        n = len(self.frames)
         poses = [frame.CalcPoseInWorld(c) for frame in self.frames]
         X = np.array([x.GetAsMatrix34() for x in poses])  # (n, 3, 4): [R_WC | p_WC]
         J_com, a_com = self.com_jacobian_bias()
-        J_B = p.CalcJacobianSpatialVelocity(c, kV, self.base_frame, zero, W, W)
-        alpha_B = p.CalcBiasSpatialAcceleration(c, kV, self.base_frame, zero, W, W).rotational()
+        J_B, alpha_B = self._base_angular
+        if J_B is None:
+            J_B = p.CalcJacobianSpatialVelocity(c, kV, self.base_frame, zero, W, W)[:3]
+            alpha_B = p.CalcBiasSpatialAcceleration(c, kV, self.base_frame, zero, W, W).rotational()
         J_W = np.array([p.CalcJacobianSpatialVelocity(c, kV, f, zero, W, W) for f in self.frames])
         A = np.array([p.CalcBiasSpatialAcceleration(c, kV, f, zero, W, W).get_coeffs() for f in self.frames])
         v = self._state()[self.plant.num_positions():]
-        p_rel, R_rel, v_rel, w_rel, J_rel, bias, flat = relative_contact_kinematics(
-            X, v, J_W, A, J_B, alpha_B, R, w, p_com, v_com, J_com, a_com)
-        if self._x is not None:
-            # Stacked, for Jᵀ F, the QP and the estimator's contact_states.
-            self._memo["stacked"] = (J_W, X, flat)
-            self._memo["relative"] = (J_rel, bias)
-        if not with_jacobians:
-            return [ContactKinematics(poses[k], p_rel[k], R_rel[k], v_rel[k], w_rel[k], None, None, None)
-                    for k in range(n)]
-        return [ContactKinematics(poses[k], p_rel[k], R_rel[k], v_rel[k], w_rel[k], J_rel[k], bias[k], J_W[k])
-                for k in range(n)]
+        return StackedContacts(poses, X, J_W, *relative_contact_kinematics(
+            X, v, J_W, A, J_B, alpha_B, R, w, p_com, v_com, J_com, a_com))
 
     def relative_jacobians(self):
-        """(J_rel (n, 6, nv), bias (n, 6)): `contacts()`'s, stacked."""
-        if self._x is None:
-            cs = self.contacts()
-            return np.array([c.J_rel for c in cs]), np.array([c.bias_rel for c in cs])
-        self.contacts()
-        return self._memo["relative"]
+        """(J_rel (n, 6, nv), bias (n, 6)), stacked: `contacts()`'s."""
+        k = self._stacked()
+        return k.J_rel, k.bias
 
     def generalized_contact_forces(self, wrenches: np.ndarray) -> np.ndarray:
         """F of eq. (3), Σ J_cᵀ (R_c τ, R_c f), for wrenches (f, τ) per contact in the
@@ -220,9 +257,8 @@ class RobotKinematics:
         F = self._memo.get(key)
         if F is None:
             if self._x is not None:
-                self.contacts()  # memoizes the stacked Jacobians
-                J_W, X, _ = self._memo["stacked"]
-                F = compiled_generalized_contact_forces(J_W, X, wrenches)
+                k = self._stacked()
+                F = compiled_generalized_contact_forces(k.J_W, k.X, wrenches)
                 self._memo[key] = F
             else:
                 F = 0.0
@@ -236,8 +272,7 @@ class RobotKinematics:
         """The estimator's `contact_states` vector: per contact p_rel, R_rel (row-major),
         v_rel, ω_rel, stacked."""
         if self._x is not None:
-            self.contacts()
-            return self._memo["stacked"][2]
+            return self._stacked().flat
         out = []
         for k in self.contacts(with_jacobians=False):
             out += [k.p_rel, k.R_rel.ravel(), k.v_rel, k.w_rel]

@@ -36,7 +36,7 @@ def test_relative_contact_kinematics_equals_the_numpy_formulas(n):
     R_WC, R = _rotations(n), _rotations(1)[0]
     X = np.concatenate([R_WC, RNG.normal(size=(n, 3, 1))], axis=2)
     v, J_W, A = RNG.normal(size=nv), RNG.normal(size=(n, 6, nv)), RNG.normal(size=(n, 6))
-    J_B, alpha_B, w = RNG.normal(size=(6, nv)), RNG.normal(size=3), RNG.normal(size=3)
+    J_B, alpha_B, w = RNG.normal(size=(3, nv)), RNG.normal(size=3), RNG.normal(size=3)
     p_com, v_com, a_com = RNG.normal(size=3), RNG.normal(size=3), RNG.normal(size=3)
     J_com = RNG.normal(size=(3, nv))
     out = ck.relative_contact_kinematics(X, v, J_W, A, J_B, alpha_B, R, w, p_com, v_com, J_com, a_com)
@@ -46,7 +46,7 @@ def test_relative_contact_kinematics_equals_the_numpy_formulas(n):
     rdot, dw = V[:, 3:] - v_com, V[:, :3] - w
     Sw_T = _skew(w).T
     w_x_r = r @ Sw_T
-    J_wB = J_B[:3]
+    J_wB = J_B
     Sr = np.stack([np.outer(r[:, 1], J_wB[2]) - np.outer(r[:, 2], J_wB[1]),
                    np.outer(r[:, 2], J_wB[0]) - np.outer(r[:, 0], J_wB[2]),
                    np.outer(r[:, 0], J_wB[1]) - np.outer(r[:, 1], J_wB[0])], axis=1)

@@ -253,3 +253,20 @@ def test_base_pose_velocity_and_com_velocity_from_the_state_equal_drakes(kin, se
         np.testing.assert_array_equal(p_com, plant.CalcCenterOfMassPositionInWorld(ctx))
         v_ref = plant.CalcCenterOfMassTranslationalVelocityInWorld(ctx)
         np.testing.assert_allclose(v_com, v_ref, rtol=0, atol=1e-13 * (1 + np.abs(v_ref).max()))
+
+
+def test_the_bases_angular_jacobian_and_bias_are_constant_and_drakes(kin):
+    """Issue 9: the floating base's J_ω selects ω_WB and J̇_ω v = 0, so the per-tick
+    Drake calls are skipped; here they are compared with Drake's at random states."""
+    from pydrake.multibody.tree import JacobianWrtVariable
+
+    J, alpha = kin._constant_base_angular_terms()
+    assert J is not None, "the robot's base is a floating joint with ω_WB first"
+    plant, ctx, W, kV = kin.plant, kin.context, kin.world, JacobianWrtVariable.kV
+    for seed in range(4):
+        q, v = random_state(kin, seed, speed=3.0)
+        plant.SetPositionsAndVelocities(ctx, np.concatenate([q, v]))
+        np.testing.assert_array_equal(
+            plant.CalcJacobianSpatialVelocity(ctx, kV, kin.base_frame, np.zeros(3), W, W)[:3], J)
+        np.testing.assert_array_equal(
+            plant.CalcBiasSpatialAcceleration(ctx, kV, kin.base_frame, np.zeros(3), W, W).rotational(), alpha)

@@ -14,8 +14,7 @@ accelerations in the CoM frame (eq. 7) for the whole-body QP.
 import time
 
 import numpy as np
-from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import LeafSystem, ValueProducer
+from pydrake.systems.framework import LeafSystem
 
 from bfc_drake.compiled_kernels import all_finite
 from bfc_drake.compiled_kernels import blended_error as compiled_blended_error
@@ -92,17 +91,11 @@ class BalanceForceController(LeafSystem):
         ny = self.gains.K.shape[1]
         inputs = {self.all_input_ports_ticket()}
         self._blend = (None, None)  # (gains, their `blended_error_arguments`)
-        # y^Δ once per tick, for u and for the log.
-        self._y_delta = self.DeclareCacheEntry(
-            "y_delta",
-            ValueProducer(allocate=lambda: AbstractValue.Make(np.zeros(ny)),
-                          calc=lambda c, v: v.set_value(self.blended_error(
-                              self._com_in.Eval(c), self._contacts_in.Eval(c), self._wrench_in.Eval(c)))),
-            prerequisites_of_calc=inputs,
-        )
+        # y^Δ once per tick, for u and for the log (output ports are cached).
         self.DeclareVectorOutputPort("desired_contact_accelerations", 6 * n, self._calc_u,
                                      prerequisites_of_calc=inputs)
-        self.DeclareVectorOutputPort("log_y_delta", ny, self._calc_y, prerequisites_of_calc=inputs)
+        self._y_port = self.DeclareVectorOutputPort("log_y_delta", ny, self._calc_y,
+                                                    prerequisites_of_calc=inputs)
 
     def blended_error(self, com_state, contact_states, wrenches) -> np.ndarray:
         """y^Δ (eq. 16) from the estimator's and the sensors' vectors: `reduced_model.
@@ -122,7 +115,8 @@ class BalanceForceController(LeafSystem):
         return self._wrench_in.Eval(context).reshape(self._n, 6)
 
     def _calc_y(self, context, output):
-        output.SetFromVector(self._y_delta.Eval(context))
+        output.SetFromVector(self.blended_error(self._com_in.Eval(context), self._contacts_in.Eval(context),
+                                                self._wrench_in.Eval(context)))
 
     def _calc_u(self, context, output):
         wr = self._wrench_in.Eval(context)
@@ -132,7 +126,7 @@ class BalanceForceController(LeafSystem):
             y = self.blended_error(self._com_in.Eval(context), self._contacts_in.Eval(context),
                                    self.gains.wrenches_local.reshape(-1))
         else:
-            y = self._y_delta.Eval(context)
+            y = self._y_port.Eval(context)
         u = self.gains.u_star - self.gains.K @ y
         if not all_finite(u):
             if len(self.events) < 1000:

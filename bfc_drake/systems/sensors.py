@@ -15,7 +15,7 @@ from pydrake.common.eigen_geometry import Quaternion
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.math import SpatialForce
-from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
+from pydrake.systems.framework import BasicVector, LeafSystem
 
 from bfc_drake.compiled_kernels import sensor_wrenches
 from bfc_drake.kinematics import RobotKinematics
@@ -77,38 +77,30 @@ class StateEstimator(LeafSystem):
         self._base_indices = base_state_indices(controller_plant)
         nx = controller_plant.num_multibody_states()
         self._state_in = self.DeclareVectorInputPort("plant_state", nx)
-        est = self.DeclareCacheEntry(
-            "estimate",
-            ValueProducer(allocate=lambda: AbstractValue.Make(np.zeros(nx)),
-                          calc=self._calc_estimate),
-            prerequisites_of_calc={self.input_port_ticket(self._state_in.get_index())},
-        )
-        self._est = est
+        state = {self.input_port_ticket(self._state_in.get_index())}
+        # Output ports are cached: com_state and contact_states read this one's value.
+        self._est_port = self.DeclareVectorOutputPort(
+            "estimated_state", nx, self._calc_estimate, prerequisites_of_calc=state)
         self.DeclareVectorOutputPort(
-            "estimated_state", nx, lambda c, o: o.SetFromVector(est.Eval(c)),
-            prerequisites_of_calc={est.ticket()},
-        )
-        self.DeclareVectorOutputPort(
-            "com_state", COM_STATE_SIZE, self._calc_com_state, prerequisites_of_calc={est.ticket()}
-        )
+            "com_state", COM_STATE_SIZE, self._calc_com_state, prerequisites_of_calc=state)
         self.DeclareVectorOutputPort(
             "contact_states", CONTACT_STATE_SIZE * len(contact_names), self._calc_contact_states,
-            prerequisites_of_calc={est.ticket()},
+            prerequisites_of_calc=state,
         )
 
-    def _calc_estimate(self, context, value):
+    def _calc_estimate(self, context, output: BasicVector):
         x = self._state_in.Eval(context)
-        value.set_value(biased_state(self._plant, x, self._R_bias, self._base_indices)
-                        if self._biased else x.copy())
+        output.SetFromVector(biased_state(self._plant, x, self._R_bias, self._base_indices)
+                             if self._biased else x)
 
     def _calc_com_state(self, context, output: BasicVector):
-        self._kin.set_state(self._est.Eval(context))
+        self._kin.set_state(self._est_port.Eval(context))
         p, v = self._kin.com()
         R, w = self._kin.base_pose_velocity()
         output.SetFromVector(np.concatenate([p, v, R.ravel(), w]))
 
     def _calc_contact_states(self, context, output: BasicVector):
-        self._kin.set_state(self._est.Eval(context))
+        self._kin.set_state(self._est_port.Eval(context))
         output.SetFromVector(self._kin.contact_states())
 
 
@@ -164,19 +156,14 @@ class ForceTorqueSensors(LeafSystem):
         self._poses_in = self.DeclareAbstractInputPort(
             "body_poses", AbstractValue.Make([RigidTransform()])
         )
-        self._true = self.DeclareCacheEntry(
-            "true_wrenches",
-            ValueProducer(allocate=lambda: AbstractValue.Make(np.zeros(6 * n)),
-                          calc=lambda c, v: v.set_value(self.true_wrenches(c))),
+        # Output ports are cached: measured_wrenches reads this one's value.
+        self._true_port = self.DeclareVectorOutputPort(
+            "true_wrenches", 6 * n, lambda c, o: o.SetFromVector(self.true_wrenches(c)),
             prerequisites_of_calc={self.all_input_ports_ticket()},
         )
         self.DeclareVectorOutputPort(
-            "true_wrenches", 6 * n, lambda c, o: o.SetFromVector(self._true.Eval(c)),
-            prerequisites_of_calc={self._true.ticket()},
-        )
-        self.DeclareVectorOutputPort(
             "measured_wrenches", 6 * n, self._calc_measured,
-            prerequisites_of_calc={self._true.ticket(), self.time_ticket()},
+            prerequisites_of_calc={self.all_input_ports_ticket(), self.time_ticket()},
         )
 
     @staticmethod
@@ -234,7 +221,7 @@ class ForceTorqueSensors(LeafSystem):
         return sensor_wrenches(F, X, self._mg_W, self._p_CScm)
 
     def _calc_measured(self, context, output):
-        output.SetFromVector(self._true.Eval(context) + self.noise(context.get_time()))
+        output.SetFromVector(self._true_port.Eval(context) + self.noise(context.get_time()))
 
 
 def unpack_wrenches(w: np.ndarray):
