@@ -271,12 +271,49 @@ def all_finite(a):
 @njit(cache=True)
 def interior_box_qp(H, f, bound):
     """The minimizer of ½xᵀHx + fᵀx when it lies within |x| ≤ bound: (x, True); else
-    (x, False) and the box QP needs an active-set solve. H must be positive definite."""
-    x = np.linalg.solve(H, -f)
-    for i in range(x.shape[0]):
+    (x, False) and the box QP needs an active-set solve. H must be symmetric positive
+    definite: it is solved by its Cholesky factor (a non-positive pivot gives False)."""
+    n = H.shape[0]
+    L = np.zeros((n, n))
+    for j in range(n):
+        d = H[j, j]
+        for k in range(j):
+            d -= L[j, k] * L[j, k]
+        if not d > 0.0:
+            return np.zeros(n), False
+        L[j, j] = np.sqrt(d)
+        for i in range(j + 1, n):
+            acc = H[i, j]
+            for k in range(j):
+                acc -= L[i, k] * L[j, k]
+            L[i, j] = acc / L[j, j]
+    x = np.empty(n)
+    for i in range(n):  # L y = −f
+        acc = -f[i]
+        for k in range(i):
+            acc -= L[i, k] * x[k]
+        x[i] = acc / L[i, i]
+    for i in range(n - 1, -1, -1):  # Lᵀ x = y
+        acc = x[i]
+        for k in range(i + 1, n):
+            acc -= L[k, i] * x[k]
+        x[i] = acc / L[i, i]
+    for i in range(n):
         if not (abs(x[i]) <= bound[i]):
             return x, False
     return x, True
+
+
+@njit(cache=True)
+def integrate_reference_velocity(alpha_r, alpha_r_dot, period, leak, v, base_start, base_stop):
+    """α_r ← α_r + T α̇_r (eq. 24's reference), leaking toward α at `leak` (1/s) when
+    leak > 0, and with the unactuated base's part reset to the measured α."""
+    out = alpha_r + period * alpha_r_dot
+    if leak > 0.0:
+        out -= (1.0 - np.exp(-leak * period)) * (out - v)
+    for i in range(base_start, base_stop):
+        out[i] = v[i]
+    return out
 
 
 def warm_up(nv: int = 32, nu: int = 26, n: int = 2) -> None:
@@ -284,7 +321,7 @@ def warm_up(nv: int = 32, nu: int = 26, n: int = 2) -> None:
 
     Numba compiles one specialization per argument layout, on first call. These calls
     use the loop's own layouts: Drake returns matrices column-major (M, Ṁ, J_com, B)
-    and `np.array` stacks row-major. `build_diagram` calls this, so that the loading (~0.3 s; ~11 s to
+    and discrete states read-only, and `np.array` stacks row-major. `build_diagram` calls this, so that the loading (~0.3 s; ~11 s to
     compile them all on a fresh checkout) is part of the build and not of the first
     tick; `tests/test_compiled_kernels.py` checks that a closed loop then adds no
     specialization.
@@ -310,6 +347,9 @@ def warm_up(nv: int = 32, nu: int = 26, n: int = 2) -> None:
     H, f = whole_body_qp_terms(J_W, np.zeros((n, 6)), np.zeros(6 * n), np.zeros(nv + 1), z1, idx, idx,
                                np.zeros(nv - 6), 1.0, 1.0, 1.0, 1.0, 1.0)
     interior_box_qp(H, f, np.ones(nv - 6))
+    alpha_r = np.zeros(nv)
+    alpha_r.flags.writeable = False  # a discrete state's value, as the loop reads it
+    integrate_reference_velocity(alpha_r, z1, 1e-3, 0.0, z1, 0, 6)
     base_acceleration(M, z1, z1, z1, np.zeros(nv - 6), np.arange(6, dtype=np.int64), idx)
     sensor_wrenches(np.zeros((n, 6)), X, np.zeros((n, 3)), np.zeros((n, 3)))
     for a in (z1, H, np.zeros(nu)):

@@ -215,3 +215,22 @@ def test_warm_up_covers_the_closed_loops_argument_types():
     """)
     res = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stdout + res.stderr
+
+
+def test_interior_box_qp_refuses_a_matrix_that_is_not_positive_definite():
+    H = np.diag([1.0, -1.0, 2.0])
+    _, inside = ck.interior_box_qp(H, np.ones(3), np.full(3, 1e6))
+    assert not inside
+
+
+@pytest.mark.parametrize("leak", [0.0, 2.0])
+def test_integrate_reference_velocity_is_the_leaky_integral_with_the_base_reset(leak):
+    a_r, a_dot, v = RNG.normal(size=10), RNG.normal(size=10), RNG.normal(size=10)
+    ref = a_r + 1e-3 * a_dot
+    if leak:
+        ref -= (1.0 - np.exp(-leak * 1e-3)) * (ref - v)
+    ref[2:5] = v[2:5]
+    got = ck.integrate_reference_velocity(a_r, a_dot, 1e-3, leak, v, 2, 5)
+    np.testing.assert_array_equal(got, ref)
+    np.testing.assert_array_equal(ck.integrate_reference_velocity(a_r, a_dot, 1e-3, 0.0, v, 0, 0),
+                                  a_r + 1e-3 * a_dot)

@@ -12,7 +12,7 @@ argument for δτ needs. Drake writes eq. (2) as M v̇ + C v = τ_g + Bu + Jᵀ 
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
-from bfc_drake.compiled_kernels import all_finite, passivity_torques, saturate
+from bfc_drake.compiled_kernels import all_finite, integrate_reference_velocity, passivity_torques, saturate
 from bfc_drake.kinematics import RobotKinematics
 
 
@@ -68,20 +68,15 @@ class PassivityTorqueController(LeafSystem):
     def _integrate(self, context, discrete_state):
         a_r = context.get_discrete_state(self._alpha_r).value()
         a_dot = self._accel_in.Eval(context)
+        x = self._state_in.Eval(context)
         if all_finite(a_dot):
-            x = self._state_in.Eval(context)
-            a_new = a_r + self._period * a_dot
-            if self._leak > 0:
-                # Leaky integral: α_r relaxes toward α, bounding what an unreachable
-                # reference (a contact held by stiction) can wind up.
-                a_new -= (1.0 - np.exp(-self._leak * self._period)) * (a_new - x[self._nq:])
-            v = x[self._nq:]
-            if self._reset_base:
-                # The base is unactuated: its reference velocity follows the measurement.
-                a_new[self._kin.base_v] = v[self._kin.base_v]
-            discrete_state.set_value(self._alpha_r, a_new)
+            # A leaky integral (reference_leak > 0) relaxes α_r toward α, bounding what an
+            # unreachable reference (a contact held by stiction) can wind up; the base is
+            # unactuated, so its reference velocity follows the measurement.
+            base = self._kin.base_v if self._reset_base else slice(0, 0)
+            discrete_state.set_value(self._alpha_r, integrate_reference_velocity(
+                a_r, a_dot, self._period, self._leak, x[self._nq:], base.start, base.stop))
         else:
-            x = self._state_in.Eval(context)
             discrete_state.set_value(self._alpha_r, x[self._nq:])
 
     def torques(self, x, a_dot_r, alpha_r, wrenches):
