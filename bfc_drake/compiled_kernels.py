@@ -321,9 +321,10 @@ def warm_up(nv: int = 32, nu: int = 26, n: int = 2) -> None:
 
     Numba compiles one specialization per argument layout, on first call. These calls
     use the loop's own layouts: Drake returns matrices column-major (M, Ṁ, J_com, B)
-    and discrete states read-only, and `np.array` stacks row-major. `build_diagram` calls this, so that the loading (~0.3 s; ~11 s to
-    compile them all on a fresh checkout) is part of the build and not of the first
-    tick; `tests/test_compiled_kernels.py` checks that a closed loop then adds no
+    and discrete states read-only, and `np.array` stacks row-major. `build_diagram`
+    calls this, so that the loading (~0.3 s; ~11 s to compile them all on a fresh
+    checkout) is part of the build and not of the first tick;
+    `tests/test_compiled_kernels.py` checks that a closed loop then adds no
     specialization.
     """
     def col(shape):
