@@ -322,7 +322,7 @@ def cmd_bench(args) -> int:
         except ScenarioError as e:  # the duration is --duration's
             raise ScenarioError(str(e).replace("field 'duration'", "field '--duration'")) from None
         scenarios.append(scenario)
-    json_path = Path(args.json or DEFAULT_BENCH_JSON)
+    json_path = Path(DEFAULT_BENCH_JSON if args.json is None else args.json)
     if args.json is None and not json_path.parent.exists():
         try:
             json_path.parent.mkdir(parents=True)

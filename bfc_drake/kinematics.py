@@ -43,7 +43,6 @@ def cross(a, b) -> np.ndarray:
     return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
 
 
-
 @dc.dataclass
 class ContactKinematics:
     """One contact, at the current state."""
@@ -319,20 +318,6 @@ class RobotKinematics:
         if eps == 1e-6 and self._x is not None and M is self._memo.get("dynamics", (None,))[0]:
             return self._memoized("coriolis", lambda: self._coriolis(M, Cv, eps))
         return self._coriolis(M, Cv, eps)
-
-    def coriolis_product(self, M: np.ndarray, Cv: np.ndarray, e: np.ndarray) -> np.ndarray:
-        """C e for the `coriolis_matrix` C, without forming C: ½Ṁe + (r (v·e) − v (r·e))/‖v‖²
-        (Ṁ memoized per state, as M and Cv are the state's own from `dynamics()`)."""
-        if not (self._x is not None and M is self._memo.get("dynamics", (None,))[0]):
-            return self.coriolis_matrix(M, Cv) @ e
-        Mdot = self.mass_matrix_derivative()
-        v = self._x[self.plant.num_positions():]
-        out = 0.5 * (Mdot @ e)
-        vv = float(v @ v)
-        if vv > 1e-12:
-            r = Cv - 0.5 * (Mdot @ v)
-            out += (r * float(v @ e) - v * float(r @ e)) / vv
-        return out
 
     def mass_matrix_derivative(self) -> np.ndarray:
         """Ṁ at the state, by central differences along q̇ (`_mdot`), memoized."""

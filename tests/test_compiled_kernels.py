@@ -19,26 +19,30 @@ from scipy.spatial.transform import Rotation
 from bfc_drake import compiled_kernels as ck
 from bfc_drake import reduced_model as rm
 
-RNG = np.random.default_rng(11)
+
+@pytest.fixture
+def rng():
+    """Each test's own generator: the inputs do not depend on which tests ran before."""
+    return np.random.default_rng(11)
 
 
 def _skew(w):
     return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
 
 
-def _rotations(n):
-    return Rotation.random(n, random_state=RNG).as_matrix()
+def _rotations(n, rng):
+    return Rotation.random(n, random_state=rng).as_matrix()
 
 
 @pytest.mark.parametrize("n", [2, 4])
-def test_relative_contact_kinematics_equals_the_numpy_formulas(n):
+def test_relative_contact_kinematics_equals_the_numpy_formulas(n, rng):
     nv = 32
-    R_WC, R = _rotations(n), _rotations(1)[0]
-    X = np.concatenate([R_WC, RNG.normal(size=(n, 3, 1))], axis=2)
-    v, J_W, A = RNG.normal(size=nv), RNG.normal(size=(n, 6, nv)), RNG.normal(size=(n, 6))
-    J_B, alpha_B, w = RNG.normal(size=(3, nv)), RNG.normal(size=3), RNG.normal(size=3)
-    p_com, v_com, a_com = RNG.normal(size=3), RNG.normal(size=3), RNG.normal(size=3)
-    J_com = RNG.normal(size=(3, nv))
+    R_WC, R = _rotations(n, rng), _rotations(1, rng)[0]
+    X = np.concatenate([R_WC, rng.normal(size=(n, 3, 1))], axis=2)
+    v, J_W, A = rng.normal(size=nv), rng.normal(size=(n, 6, nv)), rng.normal(size=(n, 6))
+    J_B, alpha_B, w = rng.normal(size=(3, nv)), rng.normal(size=3), rng.normal(size=3)
+    p_com, v_com, a_com = rng.normal(size=3), rng.normal(size=3), rng.normal(size=3)
+    J_com = rng.normal(size=(3, nv))
     out = ck.relative_contact_kinematics(X, v, J_W, A, J_B, alpha_B, R, w, p_com, v_com, J_com, a_com)
     # The numpy of kinematics._contacts before issue 9's kernels.
     V = np.einsum("kij,j->ki", J_W, v)
@@ -60,11 +64,11 @@ def test_relative_contact_kinematics_equals_the_numpy_formulas(n):
         np.testing.assert_allclose(got, ref, rtol=0, atol=1e-12 * (1 + np.abs(ref).max()))
 
 
-def test_generalized_contact_forces_is_the_sum_of_the_jacobian_transposes():
+def test_generalized_contact_forces_is_the_sum_of_the_jacobian_transposes(rng):
     n, nv = 3, 20
-    R_WC = _rotations(n)
-    X = np.concatenate([R_WC, RNG.normal(size=(n, 3, 1))], axis=2)
-    J_W, w = RNG.normal(size=(n, 6, nv)), RNG.normal(size=6 * n)
+    R_WC = _rotations(n, rng)
+    X = np.concatenate([R_WC, rng.normal(size=(n, 3, 1))], axis=2)
+    J_W, w = rng.normal(size=(n, 6, nv)), rng.normal(size=6 * n)
     wr = w.reshape(n, 6)
     ref = sum(J_W[k].T @ np.concatenate([R_WC[k] @ wr[k, 3:], R_WC[k] @ wr[k, :3]]) for k in range(n))
     got = ck.generalized_contact_forces(J_W, X, w)
@@ -72,13 +76,13 @@ def test_generalized_contact_forces_is_the_sum_of_the_jacobian_transposes():
 
 
 @pytest.mark.parametrize("still", [False, True])
-def test_passivity_torques_equal_eq2_with_the_coriolis_matrix(still):
+def test_passivity_torques_equal_eq2_with_the_coriolis_matrix(still, rng):
     nv, nu = 12, 6
-    L = RNG.normal(size=(nv, nv))
-    M, Mdot = L @ L.T + nv * np.eye(nv), RNG.normal(size=(nv, nv))
+    L = rng.normal(size=(nv, nv))
+    M, Mdot = L @ L.T + nv * np.eye(nv), rng.normal(size=(nv, nv))
     Mdot = Mdot + Mdot.T
-    Cv, tau_g, F, a, e = (RNG.normal(size=nv) for _ in range(5))
-    v = np.zeros(nv) if still else RNG.normal(size=nv)
+    Cv, tau_g, F, a, e = (rng.normal(size=nv) for _ in range(5))
+    v = np.zeros(nv) if still else rng.normal(size=nv)
     B = np.zeros((nv, nu))
     B[nv - nu:, :] = np.eye(nu)
     C = 0.5 * Mdot
@@ -103,7 +107,7 @@ def test_saturate_and_all_finite():
 
 
 @pytest.mark.parametrize("four", [False, True])
-def test_blended_error_equals_the_reduced_models(four):
+def test_blended_error_equals_the_reduced_models(four, rng):
     from bfc_drake.systems.balance_force import blended_error_arguments
 
     foot, hand = (0.115, 0.065), (0.0525, 0.0675)
@@ -119,25 +123,25 @@ def test_blended_error_equals_the_reduced_models(four):
     g = rm.design_balance_force_controller(77.0, np.diag([8.0, 7.0, 2.0]), [0.0, 0.0, 0.8], base, specs)
     n = len(specs)
     xs = g.x_star
-    tilt = Rotation.from_rotvec(0.05 * RNG.normal(size=3)).as_matrix()
-    x = rm.ReducedState(xs.p_com + 0.01 * RNG.normal(size=3), RNG.normal(size=3), tilt @ xs.R,
-                        RNG.normal(size=3),
-                        xs.p_c + 0.01 * RNG.normal(size=(n, 3)),
-                        Rotation.from_rotvec(0.05 * RNG.normal(size=(n, 3))).as_matrix() @ xs.R_cb,
-                        RNG.normal(size=(n, 3)), RNG.normal(size=(n, 3)))
-    wrenches = g.wrenches_local + 20.0 * RNG.normal(size=(n, 6))
+    tilt = Rotation.from_rotvec(0.05 * rng.normal(size=3)).as_matrix()
+    x = rm.ReducedState(xs.p_com + 0.01 * rng.normal(size=3), rng.normal(size=3), tilt @ xs.R,
+                        rng.normal(size=3),
+                        xs.p_c + 0.01 * rng.normal(size=(n, 3)),
+                        Rotation.from_rotvec(0.05 * rng.normal(size=(n, 3))).as_matrix() @ xs.R_cb,
+                        rng.normal(size=(n, 3)), rng.normal(size=(n, 3)))
+    wrenches = g.wrenches_local + 20.0 * rng.normal(size=(n, 6))
     flat = x.as_array()
     got = ck.blended_error(flat[:18], flat[18:], wrenches.reshape(-1), *blended_error_arguments(g))
     ref = rm.blended_error(g, x, wrenches)
     np.testing.assert_allclose(got, ref, rtol=0, atol=1e-12 * (1 + np.abs(ref).max()))
 
 
-def test_whole_body_qp_terms_are_the_stacked_least_squares():
+def test_whole_body_qp_terms_are_the_stacked_least_squares(rng):
     n, nv = 2, 14
     iv = np.arange(6, nv)
     iq = iv + 1
-    J_rel, bias, u = RNG.normal(size=(n, 6, nv)), RNG.normal(size=(n, 6)), RNG.normal(size=6 * n)
-    q, v, q_ref = RNG.normal(size=nv + 1), RNG.normal(size=nv), RNG.normal(size=len(iv))
+    J_rel, bias, u = rng.normal(size=(n, 6, nv)), rng.normal(size=(n, 6)), rng.normal(size=6 * n)
+    q, v, q_ref = rng.normal(size=nv + 1), rng.normal(size=nv), rng.normal(size=len(iv))
     kp, kd, wc, wp, reg = 25.0, 10.0, 100.0, 1.0, 1e-4
     H, f = ck.whole_body_qp_terms(J_rel, bias, u, q, v, iq, iv, q_ref, kp, kd, wc, wp, reg)
     A = np.vstack([J_rel[:, :, iv].reshape(6 * n, -1), np.eye(len(iv))])
@@ -147,37 +151,40 @@ def test_whole_body_qp_terms_are_the_stacked_least_squares():
     np.testing.assert_allclose(f, -A.T @ (Wt * b), rtol=1e-13, atol=1e-10)
 
 
-@pytest.mark.parametrize("bound", [1e3, 0.3])
-def test_interior_box_qp_is_daqps_solution_or_defers_to_it(bound):
-    L = RNG.normal(size=(8, 8))
-    H, f = L @ L.T + np.eye(8), RNG.normal(size=8)
-    box = np.full(8, bound)
+@pytest.mark.parametrize("binds", [False, True])
+def test_interior_box_qp_is_daqps_solution_or_defers_to_it(binds, rng):
+    L = rng.normal(size=(8, 8))
+    H, f = L @ L.T + np.eye(8), rng.normal(size=8)
+    free = np.linalg.solve(H, -f)
+    # The box: twice the free minimizer's largest entry, or half of it (then a bound binds).
+    box = np.full(8, (0.5 if binds else 2.0) * np.abs(free).max())
     x, inside = ck.interior_box_qp(H, f, box)
     ref, _, exitflag, _ = daqp.solve(H, f, np.zeros((0, 8)), box, -box)
     assert exitflag >= 1
-    if bound > 1e2:
+    if not binds:
         assert inside
         np.testing.assert_allclose(x, ref, rtol=0, atol=1e-10 * np.abs(ref).max())
+        np.testing.assert_allclose(x, free, rtol=0, atol=1e-12 * np.abs(free).max())
     else:  # a bound binds: DAQP's solution is on it, and the kernel says so
-        assert not inside and np.isclose(np.abs(ref).max(), bound)
+        assert not inside and np.isclose(np.abs(ref).max(), box[0])
 
 
-def test_base_acceleration_solves_the_unactuated_rows():
+def test_base_acceleration_solves_the_unactuated_rows(rng):
     nv = 12
-    L = RNG.normal(size=(nv, nv))
+    L = rng.normal(size=(nv, nv))
     M = np.asfortranarray(L @ L.T + nv * np.eye(nv))
-    tau_g, F, Cv, qdd = RNG.normal(size=nv), RNG.normal(size=nv), RNG.normal(size=nv), RNG.normal(size=nv - 6)
+    tau_g, F, Cv, qdd = rng.normal(size=nv), rng.normal(size=nv), rng.normal(size=nv), rng.normal(size=nv - 6)
     base, iv = np.arange(6), np.arange(6, nv)
     vdot = ck.base_acceleration(M, tau_g, F, Cv, qdd, base, iv)
     assert np.array_equal(vdot[iv], qdd)
     np.testing.assert_allclose((M @ vdot)[base], (tau_g + F - Cv)[base], rtol=0, atol=1e-11)
 
 
-def test_sensor_wrenches_are_the_childs_statics():
+def test_sensor_wrenches_are_the_childs_statics(rng):
     n = 3
-    R_WC = _rotations(n)
-    X = np.concatenate([R_WC, RNG.normal(size=(n, 3, 1))], axis=2)
-    reactions, mg_W, p = RNG.normal(size=(n, 6)), RNG.normal(size=(n, 3)), RNG.normal(size=(n, 3))
+    R_WC = _rotations(n, rng)
+    X = np.concatenate([R_WC, rng.normal(size=(n, 3, 1))], axis=2)
+    reactions, mg_W, p = rng.normal(size=(n, 6)), rng.normal(size=(n, 3)), rng.normal(size=(n, 3))
     got = ck.sensor_wrenches(reactions, X, mg_W, p).reshape(n, 6)
     for k in range(n):
         mg_C = R_WC[k].T @ mg_W[k]
@@ -224,8 +231,8 @@ def test_interior_box_qp_refuses_a_matrix_that_is_not_positive_definite():
 
 
 @pytest.mark.parametrize("leak", [0.0, 2.0])
-def test_integrate_reference_velocity_is_the_leaky_integral_with_the_base_reset(leak):
-    a_r, a_dot, v = RNG.normal(size=10), RNG.normal(size=10), RNG.normal(size=10)
+def test_integrate_reference_velocity_is_the_leaky_integral_with_the_base_reset(leak, rng):
+    a_r, a_dot, v = rng.normal(size=10), rng.normal(size=10), rng.normal(size=10)
     ref = a_r + 1e-3 * a_dot
     if leak:
         ref -= (1.0 - np.exp(-leak * 1e-3)) * (ref - v)

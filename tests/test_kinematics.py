@@ -222,14 +222,21 @@ def test_shared_kinematics_are_memoized_per_state():
         ref = ref + c.J_W.T @ np.concatenate([R @ w[6 * k + 3:6 * k + 6], R @ w[6 * k:6 * k + 3]])
     np.testing.assert_allclose(F, ref, rtol=0, atol=1e-12 * np.abs(ref).max())
     assert a.generalized_contact_forces(w.copy()) is F
-    # The estimator's stacked contact states, and C e without forming C.
+    # The estimator's stacked contact states, and the torque layer's C e (eq. 24) without
+    # forming C: `passivity_torques` with only C v and C e left (B = I).
     flat = np.concatenate([np.concatenate([c.p_rel, c.R_rel.ravel(), c.v_rel, c.w_rel])
                            for c in a.contacts()])
     np.testing.assert_array_equal(a.contact_states(), flat)
     M2, Cv2, _ = a.dynamics()
     e = np.random.default_rng(4).standard_normal(len(Cv2))
     Ce = a.coriolis_matrix(M2, Cv2) @ e
-    np.testing.assert_allclose(a.coriolis_product(M2, Cv2, e), Ce, rtol=0, atol=1e-9 * np.abs(Ce).max())
+    from bfc_drake.compiled_kernels import passivity_torques
+
+    nv, zero = len(Cv2), np.zeros(len(Cv2))
+    v2 = x2[plant.num_positions():]
+    Ce_kernel = passivity_torques(M2, Cv2, zero, zero, a.mass_matrix_derivative(), v2, zero, e, 0.0,
+                                  np.eye(nv)) - Cv2
+    np.testing.assert_allclose(Ce_kernel, Ce, rtol=0, atol=1e-9 * np.abs(Ce).max())
 
 
 @pytest.mark.parametrize("seed", [0, 4])

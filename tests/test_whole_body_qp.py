@@ -12,8 +12,20 @@ import pytest
 from bfc_drake.diagram import initial_posture
 from bfc_drake.robot import CONTACTS, make_controller_plant
 from bfc_drake.scenario import Scenario, WholeBodyQpConfig
-from bfc_drake.systems.whole_body_qp import WholeBodyQP, generalized_contact_forces
+from bfc_drake.systems.sensors import unpack_wrenches
+from bfc_drake.systems.whole_body_qp import WholeBodyQP
 from bfc_drake.wrench_distribution import contact_wrench_cone
+
+
+def generalized_contact_forces(contacts, wrenches) -> np.ndarray:
+    """F of eq. (3): Σ J_cᵀ w_c, with w_c = (f, τ) in the contact frame, contact by contact
+    (the reference the QP's compiled Jᵀ F is checked against)."""
+    F = 0.0
+    for k, (f, tau) in zip(contacts, unpack_wrenches(wrenches), strict=True):
+        R = k.X_WC.rotation().matrix()
+        F = F + k.J_W.T @ np.concatenate([R @ tau, R @ f])
+    return F
+
 
 NAMES = ["RF", "LF"]
 

@@ -90,7 +90,6 @@ class BalanceForceController(LeafSystem):
         self._wrench_in = self.DeclareVectorInputPort("measured_wrenches", 6 * n)
         ny = self.gains.K.shape[1]
         inputs = {self.all_input_ports_ticket()}
-        self._blend = (None, None)  # (gains, their `blended_error_arguments`)
         # y^Δ once per tick, for u and for the log (output ports are cached).
         self.DeclareVectorOutputPort("desired_contact_accelerations", 6 * n, self._calc_u,
                                      prerequisites_of_calc=inputs)
@@ -100,11 +99,18 @@ class BalanceForceController(LeafSystem):
     def blended_error(self, com_state, contact_states, wrenches) -> np.ndarray:
         """y^Δ (eq. 16) from the estimator's and the sensors' vectors: `reduced_model.
         blended_error`'s arithmetic, compiled (`compiled_kernels.blended_error`)."""
-        gains, args = self._blend
-        if gains is not self.gains:  # a subclass may redesign the gains after __init__
-            args = blended_error_arguments(self.gains)
-            self._blend = (self.gains, args)
-        return compiled_blended_error(com_state, contact_states, wrenches, *args)
+        return compiled_blended_error(com_state, contact_states, wrenches, *self._blend_args)
+
+    @property
+    def gains(self):
+        """The design (`reduced_model.BalanceForceGains`); setting it (the constrained BFC
+        redesigns its reference) also sets the compiled y^Δ's arguments."""
+        return self._gains
+
+    @gains.setter
+    def gains(self, gains):
+        self._gains = gains
+        self._blend_args = blended_error_arguments(gains)
 
     def _state(self, context) -> ReducedState:
         return ReducedState.from_array(

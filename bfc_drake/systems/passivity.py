@@ -85,8 +85,9 @@ class PassivityTorqueController(LeafSystem):
         kin.set_state(x)
         M, Cv, tau_g = kin.dynamics()
         F = kin.generalized_contact_forces(wrenches) if self._use_wrenches else self._zero_v
-        return passivity_torques(M, Cv, tau_g, F, kin.mass_matrix_derivative(), x[self._nq:], a_dot_r,
-                                 alpha_r - x[self._nq:], self._lambda, self._B)
+        v = x[self._nq:]
+        return passivity_torques(M, Cv, tau_g, F, kin.mass_matrix_derivative(), v, a_dot_r, alpha_r - v,
+                                 self._lambda, self._B)
 
     def _calc(self, context, output):
         x = self._state_in.Eval(context)

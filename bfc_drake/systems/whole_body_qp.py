@@ -29,17 +29,7 @@ from pydrake.systems.framework import LeafSystem, ValueProducer
 from bfc_drake.compiled_kernels import all_finite, base_acceleration, interior_box_qp, whole_body_qp_terms
 from bfc_drake.kinematics import RobotKinematics
 from bfc_drake.systems.hold import axis_sine
-from bfc_drake.systems.sensors import unpack_wrenches
 from bfc_drake.wrench_distribution import contact_wrench_cone
-
-
-def generalized_contact_forces(contacts, wrenches) -> np.ndarray:
-    """F of eq. (3): Σ J_cᵀ w_c, with w_c = (f, τ) in the contact frame."""
-    F = 0.0
-    for k, (f, tau) in zip(contacts, unpack_wrenches(wrenches), strict=True):
-        R = k.X_WC.rotation().matrix()
-        F = F + k.J_W.T @ np.concatenate([R @ tau, R @ f])
-    return F
 
 
 def posture_reference(plant, q0: np.ndarray):
