@@ -108,3 +108,39 @@ def test_slip_on_an_inclined_support():
     slip, _ = tangential_slip(p, np.zeros_like(p), R[None])
     np.testing.assert_allclose(slip[1, 0], 0.0, atol=1e-12)
     np.testing.assert_allclose(slip[2, 0], [0.02, 0.0], atol=1e-12)
+
+
+def test_a_failed_split_solver_marks_its_samples_and_keeps_the_others(monkeypatch):
+    """A solver failure of the min_friction metric (`SplitSolverError`) costs only its sample:
+    NaN there, flagged in `failed`, and the other samples computed (a run's files are never
+    lost to one metric's LP)."""
+    from types import SimpleNamespace
+
+    from bfc_drake.bfc.friction_split import SplitSolverError
+    from bfc_drake.loop import metrics
+
+    calls = []
+
+    def flaky(contacts, net, com):
+        calls.append(1)
+        if len(calls) == 2:
+            raise SplitSolverError("the friction split's LP at λ = 0.5 failed (daqp then highs: failed)")
+        return 0.1
+
+    monkeypatch.setattr(metrics, "min_friction_utilization", flaky)
+    record = SimpleNamespace(friction=1.0, half_size=(0.1, 0.05))
+    handles = SimpleNamespace(contacts={"RF": record, "LF": record}, contact_names=["RF", "LF"])
+    T = 3
+    t = np.array([0.0, 0.01, 0.02])
+    W = np.zeros((T, 2, 6))
+    W[:, :, 2] = 300.0
+    W[:, :, 0] = 30.0
+    positions = np.tile(np.array([[0.0, -0.1, 0.0], [0.0, 0.1, 0.0]]), (T, 1, 1))
+    rotations = np.tile(np.eye(3), (T, 2, 1, 1))
+    com = np.tile([0.0, 0.0, 0.8], (T, 1))
+    times, u_min, excess, failed = metrics.friction_split_trace(handles, t, W, positions, rotations, com,
+                                                                period=0.01)
+    assert list(failed) == [False, True, False]
+    assert np.isnan(u_min[1]) and np.isnan(excess[1])
+    np.testing.assert_allclose(u_min[[0, 2]], 0.1)
+    assert np.all(np.isfinite(excess[[0, 2]])) and excess[0] == excess[2]

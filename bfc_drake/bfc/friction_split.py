@@ -103,6 +103,11 @@ _DAQP_PRIMAL_TOL = 1e-9    # DAQP's primal feasibility tolerance (its default, 1
 _HIGHS_OPTIONS = {"primal_feasibility_tolerance": 1e-10, "dual_feasibility_tolerance": 1e-10}
 
 
+class SplitSolverError(RuntimeError):
+    """A solver failed on a split that every bound makes finite (neither infeasible nor
+    unbounded): the LPs' solver returned no optimum, or the iteration did not converge."""
+
+
 class UnboundedSqueezeError(ValueError):
     """The least utilization needs a normal force up against the default squeeze cap (half
     of it or more): contacts with opposing normals squeeze each other, lowering the
@@ -327,6 +332,7 @@ def _lp(prob: _Problem, lam: float, d: np.ndarray, solver: str):
     """``_lp_one`` by `solver`; with DAQP, HiGHS confirms (or corrects) any answer but "optimal"."""
     status, F, t = _lp_one(prob, lam, d, solver)
     if status != "optimal" and solver == "daqp":
+        solver = f"daqp then highs: daqp {status}, highs"
         status, F, t = _lp_one(prob, lam, d, "highs")
     if status == "infeasible":
         raise InfeasibleWrenchError(
@@ -334,7 +340,7 @@ def _lp(prob: _Problem, lam: float, d: np.ndarray, solver: str):
             f"(net wrench {np.array2string(prob.w, precision=4)}, f_min {prob.f_lo}, f_max {prob.f_hi}); "
             "check the contact placements, half_size, cop_shrink, f_min and f_max")
     if status != "optimal":  # every variable is bounded at a finite λ: a solver's failure
-        raise RuntimeError(f"the friction split's LP at λ = {lam} failed ({solver}: {status})")
+        raise SplitSolverError(f"the friction split's LP at λ = {lam} failed ({solver}: {status})")
     return F, t
 
 
@@ -375,7 +381,7 @@ def _stage1(prob: _Problem, solver: str, weights):
         if lam - lam_new <= _REL_STEP * lam:  # converged (superlinearly: the error is below the step)
             return lam_new, F_new, lp_count
         lam, F = lam_new, F_new
-    raise RuntimeError(f"the friction split's Dinkelbach iteration did not converge in "
+    raise SplitSolverError(f"the friction split's Dinkelbach iteration did not converge in "
                        f"{_MAX_ITERATIONS} LPs (last u = {lam})")
 
 

@@ -14,6 +14,7 @@ import numpy as np
 from bfc_drake.bfc.errors import InfeasibleWrenchError
 from bfc_drake.bfc.friction_split import (
     SplitContact,
+    SplitSolverError,
     UnboundedSqueezeError,
     friction_utilization,
     min_friction_utilization,
@@ -54,6 +55,9 @@ LOG_DOC = {
                                 "faces, an 8-facet pyramid); NaN where a contact is unloaded",
     "excess_friction": "the noiseless wrenches' largest friction utilization minus that least one "
                        "(the internal force against the min_friction anchor); NaN where unloaded",
+    "friction_split_failed": "at the times of friction_split_t, true where every contact was loaded but "
+                             "the split's solver failed (bfc_drake.bfc.friction_split.SplitSolverError); "
+                             "the two arrays above are NaN there",
     "contact_names": "the contacts, in the order of the per-contact arrays",
 }
 # Present only for some stabilizers.
@@ -98,7 +102,7 @@ def collect_log(handles, context) -> dict:
         w_int, f_int = internal_wrenches(wt, p_W, R_W)
     else:
         w_int, f_int = np.zeros_like(wt), np.zeros(0)
-    split_t, u_min, excess = friction_split_trace(handles, t, wt, p_W, R_W, com_state[:, 0:3])
+    split_t, u_min, excess, split_failed = friction_split_trace(handles, t, wt, p_W, R_W, com_state[:, 0:3])
     log = {
         "t": t,
         "com": com_state[:, 0:3],
@@ -123,6 +127,7 @@ def collect_log(handles, context) -> dict:
         "friction_split_t": split_t,
         "min_friction_utilization": u_min,
         "excess_friction": excess,
+        "friction_split_failed": split_failed,
         "contact_names": np.array(handles.contact_names),
     }
     for name in logger.names:
@@ -136,13 +141,15 @@ def collect_log(handles, context) -> dict:
 
 
 def friction_split_trace(handles, t, wrenches, positions, rotations, com, period=EXCESS_FRICTION_PERIOD):
-    """(times, u*, excess) at the samples of `t` `period` apart: u* the least largest
-    friction utilization of the net wrench of `wrenches` (T, n, 6) about `com` (T, 3)
-    (`friction_split.min_friction_utilization`: the contacts' full faces and friction,
-    f_z ≥ 0, an 8-facet pyramid), excess their own largest utilization minus u*. NaN
-    where a contact carries less than LOADED_FORCE or no split exists (a fall)."""
+    """(times, u*, excess, failed) at the samples of `t` `period` apart: u* the least
+    largest friction utilization of the net wrench of `wrenches` (T, n, 6) about `com`
+    (T, 3) (`friction_split.min_friction_utilization`: the contacts' full faces and
+    friction, f_z ≥ 0, an 8-facet pyramid), excess their own largest utilization minus u*.
+    NaN where a contact carries less than LOADED_FORCE or no split exists (a fall), and
+    where the split's solver failed (`failed` true there): a metric's solver never costs
+    the run its files."""
     if not len(t):
-        return np.zeros(0), np.zeros(0), np.zeros(0)
+        return np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0, bool)
     picks = [0]
     for k in range(1, len(t)):
         if t[k] - t[picks[-1]] >= period - 1e-9:
@@ -151,6 +158,7 @@ def friction_split_trace(handles, t, wrenches, positions, rotations, com, period
     mu = np.array([r.friction for r in records])
     u_min = np.full(len(picks), np.nan)
     excess = np.full(len(picks), np.nan)
+    failed = np.zeros(len(picks), bool)
     for j, k in enumerate(picks):
         W = wrenches[k]
         if not np.all(np.isfinite(W)) or np.any(W[:, 2] < LOADED_FORCE):
@@ -162,8 +170,11 @@ def friction_split_trace(handles, t, wrenches, positions, rotations, com, period
             u_min[j] = min_friction_utilization(contacts, net, com[k])
         except (InfeasibleWrenchError, UnboundedSqueezeError, ValueError):
             continue
+        except SplitSolverError:
+            failed[j] = True
+            continue
         excess[j] = float(friction_utilization(W, mu).max()) - u_min[j]
-    return np.asarray(t)[picks], u_min, excess
+    return np.asarray(t)[picks], u_min, excess, failed
 
 
 def _nanmax(a, axis=None):
@@ -292,6 +303,7 @@ def compute_metrics(scenario, handles, log, fell, fall_time, fall_reason, comple
         "excess_friction_max": _finite_max(log.get("excess_friction")),
         "excess_friction_final": _finite_last(log.get("excess_friction")),
         "min_friction_utilization_max": _finite_max(log.get("min_friction_utilization")),
+        "friction_split_failures": int(np.count_nonzero(log.get("friction_split_failed", []))),
         "friction_model": scenario.plant.friction_model,
         "stiction_tolerance_m_s": scenario.plant.resolved_stiction_tolerance(),
         "wall_time_s": wall_time,
