@@ -1,4 +1,4 @@
-"""`compare`: the BFC, the constrained BFC and the feet-damping baseline on one scenario (§V.A).
+"""`compare`: the BFC and its variants, and the feet-damping baseline, on one scenario (§V.A).
 
 The runs share everything but the stabilizer: the plant, the contacts, the pushes,
 and the sensor-noise seed. `controllers` picks which (default `bfc` and
@@ -7,10 +7,20 @@ and the sensor-noise seed. `controllers` picks which (default `bfc` and
 the paper's Fig. 3 (CoM x error) and Fig. 4 (right-foot CoP x), and the metrics side
 by side in `comparison.md` and `comparison.json`.
 
-From a BFC scenario, the constrained variant wraps its BFC gains in
-`ConstrainedBalanceForceConfig` with the QP fields of `scenarios/<name>_constrained.yaml`
-when the repository has one (its tuned margins), else the defaults; from a
-constrained scenario, the `bfc` variant is its nested `bfc` block alone.
+The controllers (`CONTROLLERS`):
+- `bfc`: the paper's BFC (a constrained or MPC scenario's nested `bfc` block alone);
+- `regulated`: the paper's BFC with the internal forces regulated
+  (`internal_forces.mode: regulated`, docs/results.md "Internal-force regulation");
+- `constrained`: the BFC's gains wrapped in `ConstrainedBalanceForceConfig` with the QP
+  fields of `scenarios/<name>_constrained.yaml` when the repository has one (its tuned
+  margins), else the defaults;
+- `mpc`: the BFC's gains wrapped in `HorizonBalanceForceConfig` with the horizon fields
+  and the `internal_forces` block of `scenarios/<name>_mpc.yaml` when the repository has
+  one, else the defaults with the internal forces regulated (the MPC's scenarios all
+  regulate them);
+- `feet_damping`: the scenario's tuned baseline (`scenario.baseline`).
+Everything else (plant, contacts, pushes, noise, model error, any `--set`) is the
+scenario's own.
 """
 
 import copy
@@ -19,14 +29,20 @@ from pathlib import Path
 
 from bfc_drake.config.errors import DesignError
 from bfc_drake.config.loading import load_scenario
-from bfc_drake.config.schema import BalanceForceConfig, ConstrainedBalanceForceConfig, Scenario
+from bfc_drake.config.schema import (
+    BalanceForceConfig,
+    ConstrainedBalanceForceConfig,
+    HorizonBalanceForceConfig,
+    Scenario,
+)
 from bfc_drake.loop import interrupt, plots
 from bfc_drake.loop.simulate import run
 from bfc_drake.resources import SCENARIOS_DIR
 from bfc_drake.robot.humanoid import CONTACTS
 
-LABELS = {"bfc": "balance-force (BFC)", "constrained": "constrained BFC",
-          "feet_damping": "feet damping (baseline)"}
+LABELS = {"bfc": "balance-force (BFC)", "regulated": "regulated BFC", "constrained": "constrained BFC",
+          "mpc": "MPC BFC", "feet_damping": "feet damping (baseline)"}
+WRAPPED = (ConstrainedBalanceForceConfig, HorizonBalanceForceConfig)  # a `bfc` block inside
 CONTROLLERS = tuple(LABELS)
 DEFAULT_CONTROLLERS = ("bfc", "feet_damping")
 
@@ -43,13 +59,14 @@ def baseline_variant(scenario: Scenario, config=None) -> Scenario:
 
 
 def _paper_name(scenario: Scenario) -> str:
-    return scenario.name.removesuffix("_constrained")
+    return scenario.name.removesuffix("_constrained").removesuffix("_mpc")
 
 
 def constrained_variant(scenario: Scenario) -> Scenario:
     """The scenario with the constrained BFC around its BFC (see the module docstring)."""
     if isinstance(scenario.stabilizer, ConstrainedBalanceForceConfig):
         return scenario
+    scenario = bfc_variant(scenario)
     sibling = SCENARIOS_DIR / f"{scenario.name}_constrained.yaml"
     if sibling.is_file():
         config = copy.deepcopy(load_scenario(sibling).stabilizer)
@@ -62,8 +79,35 @@ def constrained_variant(scenario: Scenario) -> Scenario:
     return variant
 
 
+def mpc_variant(scenario: Scenario) -> Scenario:
+    """The scenario with the MPC BFC around its BFC (see the module docstring)."""
+    if isinstance(scenario.stabilizer, HorizonBalanceForceConfig):
+        return scenario
+    paper = bfc_variant(scenario)
+    variant = copy.deepcopy(paper)
+    sibling = SCENARIOS_DIR / f"{paper.name}_mpc.yaml"
+    if sibling.is_file():
+        tuned = load_scenario(sibling)
+        variant.stabilizer = copy.deepcopy(tuned.stabilizer)
+        variant.internal_forces = copy.deepcopy(tuned.internal_forces)
+    else:
+        variant.stabilizer = HorizonBalanceForceConfig()
+        variant.internal_forces.mode = "regulated"
+    variant.stabilizer.bfc = copy.deepcopy(paper.stabilizer)
+    variant.name = f"{paper.name}_mpc"
+    return variant
+
+
+def regulated_variant(scenario: Scenario) -> Scenario:
+    """The scenario with the paper's BFC and `internal_forces.mode: regulated`."""
+    variant = copy.deepcopy(bfc_variant(scenario))
+    variant.internal_forces.mode = "regulated"
+    variant.name = f"{variant.name}_regulated"
+    return variant
+
+
 def bfc_variant(scenario: Scenario) -> Scenario:
-    """The scenario with the paper's BFC (a constrained scenario's `bfc` block)."""
+    """The scenario with the paper's BFC (a constrained or MPC scenario's `bfc` block)."""
     if isinstance(scenario.stabilizer, BalanceForceConfig):
         return scenario
     variant = copy.deepcopy(scenario)
@@ -75,14 +119,15 @@ def bfc_variant(scenario: Scenario) -> Scenario:
 def controller_variants(scenario: Scenario, controllers=DEFAULT_CONTROLLERS) -> dict[str, Scenario]:
     """The scenario with each of `controllers`: its BFC, the constrained BFC, the tuned
     baseline (`scenario.baseline`)."""
-    if not isinstance(scenario.stabilizer, BalanceForceConfig | ConstrainedBalanceForceConfig):
-        raise ValueError("compare needs a scenario whose stabilizer is !BalanceForceConfig or "
-                         "!ConstrainedBalanceForceConfig")
+    if not isinstance(scenario.stabilizer, (BalanceForceConfig, *WRAPPED)):
+        raise ValueError("compare needs a scenario whose stabilizer is !BalanceForceConfig, "
+                         "!ConstrainedBalanceForceConfig or !HorizonBalanceForceConfig")
     unknown = [c for c in controllers if c not in CONTROLLERS]
     if unknown or not controllers or len(set(controllers)) != len(controllers):
         raise ValueError(f"controllers must be distinct names from {list(CONTROLLERS)}, "
                          f"got {list(controllers)}")
-    make = {"bfc": bfc_variant, "constrained": constrained_variant,
+    make = {"bfc": bfc_variant, "regulated": regulated_variant,
+            "constrained": constrained_variant, "mpc": mpc_variant,
             "feet_damping": lambda s: baseline_variant(bfc_variant(s))}
     return {c: make[c](scenario) for c in controllers}
 
