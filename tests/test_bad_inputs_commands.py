@@ -364,6 +364,10 @@ def test_http_server_as_scheduler_exits_2_within_the_timeout(tmp_path):
     (["--duration", "4000"], "--duration", "at most 3600"),
     (["--batch", "2", "--duration", "4000"], "--duration", "at most 3600"),
     (["--duration", "1e-9"], "--duration", "at least one time_step"),
+    (["--batch", "2", "--controllers", "bfc,mpc"], "--controllers", "--batch times one SCENARIO"),
+    (["--controllers", "bfc,nope"], "--controllers", "expected distinct names"),
+    (["--controllers", "bfc,bfc"], "--controllers", "expected distinct names"),
+    (["--controllers", "bfc,mpc"], "stabilizer", "this one is !HoldConfig"),
 ])
 def test_bench_combinations(tmp_path, capsys, monkeypatch, argv, field, fragment):
     monkeypatch.chdir(tmp_path)

@@ -4,7 +4,7 @@
                   [--camera three_quarter|side|front] [--live [--port N]]
     bfc-drake compare [SCENARIO] [--out DIR] [--set ...] [--no-record] [--controllers LIST]
     bfc-drake tune [SCENARIO] [--out DIR] [--set ...]
-    bfc-drake bench [SCENARIO | --all] [--duration S] [--set ...] [--compare-layout]
+    bfc-drake bench [SCENARIO | --all] [--controllers LIST] [--duration S] [--set ...] [--compare-layout]
     bfc-drake batch SCENARIO [SCENARIO ...] [--out DIR] [--set ...] [--bench]
     bfc-drake reproduce [--out DIR] [--quick] [--set ...]
     bfc-drake atlas [SCENARIO] [--controllers ...] [--directions 8] [--stiffness-errors ...]

@@ -76,9 +76,14 @@ def make_parser() -> argparse.ArgumentParser:
     scenario_arguments(bench)
     bench.add_argument("--all", action="store_true",
                        help=f"the paper scenarios {', '.join(PAPER_SCENARIOS)} (instead of SCENARIO)")
+    bench.add_argument("--controllers", default=None, metavar="LIST",
+                       help="comma-separated, from bfc, regulated, constrained, mpc, feet_damping (as "
+                            "compare's): bench the scenario with each, one after the other, and print "
+                            "their RTFs and wall-time ratios to the first, e.g. bfc,mpc")
     bench.add_argument("--duration", type=float, default=2.0, help="simulated time (s), default 2")
     bench.add_argument("--no-breakdown", dest="breakdown", action="store_false",
-                       help="no attribution: the run alone, uninstrumented")
+                       help="no attribution: the run alone, its callbacks untimed (one mark per "
+                            "step: its wall and CPU time)")
     bench.add_argument("--repeats", type=int, default=None,
                        help="timings of each sampled plant step (the fastest kept), default 1")
     bench.add_argument("--plant-steps", type=int, default=None,

@@ -10,21 +10,33 @@ at the same states for every contact tessellation, interleaved. The framework
 (Drake's events, caches, the pybind11 crossings) is the remainder of each sampled
 step: its wall time less its callbacks and its plant step. The report checks that
 the medians of the parts add up to the median step within 10 %.
+
+With the MPC BFC (`HorizonBalanceForceConfig`), the stabilizer's re-plan (a periodic
+update every `solve_period`) is its own row (`mpc_solve`, `mpc_solve_report`):
+its time per solve, from the timer's record of each event call, and its outcomes; the
+stabilizer's row is then its per-tick outputs alone. Every report has the process's
+CPU time per simulated second and its share of the wall time (`cpu_share`: below 1,
+other processes took part of the core); without the breakdown the timer marks the
+steps alone. `compare_runs` puts several reports of one scenario's controllers side by
+side, as ratios to the first (`bfc-drake bench --controllers`).
 """
 
 import dataclasses as dc
 
 import numpy as np
 
-from bfc_drake.config.schema import LAYOUTS, Scenario
-from bfc_drake.experiments.profiling import MONITOR, CallbackTimer, stats_ms, time_plant_steps
+from bfc_drake.config.schema import LAYOUTS, HorizonBalanceForceConfig, Scenario
+from bfc_drake.experiments.profiling import MONITOR, CallbackTimer, EventCalls, stats_ms, time_plant_steps
 from bfc_drake.loop import simulate
+from bfc_drake.systems.horizon_balance_force import STATUS_CODE
 
 # The controller stack: what runs per control tick besides the plant.
 CONTROLLER_SYSTEMS = ("state_estimator", "ft_sensors", "stabilizer", "whole_body_qp",
                       "internal_force_regulator", "passivity_torque", "control_hold", "logger",
                       MONITOR)
 ADDS_UP = 0.10  # the parts' medians must add up to the median step within this
+MPC_SOLVE = "mpc_solve"  # the MPC BFC's re-plan's row, per tick (its per-solve row: "mpc_solve")
+LOG_MPC_COLUMNS = 5  # `stabilizer_log_mpc`: status, max |v|, slack, iterations, solves so far
 
 
 def push_forces(scenario: Scenario, plant, times):
@@ -46,7 +58,8 @@ def bench_scenario(scenario: Scenario, plant_steps: int = 300, repeats: int = 1,
     """Run `scenario` once, instrumented, and attribute its time (module docstring)."""
     from bfc_drake.plant.assembly import make_contact_plant
 
-    timer = CallbackTimer() if breakdown else None
+    # Without the breakdown, the steps' wall and CPU time alone (one mark per step).
+    timer = CallbackTimer(time_callbacks=breakdown)
     result = simulate.run(scenario, None, record=False, progress=False, profiler=timer)
     m = result.metrics
     report = {
@@ -66,9 +79,15 @@ def bench_scenario(scenario: Scenario, plant_steps: int = 300, repeats: int = 1,
         return report
     steps_done = max(1, int(round(m["duration_s"] / scenario.time_step)))
     report["step_ms"] = 1000 * m["wall_time_s"] / steps_done
+    wall, parts = timer.per_step()
+    cpu = timer.cpu_time_s()
+    if cpu is not None and wall.sum() > 0:
+        # The process's CPU time per simulated second, and its share of the wall time:
+        # below 1 the machine's other load took some of the core (the loop is one thread).
+        report["cpu_per_simulated_s"] = cpu / (len(wall) * scenario.time_step)
+        report["cpu_share"] = cpu / float(wall.sum())
     if not breakdown:
         return report
-    wall, parts = timer.per_step()
     callbacks = sum(parts.values()) if parts else np.zeros_like(wall)
     controller = sum((v for k, v in parts.items() if k in CONTROLLER_SYSTEMS), np.zeros_like(wall))
     ticks = int(round(scenario.control_period / scenario.time_step))
@@ -83,8 +102,19 @@ def bench_scenario(scenario: Scenario, plant_steps: int = 300, repeats: int = 1,
     report["steps_per_tick"] = ticks
     report["callback_calls_per_step"] = timer.calls / max(1, len(wall))
     report["measured_step_ms"] = stats_ms(wall)
+    rows = dict(parts)
+    if isinstance(scenario.stabilizer, HorizonBalanceForceConfig):
+        # The re-plan apart: the stabilizer's row is then its outputs alone.
+        stabilizer = result.handles.stabilizer
+        solves = stabilizer_updates(timer, stabilizer)
+        solve_per_step = solves.per_step(len(wall))
+        name = stabilizer.get_name()
+        rows[name] = np.maximum(rows.get(name, np.zeros_like(wall)) - solve_per_step, 0.0)
+        rows[MPC_SOLVE] = solve_per_step
+        report["mpc_solve"] = mpc_solve_report(solves, scenario.stabilizer, m.get("stabilizer_stats"),
+                                               result.log)
     # Per control tick (= per plant step at equal periods).
-    report["systems_ms"] = {name: stats_ms(per_tick(v)) for name, v in parts.items()}
+    report["systems_ms"] = {name: stats_ms(per_tick(v)) for name, v in rows.items()}
     report["controller_stack_ms"] = stats_ms(per_tick(controller))
     report["callbacks_ms"] = stats_ms(per_tick(callbacks))
 
@@ -145,6 +175,138 @@ def bench_scenario(scenario: Scenario, plant_steps: int = 300, repeats: int = 1,
     return report
 
 
+def stabilizer_updates(timer: CallbackTimer, stabilizer) -> EventCalls:
+    """The calls of the stabilizer's event callbacks (the MPC BFC's: its re-plan alone),
+    as one `profiling.EventCalls` in step order."""
+    calls = timer.event_calls(stabilizer)
+    if len(calls) == 1:
+        return calls[0]
+    steps = np.concatenate([c.steps for c in calls] + [np.zeros(0, np.int64)])
+    seconds = np.concatenate([c.seconds for c in calls] + [np.zeros(0)])
+    order = np.argsort(steps, kind="stable")
+    return EventCalls(stabilizer.get_name(), "+".join(c.callback for c in calls) or "none",
+                      seconds[order], steps[order])
+
+
+def solve_log(log: dict) -> tuple[np.ndarray, np.ndarray]:
+    """(status code, solver iterations) of each MPC solve in order, from the log's
+    `stabilizer_log_mpc` (the last solve's, with the running solve count, held by the
+    logger from one solve to the next); empty without that log."""
+    mpc = np.asarray(log.get("stabilizer_log_mpc", np.zeros((0, LOG_MPC_COLUMNS))), float)
+    if mpc.ndim != 2 or mpc.shape[0] == 0:
+        return np.zeros(0), np.zeros(0)
+    count = mpc[:, LOG_MPC_COLUMNS - 1]
+    _, first = np.unique(count, return_index=True)
+    first = first[count[first] > 0]  # before the first solve the log is zeros
+    return mpc[first, 0], mpc[first, LOG_MPC_COLUMNS - 2]
+
+
+def _times_ms(ms: np.ndarray) -> dict:
+    """count, median, p99, max and mean of per-call times (ms; None without a call)."""
+    if not ms.size:
+        return {"count": 0, "median": None, "p99": None, "max": None, "mean": None}
+    return {"count": int(ms.size), "median": float(np.median(ms)), "p99": float(np.percentile(ms, 99)),
+            "max": float(ms.max()), "mean": float(ms.mean())}
+
+
+def mpc_solve_report(solves: EventCalls, config: HorizonBalanceForceConfig, stats: dict | None,
+                     log: dict) -> dict:
+    """The MPC row: time per solve (ms; count timed calls, median, p99, max, mean), the
+    same over the solves that ran the QP (`qp_solved`: active, relaxed or fell back; the
+    others found v = 0 feasible, or a NaN, without a solve), and the outcomes from the
+    system's counters (`stats(context)`) and its log."""
+    ms = 1000.0 * solves.seconds
+    stats = stats or {}
+    counted = int(stats.get("solves", len(ms)))
+    outcomes = {k: int(stats.get(key, 0)) for k, key in (
+        ("active", "mpc_active"), ("relaxed", "mpc_relaxed"), ("fallbacks", "mpc_fallbacks"),
+        ("nan_guards", "nan_guards"))}
+    status, iterations = solve_log(log)
+    budget_hits = int(np.sum(iterations >= config.max_iterations))
+    ran = np.isin(status, [STATUS_CODE[k] for k in ("active", "relaxed", "fallback")])
+
+    def fraction(n):
+        return n / counted if counted else None
+
+    return {
+        "callback": f"{solves.system}.{solves.callback}",
+        "solver": config.solver,
+        "warm_start": config.warm_start,
+        "solve_period_s": config.solve_period,
+        "max_iterations": config.max_iterations,
+        **_times_ms(ms),
+        # Per call only where the log tells each call's outcome (one log row per solve).
+        "qp_solved": _times_ms(ms[ran]) if status.size == ms.size else None,
+        "solves": counted,
+        "inactive": counted - sum(outcomes.values()),
+        **outcomes,
+        "fallback_fraction": fraction(outcomes["fallbacks"]),
+        "budget_hits": budget_hits,
+        "budget_hit_fraction": fraction(budget_hits),
+        "iterations_max": int(iterations.max()) if iterations.size else None,
+    }
+
+
+def compare_runs(reports: dict[str, dict]) -> dict:
+    """Several controllers' reports of one scenario side by side, as ratios to the first
+    (`reports`: label -> `bench_scenario`'s report, in the order run)."""
+    first = next(iter(reports.values()))
+
+    def per_sim_s(r):
+        return r["wall_time_s"] / r["duration_s"] if r.get("duration_s") else None
+
+    def ratio(a, b):
+        return a / b if a is not None and b else None
+
+    def median(r, key):
+        return (r.get(key) or {}).get("median")
+
+    runs = {}
+    for label, r in reports.items():
+        stabilizer = (r.get("systems_ms") or {}).get("stabilizer") or {}
+        solve = r.get("mpc_solve") or {}
+        runs[label] = {
+            "scenario": r["scenario"],
+            "realtime_factor": r["realtime_factor"],
+            "wall_per_simulated_s": per_sim_s(r),
+            "wall_ratio": ratio(per_sim_s(r), per_sim_s(first)),
+            "cpu_per_simulated_s": r.get("cpu_per_simulated_s"),
+            "cpu_ratio": ratio(r.get("cpu_per_simulated_s"), first.get("cpu_per_simulated_s")),
+            "cpu_share": r.get("cpu_share"),
+            "median_step_ms": median(r, "measured_step_ms"),
+            "median_step_ratio": ratio(median(r, "measured_step_ms"), median(first, "measured_step_ms")),
+            "stabilizer_tick_ms": stabilizer.get("mean"),
+            "mpc_solve_median_ms": solve.get("median"),
+            "mpc_solve_p99_ms": solve.get("p99"),
+            "fell": r.get("fell"),
+        }
+    return {"baseline": next(iter(reports)), "runs": runs}
+
+
+def comparison_markdown(comparison: dict) -> str:
+    """`compare_runs`'s table."""
+
+    def f(value, spec):
+        return "–" if value is None else format(value, spec)
+
+    base = comparison["baseline"]
+    lines = [f"### Controllers compared (ratios to {base}, from this one invocation)", "",
+             f"| controller | scenario | RTF | wall per simulated s (s) | × {base} | median step (ms) | "
+             f"× {base} | CPU per simulated s (s) | × {base} | CPU share | stabilizer outputs per tick, "
+             "mean (ms) | MPC solve median / p99 (ms) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for label, r in comparison["runs"].items():
+        solve = ("–" if r["mpc_solve_median_ms"] is None
+                 else f"{r['mpc_solve_median_ms']:.3f} / {r['mpc_solve_p99_ms']:.3f}")
+        lines.append(f"| {label}{' (FELL)' if r['fell'] else ''} | {r['scenario']} | "
+                     f"{r['realtime_factor']:.2f} | {f(r['wall_per_simulated_s'], '.3f')} | "
+                     f"{f(r['wall_ratio'], '.2f')} | {f(r['median_step_ms'], '.3f')} | "
+                     f"{f(r['median_step_ratio'], '.2f')} | {f(r['cpu_per_simulated_s'], '.3f')} | "
+                     f"{f(r['cpu_ratio'], '.2f')} | {f(r['cpu_share'], '.2f')} | "
+                     f"{f(r['stabilizer_tick_ms'], '.3f')} | {solve} |")
+    return "\n".join(lines)
+
+
 def _triangles(layout: str, scenario: Scenario) -> int:
     """Triangles of one contact's rigid patches (the first contact's) in `layout`."""
     from bfc_drake.robot.contact_model import patch_layout, read_obj_triangles
@@ -184,7 +346,10 @@ def markdown(report: dict) -> str:
                  f"({100 * r['parts_median_error']:+.1f} %"
                  f"{'' if r['parts_add_up'] else ', OUTSIDE 10 %'}); controller stack / plant step "
                  f"{r['controller_to_plant']:.2f}; {r['callback_calls_per_step']:.0f} timed callbacks "
-                 "per step.")
+                 "per step" + ("" if r.get("cpu_share") is None else
+                               f"; the process had {100 * r['cpu_share']:.0f} % of a core") + ".")
+    if "mpc_solve" in r:
+        lines += ["", mpc_markdown(r["mpc_solve"])]
     if "layouts" in r:
         lines += ["", "| contact layout | triangles per contact | plant step median (ms) | p99 (ms) | "
                   "ratio |", "|---|---|---|---|---|"]
@@ -192,3 +357,36 @@ def markdown(report: dict) -> str:
             lines.append(f"| {lay} | {s['patch_triangles']} | {s['median']:.3f} | {s['p99']:.3f} | "
                          f"{s['ratio_to_default']:.2f} |")
     return "\n".join(lines)
+
+
+def mpc_markdown(solve: dict) -> str:
+    """The MPC row (`mpc_solve_report`): per solve, not per tick."""
+
+    def ms(row, key):
+        return "–" if row[key] is None else f"{row[key]:.3f}"
+
+    def share(n, key):
+        return f"{n} ({'–' if solve[key] is None else f'{100 * solve[key]:.1f} %'})"
+
+    warm = "warm-started" if solve["warm_start"] else "cold"
+    lines = [
+        "| MPC solve, per solve | median (ms) | p99 (ms) | max (ms) | solves | solver | fell back | "
+        f"hit the budget ({solve['max_iterations']} iterations) |",
+        "|---|---|---|---|---|---|---|---|",
+        f"| {solve['callback']}, every {1000 * solve['solve_period_s']:g} ms | {ms(solve, 'median')} | "
+        f"{ms(solve, 'p99')} | {ms(solve, 'max')} | {solve['count']} | {solve['solver']}, {warm} | "
+        f"{share(solve['fallbacks'], 'fallback_fraction')} | "
+        f"{share(solve['budget_hits'], 'budget_hit_fraction')} |",
+    ]
+    qp = solve.get("qp_solved")
+    if qp is not None:
+        lines.append(f"| those that ran the QP (active, relaxed, fell back) | {ms(qp, 'median')} | "
+                     f"{ms(qp, 'p99')} | {ms(qp, 'max')} | {qp['count']} | | | |")
+    return "\n".join([
+        *lines,
+        "",
+        f"Of the {solve['solves']} solves: {solve['inactive']} inactive (v = 0 feasible, no solve), "
+        f"{solve['active']} active, {solve['relaxed']} relaxed, {solve['nan_guards']} NaN guards; "
+        f"most iterations {solve['iterations_max'] if solve['iterations_max'] is not None else '–'}. "
+        f"The `{MPC_SOLVE}` row above is the same time per control tick.",
+    ])

@@ -9,6 +9,10 @@ output calc evaluating the estimator's ports) is *exclusive*: each system is
 charged only for its own code. The simulator's monitor (the fall monitor) is timed
 as its own part and delimits the plant steps: per step, the wall time from the end
 of one monitor call to the end of the next, and each system's callback time in it.
+Event callbacks (updates, publishes) are also recorded call by call (`event_calls`):
+a periodic update that runs every few steps (the MPC BFC's re-plan) has its own time
+per call, beside its system's time per step. The process's CPU time over the steps
+(`cpu_time_s`) says how much of a core the run had on a shared machine.
 
 What is not in a Python callback is the plant's step (C++: geometry, contact solver)
 and Drake's framework (events, caches, the pybind11 crossings). `time_plant_steps`
@@ -17,6 +21,7 @@ each (`bench` then reports the framework as the remainder).
 """
 
 import contextlib
+import dataclasses as dc
 import functools
 import time
 
@@ -36,13 +41,40 @@ _DECLARATIONS = (
     ("DeclareInitializationPublishEvent", 0, "publish"),
     ("DeclareForcedPublishEvent", 0, "publish"),
 )
+# The declarations among them whose callback is an event's (recorded call by call).
+_EVENT_DECLARATIONS = frozenset(name for name, _, _ in _DECLARATIONS if name.endswith("Event"))
 MONITOR = "fall_monitor"
+
+
+@dc.dataclass(frozen=True)
+class EventCalls:
+    """One event callback's calls in the timed steps (`CallbackTimer.event_calls`).
+
+    Attributes:
+        system: the name of the system that declared it.
+        callback: the callback's own name (e.g. `_replan`).
+        seconds: each call's exclusive time (s), in call order.
+        steps: the plant step each call fell in (an index into `CallbackTimer.steps`).
+    """
+
+    system: str
+    callback: str
+    seconds: np.ndarray
+    steps: np.ndarray
+
+    def per_step(self, num_steps: int) -> np.ndarray:
+        """The callback's time in each of the first `num_steps` steps (s; 0 without a call)."""
+        inside = self.steps < num_steps
+        return np.bincount(self.steps[inside], weights=self.seconds[inside], minlength=num_steps)
 
 
 class CallbackTimer:
     """Exclusive callback time per system and per plant step (module docstring)."""
 
-    def __init__(self):
+    def __init__(self, time_callbacks: bool = True):
+        """Without `time_callbacks`, `install` wraps nothing: only the monitor's steps
+        (their wall and CPU time) are timed, one mark per step (`bench --no-breakdown`)."""
+        self.time_callbacks = time_callbacks
         self._owners = {}  # id(system) -> system
         self._pending = []  # wrapped ValueProducer calcs not yet owned by a cache entry
         self._stack = []  # [start, time in nested callbacks]
@@ -50,10 +82,15 @@ class CallbackTimer:
         self._last_mark = None
         self.steps = []  # per step: (wall s, {key: s})
         self.calls = 0
+        self._events = {}  # (id(system), callback name) -> [(step index, exclusive s)]
+        self._cpu_marks = [None, None]  # process CPU time at reset() and at the last step's end
 
     # -- wrapping ------------------------------------------------------------------
-    def _wrap(self, owner_ref, fn):
+    def _wrap(self, owner_ref, fn, event: bool = False):
+        """`fn` timed, charged to the system in `owner_ref[0]`; an `event` callback's
+        calls are also recorded one by one."""
         timer = self
+        callback = getattr(fn, "__name__", "?")
 
         @functools.wraps(fn)
         def timed(*args, **kwargs):
@@ -68,14 +105,21 @@ class CallbackTimer:
                 if stack:
                     stack[-1][1] += elapsed
                 key = owner_ref[0]
-                timer._bucket[key] = timer._bucket.get(key, 0.0) + elapsed - frame[1]
+                own = elapsed - frame[1]
+                timer._bucket[key] = timer._bucket.get(key, 0.0) + own
                 timer.calls += 1
+                if event:
+                    timer._events.setdefault((key, callback), []).append((len(timer.steps), own))
 
         return timed
 
     @contextlib.contextmanager
     def install(self):
-        """Wrap the callbacks of every LeafSystem constructed inside the `with`."""
+        """Wrap the callbacks of every LeafSystem constructed inside the `with` (with
+        `time_callbacks`; else nothing)."""
+        if not self.time_callbacks:
+            yield self
+            return
         saved = {name: getattr(LeafSystem, name) for name, _, _ in _DECLARATIONS
                  if hasattr(LeafSystem, name)}
         saved_cache = LeafSystem.DeclareCacheEntry
@@ -85,13 +129,15 @@ class CallbackTimer:
         def patch(name, index, keyword):
             original = saved[name]
 
+            event = name in _EVENT_DECLARATIONS
+
             def declare(system, *args, **kwargs):
                 timer._owners[id(system)] = system
                 ref = [id(system)]
                 if keyword in kwargs:
-                    kwargs[keyword] = timer._wrap(ref, kwargs[keyword])
+                    kwargs[keyword] = timer._wrap(ref, kwargs[keyword], event)
                 elif len(args) > index and callable(args[index]):
-                    args = (*args[:index], timer._wrap(ref, args[index]), *args[index + 1:])
+                    args = (*args[:index], timer._wrap(ref, args[index], event), *args[index + 1:])
                 return original(system, *args, **kwargs)
 
             return declare
@@ -139,6 +185,7 @@ class CallbackTimer:
                 bucket[MONITOR] = bucket.get(MONITOR, 0.0) + (t1 - t0)
                 if timer._last_mark is not None:  # the first call is the initialization's
                     timer.steps.append((t1 - timer._last_mark, bucket))
+                    timer._cpu_marks[1] = time.process_time()
                 timer._bucket = {}
                 timer._last_mark = t1
 
@@ -149,7 +196,16 @@ class CallbackTimer:
         self.steps.clear()
         self._bucket = {}
         self.calls = 0
+        self._events.clear()
+        self._cpu_marks = [time.process_time(), None]
         self._last_mark = time.perf_counter()
+
+    def cpu_time_s(self) -> float | None:
+        """This process's CPU time over the timed steps (s; None before a step): beside
+        their wall time, the share of a core the run had (other processes' load
+        lowers it; the loop is one thread)."""
+        start, end = self._cpu_marks
+        return None if start is None or end is None else end - start
 
     # -- results -------------------------------------------------------------------
     def name(self, key) -> str:
@@ -168,6 +224,20 @@ class CallbackTimer:
             values = np.array([b.get(key, 0.0) for _, b in self.steps])
             parts[name] = parts[name] + values if name in parts else values
         return wall, parts
+
+    def event_calls(self, system=None) -> list[EventCalls]:
+        """Every event callback's calls in the timed steps (those of a step the monitor
+        has not closed yet left out), or only those `system` declared; in the order of
+        their first call."""
+        out = []
+        for (key, callback), calls in self._events.items():
+            if system is not None and key != id(system):
+                continue
+            steps = np.array([k for k, _ in calls], dtype=np.int64)
+            seconds = np.array([s for _, s in calls], dtype=float)
+            done = steps < len(self.steps)
+            out.append(EventCalls(self.name(key), callback, seconds[done], steps[done]))
+        return out
 
 
 def stats_ms(values_s: np.ndarray) -> dict:
