@@ -397,6 +397,44 @@ def test_atlas_options_named_with_dashes(tmp_path, capsys, monkeypatch, argv, fi
     assert folder_contents(tmp_path) == []
 
 
+@pytest.mark.parametrize("content, fragment", [
+    (None, "file not found"),
+    ("folder", "is a folder, not an atlas.json"),
+    ("not json {", "not an atlas.json of bfc-drake atlas (not JSON"),
+    ('{"batch_bench": {"runs": 1}}', "not an atlas.json of bfc-drake atlas (no scenario, controllers"),
+    ('[1, 2]', "not an atlas.json of bfc-drake atlas (no scenario"),
+    ('{"scenario": "a", "controllers": [], "stiffness_errors": [], "directions_deg": [], "max_push_n": 1, '
+     '"cells": [{"controller": "bfc"}]}', "(no cells[0].stiffness_error)"),
+], ids=["missing", "folder", "not_json", "other_json", "a_list", "bad_cell"])
+def test_atlas_render_refuses_what_is_not_an_atlas(tmp_path, capsys, monkeypatch, content, fragment):
+    """`atlas --render FILE`: exit 2, one line naming the file, nothing written."""
+    monkeypatch.chdir(tmp_path)
+    path = tmp_path / "in" / "atlas.json"
+    if content == "folder":
+        path.mkdir(parents=True)
+    elif content is not None:
+        path.parent.mkdir()
+        path.write_text(content)
+    before = folder_contents(tmp_path)
+    code, lines = run_cli(capsys, "atlas", "--render", path, "--out", tmp_path / "out")
+    assert code == 2 and len(lines) == 1, lines
+    assert lines[0].startswith(f"error: {path}: ") and fragment in lines[0], lines[0]
+    assert folder_contents(tmp_path) == before
+
+
+@pytest.mark.parametrize("argv, named", [
+    ([BFC], "SCENARIO"), (["--directions", "8"], "--directions"), (["--set", "duration=1"], "--set"),
+    (["--workers", "1", "--criterion", "stood"], "--criterion, --workers"),
+], ids=["scenario", "directions", "set", "workers_criterion"])
+def test_atlas_render_refuses_the_options_of_a_run(tmp_path, capsys, monkeypatch, argv, named):
+    monkeypatch.chdir(tmp_path)
+    path = tmp_path / "atlas.json"
+    path.write_text("{}")
+    code, lines = run_cli(capsys, "atlas", "--render", path, *argv)
+    assert_refused(code, lines, "--render", f"{named} would be ignored")
+    assert folder_contents(tmp_path) == ["atlas.json"]
+
+
 @pytest.mark.parametrize("argv, field", [
     (["--set", "baseline.k_p=3"], "--set baseline.k_p"),
     (["--set", "baseline.A_cop[0]=0.2"], "--set baseline.A_cop[0]"),

@@ -263,10 +263,65 @@ def test_atlas_writes_its_files(tmp_path):
         probe = cell["probes"][0]
         assert probe["magnitude_n"] == 200.0 and cell["error"] is None
         assert cell["max_survived_n"] == (200.0 if probe["survived"] else 0.0)
+    limits = {d["direction_deg"]: d for d in atlas["capture_limit"]["directions"]}
+    assert sorted(limits) == [0.0, 180.0] and atlas["overrides"] == []
+    for d in limits.values():  # scenario (a): 0.115 m to the toe and to the heel, friction not binding
+        assert d["limit_n"] == pytest.approx(373, abs=1) and d["binding"] == "capture_point"
+        assert d["friction_limit_n"] == d["limit_n"]
     md = (out / "atlas.md").read_text()
     assert "| bfc | 20 % |" in md and "| feet_damping | 20 % |" in md
+    assert "| capture-point limit (ankle strategy) | - | 373 | 373 | 373 | 373 | |" in md
+    for cell in atlas["cells"]:
+        value, limit = cell["max_survived_n"], limits[cell["direction_deg"]]["limit_n"]
+        assert f" {value:g} ({value / limit:.2f}) |" in md, (value, limit)
     for png in ("atlas_polar.png", "atlas_heatmap.png"):
         assert (out / png).stat().st_size > 1000
+
+
+def _synthetic_atlas(max_survived: dict) -> dict:
+    """An atlas.json as `atlas` wrote it before the capture-point limit: {(controller, direction):
+    max survived} of scenario (a) at one stiffness error, no probe run."""
+    controllers = sorted({c for c, _ in max_survived})
+    angles = sorted({a for _, a in max_survived})
+    cells = [{"controller": c, "stiffness_error": 0.2, "direction_deg": a, "max_survived_n": v,
+              "first_failure_n": v + 20.0, "at_bracket_top": False, "error": None, "failed_probe": None,
+              "probes": []} for (c, a), v in max_survived.items()]
+    return {"scenario": "a_two_feet_push", "scenario_file": "scenarios/a_two_feet_push.yaml",
+            "command": "bfc-drake atlas scenarios/a_two_feet_push.yaml --set sensor_noise.seed=2",
+            "controllers": controllers, "stiffness_errors": [0.2], "directions_deg": angles,
+            "resolution_n": 20.0, "max_push_n": 480.0, "duration_s": 4.0, "criterion": "stood",
+            "survives_verdicts": ["stood"], "pushes": [{"body": "pelvis", "start": 0.5, "duration": 0.1}],
+            "runs": 0, "wall_time_s": 0.0, "cluster": "none", "cells": cells}
+
+
+def test_render_atlas_adds_the_limit_to_an_old_atlas(tmp_path):
+    """`render_atlas` on an atlas.json without `capture_limit`: the limit from its scenario (found in
+    the repository from any folder), each cell's fraction, the plots; the json gets the limit."""
+    from bfc_drake.batch.atlas import render_atlas
+
+    old = _synthetic_atlas({("bfc", 0.0): 280.0, ("bfc", 90.0): 60.0, ("feet_damping", 0.0): 300.0,
+                            ("feet_damping", 90.0): 160.0})
+    source = tmp_path / "old" / "atlas.json"
+    source.parent.mkdir()
+    source.write_text(json.dumps(old))
+    out = tmp_path / "new"
+    result = render_atlas(source, out)
+    assert json.loads(source.read_text()) == old  # the source untouched
+    written = json.loads((out / "atlas.json").read_text())
+    assert written == result and written["rendered_from"] == str(source)
+    limits = {d["direction_deg"]: d["limit_n"] for d in written["capture_limit"]["directions"]}
+    assert limits[0.0] == pytest.approx(373, abs=1) and limits[90.0] == pytest.approx(535, abs=1)
+    md = (out / "atlas.md").read_text()
+    assert (f"| bfc | 20 % | 280 ({280 / limits[0.0]:.2f}) | 60 ({60 / limits[90.0]:.2f}) | 60 | 170 | 0.11 |"
+            in md)
+    assert "| capture-point limit (ankle strategy) | - | 373 | 535 | 373 | 454 | |" in md
+    assert "friction limit |" not in md and "in no direction here" in md
+    assert "feet_damping: feet damping (baseline)" in md
+    for png in ("atlas_polar.png", "atlas_heatmap.png"):
+        assert (out / png).stat().st_size > 1000
+    # Rendered again in place, from the json that now has the limit: the same report.
+    again = render_atlas(out / "atlas.json")
+    assert again["capture_limit"] == written["capture_limit"] and (out / "atlas.md").read_text() == md
 
 
 def test_atlas_bad_controller_exits_2(tmp_path):

@@ -1,8 +1,8 @@
 """`bfc-drake atlas`: the largest push each controller survives, per direction and model error.
 
-For each controller (`compare.controller_variants`: the scenario's
-BFC, the constrained BFC with the QP fields of its `<scenario>_constrained.yaml`, the
-feet-damping baseline), each stiffness error of
+For each controller (`compare.CONTROLLERS`, built by `compare.controller_variants`: the
+scenario's BFC, the constrained BFC with the QP fields of its `<scenario>_constrained.yaml`,
+the feet-damping baseline, and whatever `compare` adds), each stiffness error of
 the controller's model (`model_error.stiffness`) and each horizontal direction θ
 (0° = +x, forward; 90° = +y, left), the magnitude of the scenario's pushes is
 bisected (`PushBisection`) between 0 and `max_push` to `resolution` N: every push of
@@ -16,6 +16,13 @@ one returns, so the workers stay busy. Writes `atlas.json`, `atlas.md`,
 `atlas_polar.png` (max push against direction, one curve per controller, one panel
 per stiffness error) and `atlas_heatmap.png` (max push against stiffness error and
 direction, one panel per controller).
+
+The reference of every cell is the capture-point limit of its direction (issue 18 §4,
+`capture_limit`): the largest push the ankle strategy of the linear inverted pendulum can
+stop, and the friction limit where that is smaller. atlas.json's `capture_limit` holds
+them per direction; atlas.md gives each cell as its fraction of the limit; the polar plot
+draws the limit as a dashed ring. `render_atlas` writes atlas.md and the plots again from
+an atlas.json (also one written before the limit existed) without running a probe.
 """
 
 import collections
@@ -27,7 +34,6 @@ from pathlib import Path
 
 from bfc_drake.batch.tasks import STATUS_DONE, ScenarioTask
 
-CONTROLLERS = ("bfc", "constrained", "feet_damping")  # compare.CONTROLLERS
 SURVIVAL = {
     "stood": ("stood",),  # the project's verdict: no fall, no lost contact, no sliding
     "upright": ("stood", "slid", "lost_contact"),  # only a fall (or an error) counts
@@ -151,14 +157,39 @@ def controller_scenarios(scenario_path: Path, controllers, overrides, label: str
         raise ScenarioError(f"{label}: field '{field}': {e}") from None
 
 
+def controller_names() -> tuple[str, ...]:
+    """The controllers an atlas can run: `compare.CONTROLLERS` (imported when asked: it
+    brings pydrake)."""
+    from bfc_drake.experiments.compare import CONTROLLERS
+
+    return tuple(CONTROLLERS)
+
+
+def controller_label(name: str) -> str:
+    """`compare.LABELS[name]`, or the name (an atlas.json of a controller compare has no more)."""
+    from bfc_drake.experiments.compare import LABELS
+
+    return LABELS.get(name, name)
+
+
+TUNED_BY_FILE = ("constrained", "mpc")  # compare's variants tuned by scenarios/<name>_<controller>.yaml
+
+
 def default_controllers(scenario_path: Path) -> list[str]:
-    """bfc, constrained (when `<scenario>_constrained.yaml` exists), feet_damping."""
+    """Every controller of `compare.CONTROLLERS`; one of `TUNED_BY_FILE` only when the scenario is
+    that variant or the repository has its tuned `<scenario>_<controller>.yaml`."""
     from bfc_drake.config.loading import load_scenario
     from bfc_drake.resources import SCENARIOS_DIR
 
     name = load_scenario(scenario_path).name
-    has = (SCENARIOS_DIR / f"{name}_constrained.yaml").is_file() or name.endswith("_constrained")
-    return [c for c in CONTROLLERS if c != "constrained" or has]
+    paper = name
+    for c in TUNED_BY_FILE:
+        paper = paper.removesuffix(f"_{c}")
+
+    def tuned(c):
+        return name.endswith(f"_{c}") or (SCENARIOS_DIR / f"{paper}_{c}.yaml").is_file()
+
+    return [c for c in controller_names() if c not in TUNED_BY_FILE or tuned(c)]
 
 
 def exact(x: float) -> str:
@@ -271,22 +302,27 @@ def plan_atlas(scenario_path: Path, controllers, directions=8, stiffness_errors=
                      variants, first)
 
 
-def atlas(scenario_path: Path, out: Path, cluster, controllers=CONTROLLERS, directions=8,
+def atlas(scenario_path: Path, out: Path, cluster, controllers=None, directions=8,
           stiffness_errors=None, resolution=10.0, max_push=None, duration=None, criterion="stood",
           overrides=(), timeout=None, progress=True, command: str = "", label: str = "",
           plan: AtlasPlan | None = None) -> dict:
     """Run the atlas on `cluster` (a started `runner.BatchCluster`); write its files.
 
-    `plan` (from `plan_atlas` with these arguments) saves planning it again."""
+    `plan` (from `plan_atlas` with these arguments) saves planning it again; `controllers`
+    None: `default_controllers`."""
+    from bfc_drake.batch.capture_limit import scenario_capture_limits
     from bfc_drake.batch.runner import Batch
     from bfc_drake.config.loading import dump_scenario
 
     out = Path(out)
     if plan is None:
+        if controllers is None:
+            controllers = default_controllers(scenario_path)
         plan = plan_atlas(scenario_path, controllers, directions, stiffness_errors, resolution, max_push,
                           duration, overrides, label)
     controllers, stiffness_errors, angles = plan.controllers, plan.stiffness_errors, plan.angles
     max_push, variants, first = plan.max_push, plan.variants, plan.first
+    limits = scenario_capture_limits(first, angles)  # before any run: no result lost to it
     bisections = {key: PushBisection(max_push, resolution) for key in plan.cells}
     budget = {key: b.max_probes() for key, b in bisections.items()}  # the progress bar's total
     finished = set()
@@ -340,24 +376,96 @@ def atlas(scenario_path: Path, out: Path, cluster, controllers=CONTROLLERS, dire
         "duration_s": first.duration, "criterion": criterion, "survives_verdicts": list(survive),
         "pushes": [{"body": p.body, "start": p.start, "duration": p.duration} for p in first.pushes],
         "runs": sum(len(c["probes"]) for c in cells), "wall_time_s": wall, "cluster": cluster.describe(),
+        "overrides": list(overrides),
+        "capture_limit": limits.to_json(),
         "cells": cells,
     }
+    write_atlas(result, out)
+    return result
+
+
+ATLAS_KEYS = ("scenario", "controllers", "stiffness_errors", "directions_deg", "max_push_n", "cells")
+CELL_KEYS = ("controller", "stiffness_error", "direction_deg", "max_survived_n", "at_bracket_top", "error")
+RING_STEP_DEG = 1.0  # the polar plot's limit curve, sampled between the atlas's directions
+
+
+def write_atlas(result: dict, out: Path) -> None:
+    """atlas.json, atlas.md, atlas_polar.png and atlas_heatmap.png of `result` in `out`."""
+    out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "atlas.json").write_text(json.dumps(result, indent=2))
     (out / "atlas.md").write_text(atlas_markdown(result))
     polar_plot(result, out / "atlas_polar.png")
     heat_map(result, out / "atlas_heatmap.png")
+
+
+def read_atlas(path: Path) -> dict:
+    """The atlas of an atlas.json; `ScenarioError` naming the file if it is missing or not an atlas."""
+    from bfc_drake.config.errors import ScenarioError
+
+    path = Path(path)
+    try:
+        result = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise ScenarioError(f"{path}: file not found") from None
+    except IsADirectoryError:
+        raise ScenarioError(f"{path}: is a folder, not an atlas.json") from None
+    except OSError as e:
+        raise ScenarioError(f"{path}: cannot be read ({e.strerror})") from None
+    except ValueError as e:  # not JSON, or not text
+        raise ScenarioError(f"{path}: not an atlas.json of bfc-drake atlas (not JSON: {e})") from None
+    missing = [k for k in ATLAS_KEYS if k not in result] if isinstance(result, dict) else list(ATLAS_KEYS)
+    if not missing:
+        cells = result["cells"] if isinstance(result["cells"], list) else [None]
+        missing = [f"cells[{i}].{k}" for i, c in enumerate(cells) for k in CELL_KEYS
+                   if not isinstance(c, dict) or k not in c][:1]
+    if missing:
+        raise ScenarioError(f"{path}: not an atlas.json of bfc-drake atlas (no {', '.join(missing)})")
     return result
 
 
-def _cell_text(cell) -> str:
+def render_atlas(atlas_json_path: Path, out_dir: Path | None = None) -> dict:
+    """Write atlas.md and the plots of an atlas.json again, without running a probe, into
+    `out_dir` (default: the json's folder), with atlas.json and its `capture_limit`.
+
+    An atlas.json written before the capture-point limit existed gets it from its scenario
+    (`scenario_file`, as given or in the repository, with the `--set`s of its `command`) and
+    the duration of its longest push (`capture_limit.atlas_scenario_limits`)."""
+    path = Path(atlas_json_path)
+    result = read_atlas(path)
+    if "capture_limit" not in result:
+        from bfc_drake.batch.capture_limit import atlas_scenario_limits
+
+        result["capture_limit"] = atlas_scenario_limits(result, path).to_json()
+    out = path.parent if out_dir is None else Path(out_dir)
+    if out.resolve() != path.parent.resolve():
+        result["rendered_from"] = str(path)  # the cells' run_dir are relative to its folder
+    write_atlas(result, out)
+    return result
+
+
+def capture_limits_of(result: dict):
+    """The atlas's `capture_limit.CaptureLimits`, or None (an atlas.json from before it)."""
+    from bfc_drake.batch.capture_limit import CaptureLimits
+
+    data = result.get("capture_limit")
+    return None if data is None else CaptureLimits.from_json(data)
+
+
+def _cell_text(cell, limit: float | None = None) -> str:
     if cell["error"]:
         return "error"
-    return ("≥ " if cell["at_bracket_top"] else "") + f"{cell['max_survived_n']:g}"
+    text = ("≥ " if cell["at_bracket_top"] else "") + f"{cell['max_survived_n']:g}"
+    if limit is not None and 0 < limit < math.inf:
+        text += f" ({cell['max_survived_n'] / limit:.2f})"
+    return text
 
 
 def atlas_markdown(result: dict) -> str:
     angles = result["directions_deg"]
+    limits = capture_limits_of(result)
+    by_angle = limits.by_direction() if limits is not None else {}
+    effective = {a: by_angle[a].effective_limit_n for a in angles if a in by_angle}
     pushes = ", ".join(f"{p['body']} at {p['start']:g} s for {p['duration']:g} s" for p in result["pushes"])
     lines = [f"# Push atlas: {result['scenario']}", "",
              f"`{result['command']}`: the largest push survived (N) per direction (0° = +x forward, "
@@ -366,17 +474,35 @@ def atlas_markdown(result: dict) -> str:
              f"({pushes}) "
              f"scaled to that magnitude; runs of {result['duration_s']:g} s; survived = verdict in "
              f"{result['survives_verdicts']}. {result['runs']} runs, {result['wall_time_s']:.0f} s on "
-             f"{result['cluster']}. \"≥\": survived the largest magnitude tried.", "",
-             "| controller | stiffness error | " + " | ".join(f"{a:g}°" for a in angles) + " | min | mean |",
-             "|---|---|" + "---|" * (len(angles) + 2)]
+             f"{result['cluster']}. \"≥\": survived the largest magnitude tried.", ""]
+    extra = " min / limit |" if effective else ""
+    lines += ["| controller | stiffness error | " + " | ".join(f"{a:g}°" for a in angles) + " | min | mean |"
+              + extra, "|---|---|" + "---|" * (len(angles) + 2 + bool(effective))]
     by = {(c["controller"], c["stiffness_error"], c["direction_deg"]): c for c in result["cells"]}
     for ctrl in result["controllers"]:
         for e in result["stiffness_errors"]:
             cells = [by[(ctrl, e, a)] for a in angles]
             values = [c["max_survived_n"] for c in cells if not c["error"]]
             stats = (f"{min(values):g} | {sum(values) / len(values):.0f}" if values else "- | -")
-            lines.append(f"| {ctrl} | {100 * e:g} % | " + " | ".join(_cell_text(c) for c in cells)
-                         + f" | {stats} |")
+            row = (f"| {ctrl} | {100 * e:g} % | " + " | ".join(_cell_text(c, effective.get(a))
+                                                             for c, a in zip(cells, angles, strict=True))
+                   + f" | {stats} |")
+            if effective:
+                fractions = [c["max_survived_n"] / effective[a] for c, a in zip(cells, angles, strict=True)
+                             if not c["error"] and 0 < effective[a] < math.inf]
+                row += f" {min(fractions):.2f} |" if fractions else " - |"
+            lines.append(row)
+    if limits is not None:
+        def limit_row(name, values):
+            return (f"| {name} | - | " + " | ".join(f"{v:.0f}" for v in values)
+                    + f" | {min(values):.0f} | {sum(values) / len(values):.0f} | |")
+
+        lines.append(limit_row("capture-point limit (ankle strategy)", [by_angle[a].limit_n for a in angles]))
+        if any(by_angle[a].binding == "friction" for a in angles):
+            lines.append(limit_row("friction limit", [by_angle[a].friction_limit_n for a in angles]))
+        lines += ["", limits.describe()]
+    lines += ["", "Controllers: " + "; ".join(f"{c}: {controller_label(c)}" for c in result["controllers"])
+              + "."]
     errors = [c for c in result["cells"] if c["error"]]
     if errors:
         lines += ["", "Cells ended by a failed probe:"]
@@ -397,16 +523,31 @@ def polar_plot(result: dict, path: Path) -> Path:
                              figsize=(4.5 * len(errors), 4.5), squeeze=False)
     by = {(c["controller"], c["stiffness_error"], c["direction_deg"]): c for c in result["cells"]}
     angles = result["directions_deg"]
+    limits = capture_limits_of(result)
+    top = result["max_push_n"]
+    if limits is not None:  # the limit's ring, sampled finer than the atlas's directions
+        ring = limits.at(np.arange(0.0, 360.0 + RING_STEP_DEG / 2, RING_STEP_DEG)).directions
+        ring_th = np.radians([d.direction_deg for d in ring])
+        ring_cp = np.array([d.limit_n for d in ring])
+        ring_friction = np.array([d.friction_limit_n if d.binding == "friction" else np.nan for d in ring])
+        top = max(top, 1.05 * float(np.max(ring_cp[np.isfinite(ring_cp)], initial=0.0)))
     for ax, e in zip(axes[0], errors, strict=True):
         for ctrl in result["controllers"]:
             r = [by[(ctrl, e, a)]["max_survived_n"] for a in angles]
             th = np.radians(angles + angles[:1])
-            ax.plot(th, r + r[:1], marker="o", label=ctrl)
+            ax.plot(th, r + r[:1], marker="o", label=controller_label(ctrl))
+        if limits is not None:
+            ax.plot(ring_th, ring_cp, "k--", lw=1.2, label="capture-point limit (ankle strategy)")
+            if np.any(np.isfinite(ring_friction)):
+                ax.plot(ring_th, ring_friction, ":", color="tab:red", lw=1.5,
+                        label=f"friction limit (μ = {limits.friction:g})")
         ax.set_title(f"stiffness error {100 * e:g} %", fontsize=10)
-        ax.set_rlim(0, result["max_push_n"])
-    axes[0][0].legend(loc="lower left", bbox_to_anchor=(-0.2, -0.2), fontsize=8)
+        ax.set_rlim(0, top)
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=min(len(labels), 2 if len(errors) == 1 else 4),
+               fontsize=8)
     fig.suptitle(f"{result['scenario']}: largest push survived (N) by direction", fontsize=11)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.04 + 0.05 * math.ceil(len(labels) / (2 if len(errors) == 1 else 4)), 1, 1))
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return Path(path)
@@ -421,6 +562,9 @@ def heat_map(result: dict, path: Path) -> Path:
 
     ctrls, errors, angles = result["controllers"], result["stiffness_errors"], result["directions_deg"]
     by = {(c["controller"], c["stiffness_error"], c["direction_deg"]): c for c in result["cells"]}
+    limits = capture_limits_of(result)
+    effective = ({a: d.effective_limit_n for a, d in limits.by_direction().items()}
+                 if limits is not None else {})
     fig, axes = plt.subplots(1, len(ctrls), figsize=(4.2 * len(ctrls), 0.6 * len(errors) + 2.4),
                              squeeze=False, constrained_layout=True)
     for k, (ax, ctrl) in enumerate(zip(axes[0], ctrls, strict=True)):
@@ -431,11 +575,18 @@ def heat_map(result: dict, path: Path) -> Path:
         ax.set_xlabel("direction (deg)")
         if k == 0:
             ax.set_ylabel("stiffness error (model)")
-        ax.set_title(ctrl, fontsize=10)
+        ax.set_title(controller_label(ctrl), fontsize=10)
         for i in range(len(errors)):
-            for j in range(len(angles)):
-                ax.text(j, i, f"{grid[i, j]:g}", ha="center", va="center", fontsize=7, color="w")
+            for j, a in enumerate(angles):
+                limit = effective.get(a)
+                text = f"{grid[i, j]:g}"
+                if limit and limit < math.inf:
+                    text += f"\n{grid[i, j] / limit:.2f}"
+                ax.text(j, i, text, ha="center", va="center", fontsize=7, color="w")
     fig.colorbar(im, ax=axes[0].tolist(), label="largest push survived (N)")
+    if effective:
+        fig.suptitle(f"{result['scenario']}: largest push survived (N) and, below it, its fraction of the "
+                     "direction's capture-point limit", fontsize=10)
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return Path(path)

@@ -129,11 +129,31 @@ REPRODUCE_FILES = ("fig5_com_error_stiffness_rigid_feet_damping.png", "report.js
 
 ATLAS_FILES = ("atlas_heatmap.png", "atlas.json")
 LONGEST_MAGNITUDE = "9" * 23  # no float's exact text (`atlas.exact`) is longer
+ATLAS_DEFAULTS = {"directions": 8, "resolution": 10.0, "criterion": "stood"}  # the parser's None
+# What `atlas --render` would ignore: (args attribute, its name on the command line).
+RENDER_IGNORES = (("scenario", "SCENARIO"), ("controllers", "--controllers"), ("directions", "--directions"),
+                  ("stiffness_errors", "--stiffness-errors"), ("resolution", "--resolution"),
+                  ("max_push", "--max-push"), ("duration", "--duration"), ("criterion", "--criterion"),
+                  ("set", "--set"), ("workers", "--workers"), ("scheduler", "--scheduler"),
+                  ("timeout", "--timeout"))
+
+
+def check_render_options(args) -> None:
+    """`atlas --render`: the options of a run, which it would ignore, refused (exit 2)."""
+    given = [name for attr, name in RENDER_IGNORES if getattr(args, attr, None) not in (None, [])]
+    if given:
+        raise ScenarioError(f"{args.label}: field '--render': re-renders an existing atlas.json and "
+                            f"runs nothing; {', '.join(given)} would be ignored")
 
 
 def check_atlas_options(args) -> None:
-    """The atlas's own options, and the `--set`s it would ignore (it sets those fields)."""
+    """The atlas's own options (`ATLAS_DEFAULTS` filled in), and the `--set`s it would ignore
+    (it sets those fields)."""
     from bfc_drake.config.command_line import check_cli_number
+
+    for attr, default in ATLAS_DEFAULTS.items():
+        if getattr(args, attr) is None:
+            setattr(args, attr, default)
 
     check_cli_number(args.label, "--directions", args.directions, minimum=1, integer=True, maximum=360)
     check_cli_number(args.label, "--resolution", args.resolution, minimum=0.0)

@@ -9,6 +9,7 @@
     bfc-drake reproduce [--out DIR] [--quick] [--set ...]
     bfc-drake atlas [SCENARIO] [--controllers ...] [--directions 8] [--stiffness-errors ...]
         [--resolution 10]
+    bfc-drake atlas --render ATLAS_JSON [--out DIR]
     (batch, reproduce, atlas, bench --batch: [--workers N] [--scheduler ADDR] [--timeout S])
 
 Exit codes (README "Exit codes"): 0 when the run completed, whether or not the

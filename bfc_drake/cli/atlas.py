@@ -1,5 +1,5 @@
 """`bfc-drake atlas`: the largest push survived per direction, controller and model error
-(`bfc_drake.batch.atlas`)."""
+(`bfc_drake.batch.atlas`); `--render` writes an atlas's report and plots again."""
 
 from pathlib import Path
 
@@ -18,6 +18,8 @@ def cmd_atlas(args) -> int:
     from bfc_drake.batch import commands as bc
     from bfc_drake.config.errors import ScenarioError
 
+    if getattr(args, "render", None) is not None:
+        return render(args)
     path = resolve_scenario_path(args.scenario or "scenarios/a_two_feet_push.yaml")
     args.label = str(path)
     bc.check_batch_options(args)
@@ -50,3 +52,20 @@ def cmd_atlas(args) -> int:
     if code is not None:
         return code
     return EXIT_INTERNAL if any(c["error"] for c in result["cells"]) else EXIT_OK
+
+
+def render(args) -> int:
+    """`--render ATLAS_JSON`: atlas.md and the plots again (`atlas.render_atlas`), into --out or
+    the json's folder; a missing file or not an atlas: exit 2, one line naming the file."""
+    from bfc_drake.batch import atlas
+    from bfc_drake.batch import commands as bc
+
+    path = Path(args.render)
+    args.label = str(path)
+    bc.check_render_options(args)
+    atlas.read_atlas(path)  # exit 2 before any folder is made
+    out = prepare_out_dir(args, path.parent, below=bc.ATLAS_FILES)
+    atlas.render_atlas(path, out)
+    print((out / "atlas.md").read_text(), flush=True)
+    print(f"atlas: {out / 'atlas.json'}", flush=True)
+    return EXIT_OK

@@ -124,20 +124,25 @@ def make_parser() -> argparse.ArgumentParser:
     atl.add_argument("scenario", nargs="?", default=None,
                      help="scenario with pushes (default: scenarios/a_two_feet_push.yaml)")
     atl.add_argument("--controllers", default=None, metavar="LIST",
-                     help="comma-separated, from bfc, constrained, feet_damping (default: all three, "
-                          "constrained only if scenarios/<name>_constrained.yaml exists)")
-    atl.add_argument("--directions", type=int, default=8, help="horizontal directions, evenly spaced")
+                     help="comma-separated, from the controllers of `bfc-drake compare` (default: all; "
+                          "constrained and mpc only where scenarios/<name>_<controller>.yaml exists)")
+    atl.add_argument("--directions", type=int, default=None,
+                     help="horizontal directions, evenly spaced (default 8)")
     atl.add_argument("--stiffness-errors", type=float, nargs="+", default=None, metavar="E",
                      help="model_error.stiffness levels (default: the scenario's)")
-    atl.add_argument("--resolution", type=float, default=10.0, help="bisection resolution (N), default 10")
+    atl.add_argument("--resolution", type=float, default=None, help="bisection resolution (N), default 10")
     atl.add_argument("--max-push", type=float, default=None,
                      help="top of the bracket (N); default twice the scenario's largest push")
     atl.add_argument("--duration", type=float, default=None, help="run duration (s); default the scenario's")
-    atl.add_argument("--criterion", choices=tuple(("stood", "upright")), default="stood",
+    atl.add_argument("--criterion", choices=tuple(("stood", "upright")), default=None,
                      help="survived: verdict stood (default) or upright (only a fall fails)")
     atl.add_argument("--set", action="append", default=[], metavar="KEY.PATH=VALUE",
                      help="override a field of every run (repeatable)")
-    atl.add_argument("--out", default=None, help="output folder (default: runs/atlas_<scenario>)")
+    atl.add_argument("--out", default=None, help="output folder (default: runs/atlas_<scenario>; "
+                                                 "with --render: the atlas.json's folder)")
+    atl.add_argument("--render", default=None, metavar="ATLAS_JSON",
+                     help="instead: write atlas.md and the plots again from this atlas.json, with "
+                          "the capture-point limit, running no probe")
     batch_options(atl)
     atl.set_defaults(func=cmd_atlas)
     return parser
