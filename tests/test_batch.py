@@ -14,7 +14,7 @@ import pytest
 
 from bfc_drake.batch.atlas import PushBisection, search_in_process
 from bfc_drake.batch.claims import CLAIMS, TABLE_II, Missing, RunFacts, evaluate_claims
-from bfc_drake.batch.reproduce import EXPERIMENTS
+from bfc_drake.batch.reproduce import CONTROLLER_LABELS, EXPERIMENTS
 from bfc_drake.batch.tasks import (
     STATUS_DONE,
     STATUS_RAISED,
@@ -232,8 +232,9 @@ def test_reproduce_quick_writes_every_file_and_names_every_claim(tmp_path):
     assert {"a", "a_k50", "a_k70", "a_rigid", "a_rigid_k50", "a_rigid_k70", "b", "c"} == experiments
     runs = {(x["experiment"], x["controller"]): x for x in report["runs"]}
     assert {e for e, _ in runs} == experiments
-    for e in experiments:
-        assert {(e, "bfc"), (e, "feet_damping")} <= set(runs)
+    for exp in EXPERIMENTS:
+        assert {(exp.key, c) for c in exp.controllers if c != "constrained"} <= set(runs)
+        assert ((exp.key, "mpc") in runs) == (not exp.key.startswith("a_rigid"))
     for exp in EXPERIMENTS:
         constrained = ROOT / "scenarios" / f"{exp.scenario}_constrained.yaml"
         assert ((exp.key, "constrained") in runs) == constrained.is_file()
@@ -247,6 +248,9 @@ def test_reproduce_quick_writes_every_file_and_names_every_claim(tmp_path):
     for fig in (3, 4, 5, 6, 7, 8):
         assert any(re.match(rf"fig{fig}_", n) for n in names), fig
     assert "## Table II" in md and len(report["table_ii"]) == 8
+    assert report["controllers"] == list(CONTROLLER_LABELS) and "Plan: bfc-drake reproduce: 29 run(s)" in md
+    header = next(line for line in md.splitlines() if line.startswith("| # | § | claim"))
+    assert header.endswith(" | ".join(CONTROLLER_LABELS.values()) + " |")
 
 
 @pytest.mark.slow

@@ -1,12 +1,16 @@
 """The claims of the paper's §V, each with an explicit criterion on our runs' metrics.
 
-A claim is one sentence of §V (quoted), the run it is judged on (the paper's BFC, the
-constrained BFC where its scenario exists, or the feet-damping baseline) and a
-criterion: a function of that run's metrics (and of a few quantities from its log,
-`RunFacts`) that returns our number as text and whether the claim holds. The verdict
-is never written by hand: it is "reproduces" when the criterion holds, "does not
-reproduce" when it does not, and "not measured" when a run it needs is missing or did
-not run (a task that raised, timed out or lost its worker).
+A claim is one sentence of §V (quoted), the runs it is judged on and a criterion: a
+function of a run's metrics (and of a few quantities from its log, `RunFacts`) that
+returns our number as text and whether the claim holds. A claim about "our controller"
+is judged on the paper's BFC and on each of its variants by the same criterion
+(`PAPER_CONTROLLERS`: the regulated, the constrained and the MPC BFC); a claim about the
+feet-damping baseline on the baseline. The verdict is never written by hand: it is
+"reproduces" when the criterion holds, "does not reproduce" when it does not, and "not
+measured" when a run it needs is missing or did not run (a task that raised, timed out
+or lost its worker). A controller the batch has no run of for a claim (the constrained
+BFC on the stiffness variants, say) is not judged: its cell is "–" and the row says why
+(`not_judged`).
 
 The thresholds are the module's constants below; `docs/results.md` and the report
 print them with each claim.
@@ -28,9 +32,11 @@ SLIP_FINAL_MAX_M = 1e-3  # "no slippage": no contact slid (ratio ≥ 0.99 μ) an
 STRUGGLE_BEFORE_PUSH_M = 0.010  # "struggling even before any perturbation": CoM error ≥ 10 mm
 COP_FLUCTUATION_RATIO = 1.0  # "large fluctuations in the foot CoP": its std above the BFC's
 
-# The judged controllers (run keys); the report's columns.
-# The names of `compare.CONTROLLERS`.
-BFC, CONSTRAINED, BASELINE = "bfc", "constrained", "feet_damping"
+# The judged controllers (run keys, the names of `compare.CONTROLLERS`); `CONTROLLERS` is
+# the report's column order.
+BFC, REGULATED, CONSTRAINED, MPC, BASELINE = "bfc", "regulated", "constrained", "mpc", "feet_damping"
+CONTROLLERS = (BFC, REGULATED, CONSTRAINED, MPC, BASELINE)
+PAPER_CONTROLLERS = (BFC, REGULATED, CONSTRAINED, MPC)  # "our controller": the BFC and its variants
 
 
 class Missing(Exception):
@@ -165,7 +171,7 @@ def _friction_a(runs, controller):
             max(ratios.values()) <= FRICTION_RATIO_PAPER_A)
 
 
-def table_ii_rows(runs, controllers=(BFC, CONSTRAINED, BASELINE)) -> list[dict]:
+def table_ii_rows(runs, controllers=CONTROLLERS) -> list[dict]:
     """Table II beside ours: one row per scenario and contact."""
     rows = []
     for e, paper in TABLE_II.items():
@@ -213,10 +219,10 @@ def _baseline_cop_fluctuates(runs, controller):
 
 
 def _variants_worse(runs, controller):
+    variants = {e: _run(runs, e, controller) for e in ("a_k50", "a_k70")}  # first: a run not planned
     base = _run(runs, "a", controller)
     texts, ok = [], True
-    for e in ("a_k50", "a_k70"):
-        f = _run(runs, e, controller)
+    for e, f in variants.items():
         for what, get in (("final", lambda g: g.metrics.get("com_error_final_m")),
                           ("RMS after push", lambda g: g.com_error_x_rms_after_push_m)):
             v, v0 = get(f), get(base)
@@ -244,8 +250,7 @@ class Claim:
     """One sentence of §V and how it is judged.
 
     `judged`: the controllers whose runs are judged (the paper's claims about "our
-    controller" are judged on the paper's BFC and, where its scenario exists, on the
-    constrained BFC as well; the claims about the baseline on the baseline).
+    controller" on `PAPER_CONTROLLERS`, the claims about the baseline on the baseline).
     """
 
     id: str
@@ -258,7 +263,7 @@ class Claim:
 
 CLAIMS = (
     Claim("A1", "V.A, Fig. 3", "Our proposed controller manages to keep the robot's balance",
-          "(a) runs to its end without a fall", (BFC, CONSTRAINED),
+          "(a) runs to its end without a fall", PAPER_CONTROLLERS,
           lambda r, c: _stands(r, c, ("a",))),
     Claim("A2", "V.A, Fig. 3", "the feet damping controller struggles until the robot falls down",
           "the baseline falls in (a)", (BASELINE,), lambda r, c: _falls(r, c, ("a",))),
@@ -267,36 +272,36 @@ CLAIMS = (
           "the baseline's RF CoP x std (from the push on) in (a) above the BFC's and above its own on "
           "the near-rigid pads", (BASELINE,), _baseline_cop_fluctuates),
     Claim("A4", "V.A, Fig. 3", "our proposed controller manages to minimize the error of the CoM",
-          "max CoM error in (a) below the baseline's", (BFC, CONSTRAINED), _min_com_error),
+          "max CoM error in (a) below the baseline's", PAPER_CONTROLLERS, _min_com_error),
     Claim("A5", "V.A, Fig. 4", "and to keep the CoP of each foot within its support zone",
-          "min CoP margin ≥ 0 for each foot in (a)", (BFC, CONSTRAINED),
+          "min CoP margin ≥ 0 for each foot in (a)", PAPER_CONTROLLERS,
           lambda r, c: _cop_inside(r, c, ("a",))),
     Claim("A6", "V.A", "The maximum value of the friction ratio at the feet does not exceed 0.176",
-          f"max friction ratio of each foot in (a) ≤ {FRICTION_RATIO_PAPER_A}", (BFC, CONSTRAINED),
+          f"max friction ratio of each foot in (a) ≤ {FRICTION_RATIO_PAPER_A}", PAPER_CONTROLLERS,
           _friction_a),
     Claim("A7", "V.A", "and no slippage occurs",
           f"in (a) no contact slid (ratio ≥ 0.99 μ while loaded) and every final slip < "
-          f"{1000 * SLIP_FINAL_MAX_M:g} mm", (BFC, CONSTRAINED), lambda r, c: _no_slip(r, c, ("a",))),
+          f"{1000 * SLIP_FINAL_MAX_M:g} mm", PAPER_CONTROLLERS, lambda r, c: _no_slip(r, c, ("a",))),
     Claim("A8", "V.A, Fig. 5", "the controller is still able to maintain the robot's balance",
-          "the −50 % and −70 % stiffness variants of (a) run to their end without a fall", (BFC,),
+          "the −50 % and −70 % stiffness variants of (a) run to their end without a fall", PAPER_CONTROLLERS,
           lambda r, c: _stands(r, c, ("a_k50", "a_k70"))),
     Claim("A9", "V.A, Fig. 5", "Despite stronger oscillations of the CoM and a bigger steady-state error",
           "the −50 % and −70 % variants' final CoM error and CoM x RMS after the push both above (a)'s",
-          (BFC,), _variants_worse),
+          PAPER_CONTROLLERS, _variants_worse),
     Claim("B1", "V.B, Fig. 6", "the proposed controller is able to maintain the balance of the robot",
-          "(b) and (c) run to their end without a fall", (BFC, CONSTRAINED),
+          "(b) and (c) run to their end without a fall", PAPER_CONTROLLERS,
           lambda r, c: _stands(r, c, ("b", "c"))),
     Claim("B2", "V.B, Figs. 7-8", "maintaining the CoP in its support zone",
-          "min CoP margin ≥ 0 for every contact in (b) and (c)", (BFC, CONSTRAINED),
+          "min CoP margin ≥ 0 for every contact in (b) and (c)", PAPER_CONTROLLERS,
           lambda r, c: _cop_inside(r, c, ("b", "c"))),
     Claim("B3", "V.B", "No slippage of contacts occurred",
           f"in (b) and (c) no contact slid and every final slip < {1000 * SLIP_FINAL_MAX_M:g} mm",
-          (BFC, CONSTRAINED), lambda r, c: _no_slip(r, c, ("b", "c"))),
+          PAPER_CONTROLLERS, lambda r, c: _no_slip(r, c, ("b", "c"))),
     Claim("B4", "V.B, Table II", "the maximum value of the friction ratio at each contact in each "
           "scenario is given in Table II",
           f"every contact's max friction ratio in (b) and (c) within "
           f"±{100 * TABLE_II_RELATIVE_TOLERANCE:g} % "
-          "of Table II (ours/paper)", (BFC, CONSTRAINED), _table_ii),
+          "of Table II (ours/paper)", PAPER_CONTROLLERS, _table_ii),
     Claim("B5", "V.B", "the robot was already struggling to generate the contact forces through the QP "
           "even before any perturbation",
           f"the baseline's CoM error before the first push ≥ {1000 * STRUGGLE_BEFORE_PUSH_M:g} mm in (b) "
@@ -312,22 +317,26 @@ def evaluate_claims(runs: dict, planned=None) -> list[dict]:
 
     `planned`: the (experiment, controller) keys of the batch (default: those of
     `runs`). A controller is judged on a claim only if every run the claim needs was
-    planned (the constrained BFC has no −50 % scenario, say); a planned run that did
-    not run makes it "not measured". Each row: the claim's fields and, per judged
-    controller, `{value, verdict}`.
+    planned (the constrained BFC has no −50 % run, say); a planned run that did not run
+    makes it "not measured". Each row: the claim's fields; per judged controller,
+    `{value, verdict}` (`judged`); per controller of the claim with no planned run for
+    it, which run is not planned (`not_judged`: the report's "–"). A controller with no
+    planned run at all (`reproduce --controllers`) is in neither.
     """
     planned = set(runs) if planned is None else set(planned)
+    in_plan = {controller for _, controller in planned}
     rows = []
     for claim in CLAIMS:
-        judged = {}
+        judged, not_judged = {}, {}
         for controller in claim.judged:
             try:
                 value, holds = claim.evaluate(runs, controller)
                 judged[controller] = {"value": value, "verdict": REPRODUCES if holds else DOES_NOT}
             except Missing as e:
-                if e.key is not None and e.key not in planned:
-                    continue  # that experiment has no run of this controller: not judged
-                judged[controller] = {"value": f"not measured: {e}", "verdict": NOT_MEASURED}
+                if e.key is None or e.key in planned:
+                    judged[controller] = {"value": f"not measured: {e}", "verdict": NOT_MEASURED}
+                elif controller in in_plan:  # that experiment has no run of it: not judged
+                    not_judged[controller] = f"no {e.key[1]} run of ({e.key[0]}) in the batch"
         rows.append({"id": claim.id, "section": claim.section, "quote": claim.quote,
-                     "criterion": claim.criterion, "judged": judged})
+                     "criterion": claim.criterion, "judged": judged, "not_judged": not_judged})
     return rows

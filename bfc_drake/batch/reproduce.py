@@ -1,20 +1,28 @@
 """`bfc-drake reproduce`: every experiment of the paper's §V as one batch, and its report.
 
 The experiments (`EXPERIMENTS`): scenario (a) on the soft pads and on near-rigid pads, each
-with the controller's stiffness 20 %, 50 % and 70 % low (Fig. 5), (b) and (c). Each runs with the
-paper's BFC, with the feet-damping baseline in its place (`compare.baseline_variant`,
-the scenario's tuned `baseline:`), and with the constrained BFC where a
-`<scenario>_constrained.yaml` exists next to it. `--quick` runs each for
-`QUICK_DURATION_S` (the first push of every scenario, at 0.5 s, is kept; the second
-push of (b) and (c), at 2.5 s, then falls outside the run).
+with the controller's stiffness 20 %, 50 % and 70 % low (Fig. 5), (b) and (c). Each runs with
+the paper's BFC and the feet-damping baseline; those on the soft pads and (b), (c) with the
+regulated and the MPC BFC too, and with the constrained BFC where a
+`<scenario>_constrained.yaml` exists next to it (as before the regulated and MPC columns).
+Each controller is `compare.controller_variants` of the experiment's BFC scenario, so that
+the runs share the plant, the pushes, the noise, the model error and the caller's `--set`s.
+The wrapped controllers take their tuned fields from the sibling files of the
+experiment's `tuning` scenario (`<tuning>_constrained.yaml`, `<tuning>_mpc.yaml`: the
+stiffness variants of (a) use (a)'s); without a sibling the MPC BFC runs with the defaults
+of `HorizonBalanceForceConfig`, which the report says. `controllers` (`--controllers`)
+keeps a subset. `--quick` runs each for `QUICK_DURATION_S` (the first push of every scenario, at
+0.5 s, is kept; the second push of (b) and (c), at 2.5 s, then falls outside the run).
 
 The output folder gets `runs/<experiment>/<controller>/` (each a run folder),
 the figures (PNG, counterparts of Figs. 3–8), `report.md` and `report.json`: the
-claims of §V with our numbers and verdicts (`claims.py`), Table II beside ours, the
-runs' headline metrics with links to their folders and recordings, and the batch's
-summary (failed, timed-out and lost tasks listed).
+plan's size, the claims of §V with our numbers and verdicts (`claims.py`), Table II
+beside ours, what tunes each controller, the runs' headline metrics with links to their
+folders and recordings, and the batch's summary (failed, timed-out and lost tasks
+listed).
 """
 
+import copy
 import dataclasses as dc
 import datetime
 import json
@@ -24,71 +32,153 @@ from pathlib import Path
 import numpy as np
 
 from bfc_drake.batch import claims as claims_mod
+from bfc_drake.batch.limits import plan_line
 from bfc_drake.batch.runner import run_tasks, summarize
 from bfc_drake.batch.tasks import STATUS_DONE, ScenarioTask
 
 QUICK_DURATION_S = 1.5
+SCENARIO_A = "a_two_feet_push"  # (a): its tuned variants are those of its stiffness variants too
 
 
 @dc.dataclass(frozen=True)
 class Experiment:
     """One experiment of §V: a scenario file of `scenarios/`, the overrides that make it
-    (before the caller's), and what it stands for."""
+    (before the caller's), what it stands for, the controllers run on it (the constrained
+    BFC only where `scenario` has a `_constrained.yaml` and there are no overrides), and
+    the scenario whose `_constrained.yaml` / `_mpc.yaml` siblings tune its wrapped
+    controllers (`tuning`, default `scenario`)."""
 
     key: str
     scenario: str
     title: str
     overrides: tuple[str, ...] = ()
+    tuning: str | None = None
+    controllers: tuple[str, ...] = claims_mod.CONTROLLERS
+
+    @property
+    def tuned_by(self) -> str:
+        return self.tuning or self.scenario
 
 
+# The near-rigid pads check the baseline where it is known to work (claim A3) against the
+# paper's BFC; no claim judges a BFC variant there, so neither variant runs on them.
+NEAR_RIGID = (claims_mod.BFC, claims_mod.BASELINE)
 EXPERIMENTS = (
-    Experiment("a", "a_two_feet_push", "(a) two feet, soft pads, 250 N push (Figs. 3-4)"),
-    Experiment("a_k50", "a_two_feet_push_k50", "(a), controller stiffness -50 % (Fig. 5)"),
-    Experiment("a_k70", "a_two_feet_push_k70", "(a), controller stiffness -70 % (Fig. 5)"),
-    Experiment("a_rigid", "a_two_feet_push_rigid", "(a) on near-rigid pads, k = 1e6 N/m"),
+    Experiment("a", SCENARIO_A, "(a) two feet, soft pads, 250 N push (Figs. 3-4)"),
+    Experiment("a_k50", "a_two_feet_push_k50", "(a), controller stiffness -50 % (Fig. 5)", tuning=SCENARIO_A),
+    Experiment("a_k70", "a_two_feet_push_k70", "(a), controller stiffness -70 % (Fig. 5)", tuning=SCENARIO_A),
+    Experiment("a_rigid", "a_two_feet_push_rigid", "(a) on near-rigid pads, k = 1e6 N/m",
+               controllers=NEAR_RIGID),
     Experiment("a_rigid_k50", "a_two_feet_push_rigid", "(a) on near-rigid pads, controller stiffness -50 %",
-               ("model_error.stiffness=0.5", "name=a_two_feet_push_rigid_k50")),
+               ("model_error.stiffness=0.5", "name=a_two_feet_push_rigid_k50"), controllers=NEAR_RIGID),
     Experiment("a_rigid_k70", "a_two_feet_push_rigid", "(a) on near-rigid pads, controller stiffness -70 %",
-               ("model_error.stiffness=0.7", "name=a_two_feet_push_rigid_k70")),
+               ("model_error.stiffness=0.7", "name=a_two_feet_push_rigid_k70"), controllers=NEAR_RIGID),
     Experiment("b", "b_four_table_push", "(b) hands on a table, 5 deg bias, 200 + 250 N (Figs. 6-7)"),
     Experiment("c", "c_four_noncoplanar_push", "(c) hand on a 45 deg panel, 200 + 250 N (Figs. 6, 8)"),
 )
-# compare.LABELS, in the report's column order.
+# compare.LABELS, in the report's column order (claims.CONTROLLERS).
 CONTROLLER_LABELS = {
     claims_mod.BFC: "balance-force (BFC)",
-    claims_mod.BASELINE: "feet damping (baseline)",
+    claims_mod.REGULATED: "regulated BFC",
     claims_mod.CONSTRAINED: "constrained BFC",
+    claims_mod.MPC: "MPC BFC",
+    claims_mod.BASELINE: "feet damping (baseline)",
+}
+TUNED_BY_FILE = (claims_mod.CONSTRAINED, claims_mod.MPC)  # compare's `<name>_<controller>.yaml`
+CONTROLLER_DESCRIPTIONS = {
+    claims_mod.BFC: "the paper's, as the experiment's scenario file gives it",
+    claims_mod.REGULATED: "the paper's BFC with `internal_forces.mode: regulated` "
+                          "(`compare.regulated_variant`)",
+    claims_mod.CONSTRAINED: "the BFC's gains inside the QP fields of `<scenario>_constrained.yaml` "
+                            "(`compare.constrained_variant`); run only where the experiment's own "
+                            "scenario has one",
+    claims_mod.MPC: "the BFC's gains inside the horizon fields and the `internal_forces` block of "
+                    "`<scenario>_mpc.yaml` (`compare.mpc_variant`); without one, the defaults of "
+                    "`HorizonBalanceForceConfig` with the internal forces regulated",
+    claims_mod.BASELINE: "the scenario's tuned `baseline:` (`compare.baseline_variant`)",
 }
 
 
+def tuning_file(scenario_name: str, controller: str) -> Path | None:
+    """The file `compare.controller_variants` takes the controller's tuned fields from when
+    its scenario is named `scenario_name`, or None (the variant's defaults; the paper's,
+    the regulated BFC and the baseline have no such file)."""
+    from bfc_drake.resources import SCENARIOS_DIR
+
+    path = SCENARIOS_DIR / f"{scenario_name}_{controller}.yaml"
+    return path if controller in TUNED_BY_FILE and path.is_file() else None
+
+
+def check_controllers(controllers) -> tuple[str, ...]:
+    """`controllers` in the report's column order; ValueError unless distinct names of
+    `claims.CONTROLLERS`, at least one."""
+    controllers = tuple(controllers)
+    unknown = [c for c in controllers if c not in claims_mod.CONTROLLERS]
+    if unknown or not controllers or len(set(controllers)) != len(controllers):
+        raise ValueError(f"must be distinct names from {', '.join(claims_mod.CONTROLLERS)}, "
+                         f"got {','.join(controllers) or 'none'}")
+    return tuple(c for c in claims_mod.CONTROLLERS if c in controllers)
+
+
+def experiment_controllers(exp: Experiment, controllers=claims_mod.CONTROLLERS) -> tuple[str, ...]:
+    """The controllers of `controllers` that run on `exp` (`Experiment`)."""
+    has_constrained = tuning_file(exp.scenario, claims_mod.CONSTRAINED) is not None and not exp.overrides
+    return tuple(c for c in check_controllers(controllers) if c in exp.controllers
+                 and (c != claims_mod.CONSTRAINED or has_constrained))
+
+
+def experiment_variants(exp: Experiment, bfc, controllers) -> dict:
+    """{controller: Scenario}: `compare.controller_variants` of the experiment's BFC
+    scenario `bfc`, the wrapped ones tuned by `exp.tuned_by`'s sibling files."""
+    from bfc_drake.experiments.compare import controller_variants
+
+    if exp.tuned_by == bfc.name:
+        return controller_variants(bfc, controllers)
+    probe = copy.deepcopy(bfc)
+    probe.name = exp.tuned_by  # the name compare looks up the siblings by; nothing else reads it
+    variants = controller_variants(probe, controllers)
+    for variant in variants.values():
+        variant.name = bfc.name + variant.name.removeprefix(exp.tuned_by)
+    return variants
+
+
 def plan(scenarios_dir: Path, out: Path, overrides=(), quick=False, record=None,
-         timeout=None) -> tuple[list[ScenarioTask], dict]:
+         timeout=None, controllers=claims_mod.CONTROLLERS,
+         experiments=EXPERIMENTS) -> tuple[list[ScenarioTask], dict]:
     """The batch's tasks and the loaded scenarios ({(experiment, controller): Scenario}).
 
     Every scenario is loaded and validated here, before any run (a bad `--set` is
     refused with its field). The quick duration comes first, so a `--set duration=`
-    of the caller wins.
+    of the caller wins. Each task's `info` has its experiment, its controller and the
+    file its tuned fields come from (`tuning`: a file name, or None for the defaults
+    of a wrapped controller without one, or for a controller tuned by no file).
     """
     from bfc_drake.config.loading import dump_scenario, load_scenario
-    from bfc_drake.experiments.compare import baseline_variant, constrained_variant
 
     overrides = ([f"duration={QUICK_DURATION_S}"] if quick else []) + list(overrides)
     scenarios, tasks = {}, []
-    for exp in EXPERIMENTS:
+    for exp in experiments:
         bfc = load_scenario(scenarios_dir / f"{exp.scenario}.yaml", list(exp.overrides) + overrides)
-        scenarios[(exp.key, claims_mod.BFC)] = bfc
-        scenarios[(exp.key, claims_mod.BASELINE)] = baseline_variant(bfc)
-        if (scenarios_dir / f"{exp.scenario}_constrained.yaml").is_file() and not exp.overrides:
-            # Its QP fields around this BFC (compare.constrained_variant): the same plant,
-            # pushes and overrides as the BFC run.
-            scenarios[(exp.key, claims_mod.CONSTRAINED)] = constrained_variant(bfc)
-    for (exp, controller), scenario in scenarios.items():
-        tasks.append(ScenarioTask(
-            key=f"{exp}/{controller}", scenario_yaml=dump_scenario(scenario),
-            out_dir=str((out / "runs" / exp / controller).resolve()), record=record,
-            controller_label=CONTROLLER_LABELS[controller], wall_time_limit=timeout,
-            info={"experiment": exp, "controller": controller}))
+        variants = experiment_variants(exp, bfc, experiment_controllers(exp, controllers))
+        for controller, scenario in variants.items():
+            scenarios[(exp.key, controller)] = scenario
+            tuned = tuning_file(exp.tuned_by, controller)
+            tasks.append(ScenarioTask(
+                key=f"{exp.key}/{controller}", scenario_yaml=dump_scenario(scenario),
+                out_dir=str((out / "runs" / exp.key / controller).resolve()), record=record,
+                controller_label=CONTROLLER_LABELS[controller], wall_time_limit=timeout,
+                info={"experiment": exp.key, "controller": controller,
+                      "tuning": tuned.name if tuned else None}))
     return tasks, scenarios
+
+
+def tuning_table(tasks) -> dict:
+    """{controller: {experiment: file or None}} of the wrapped controllers in `tasks`."""
+    table = {}
+    for t in tasks:
+        if t.info["controller"] in TUNED_BY_FILE:
+            table.setdefault(t.info["controller"], {})[t.info["experiment"]] = t.info.get("tuning")
+    return table
 
 
 def _load_log(run_dir):
@@ -123,16 +213,20 @@ def _figures(out: Path, logs: dict, scenarios: dict) -> list[dict]:
             plots.cop_plot(runs, contact, out / name, CONTACTS[contact].half_size, pushes(exp))
             figures.append({"file": name, "caption": caption})
 
-    com("fig3_com_error_a.png", overlay("a"), "a", "(a) CoM x error, BFC vs baseline (cf. Fig. 3)")
+    com("fig3_com_error_a.png", overlay("a"), "a", "(a) CoM x error, the BFCs vs baseline (cf. Fig. 3)")
     com("fig3_com_error_a_rigid.png", overlay("a_rigid"), "a_rigid",
-        "(a) on near-rigid pads: CoM x error, BFC vs baseline")
-    cop("fig4_cop_x_RF_a.png", overlay("a"), "a", "RF", "(a) right-foot CoP x, BFC vs baseline (cf. Fig. 4)")
-    variants = {f"stiffness {label}": logs[(e, claims_mod.BFC)]
-                for e, label in (("a", "-20 %"), ("a_k50", "-50 %"), ("a_k70", "-70 %"))
-                if logs.get((e, claims_mod.BFC))}
-    com("fig5_com_error_stiffness.png", variants, "a",
-        "(a) CoM x error, BFC, controller stiffness -20/-50/-70 % (cf. Fig. 5)")
-    for controller in (claims_mod.BFC, claims_mod.BASELINE):
+        "(a) on near-rigid pads: CoM x error, the BFCs vs baseline")
+    cop("fig4_cop_x_RF_a.png", overlay("a"), "a", "RF",
+        "(a) right-foot CoP x, the BFCs vs baseline (cf. Fig. 4)")
+    for controller in (claims_mod.BFC, claims_mod.REGULATED, claims_mod.MPC):
+        variants = {f"stiffness {label}": logs[(e, controller)]
+                    for e, label in (("a", "-20 %"), ("a_k50", "-50 %"), ("a_k70", "-70 %"))
+                    if logs.get((e, controller))}
+        name = "" if controller == claims_mod.BFC else f"_{controller}"  # the BFC's: the name it had
+        com(f"fig5_com_error_stiffness{name}.png", variants, "a",
+            f"(a) CoM x error, {CONTROLLER_LABELS[controller]}, controller stiffness -20/-50/-70 % "
+            "(cf. Fig. 5)")
+    for controller in NEAR_RIGID:
         rigid = {f"stiffness {label}": logs[(e, controller)]
                  for e, label in (("a_rigid", "-20 %"), ("a_rigid_k50", "-50 %"), ("a_rigid_k70", "-70 %"))
                  if logs.get((e, controller))}
@@ -176,10 +270,12 @@ def _run_row(result, out: Path) -> dict:
 
 
 def reproduce(out: Path, cluster, scenarios_dir: Path, overrides=(), quick=False, record=None,
-              timeout=None, progress=True, command: str = "") -> dict:
+              timeout=None, progress=True, command: str = "", controllers=claims_mod.CONTROLLERS) -> dict:
     """Run every experiment on `cluster` (a started `runner.BatchCluster`); write the report."""
     out = Path(out)
-    tasks, scenarios = plan(scenarios_dir, out, overrides, quick, record, timeout)
+    controllers = check_controllers(controllers)
+    tasks, scenarios = plan(scenarios_dir, out, overrides, quick, record, timeout, controllers)
+    planned = plan_line("bfc-drake reproduce", [s.duration for s in scenarios.values()], cluster.n_workers)
     for old in [out / "report.md", out / "report.json", *out.glob("fig*.png")]:
         if old.is_file():
             old.unlink()
@@ -201,8 +297,11 @@ def reproduce(out: Path, cluster, scenarios_dir: Path, overrides=(), quick=False
         "quick": bool(quick),
         "durations_s": sorted({s.duration for s in scenarios.values()}),
         "cluster": cluster.describe(),
+        "plan": planned,
         "batch_wall_time_s": wall,
         "experiments": [dc.asdict(e) for e in EXPERIMENTS],
+        "controllers": list(controllers),
+        "tuning": tuning_table(tasks),
         "criteria": {
             "friction_ratio_paper_a": claims_mod.FRICTION_RATIO_PAPER_A,
             "table_ii_relative_tolerance": claims_mod.TABLE_II_RELATIVE_TOLERANCE,
@@ -210,7 +309,7 @@ def reproduce(out: Path, cluster, scenarios_dir: Path, overrides=(), quick=False
             "struggle_before_push_m": claims_mod.STRUGGLE_BEFORE_PUSH_M,
         },
         "claims": claims,
-        "table_ii": claims_mod.table_ii_rows(facts),
+        "table_ii": claims_mod.table_ii_rows(facts, controllers),
         "runs": [_run_row(r, out) for r in results],
         "figures": _figures(out, logs, scenarios),
         "summary": summarize(results),
@@ -228,26 +327,60 @@ def _ratio(x) -> str:
     return "-" if x is None else f"{x:.2f}"
 
 
+def _claim_cells(claim: dict, columns) -> tuple[str, list[str]]:
+    """The claim's criterion (with why a column is "–") and its cells, one per column."""
+    cells, why = [], []
+    for col in columns:
+        j = claim["judged"].get(col)
+        reason = claim.get("not_judged", {}).get(col)
+        if j is not None:
+            cells.append(f"**{j['verdict']}**: {j['value']}")
+        elif reason is not None:
+            cells.append("–")
+            why.append(f"{CONTROLLER_LABELS[col]}: {reason}")
+        else:
+            cells.append("")
+    criterion = claim["criterion"] + (f" (–: {'; '.join(why)})" if why else "")
+    return criterion, cells
+
+
+def _tuning_lines(report: dict) -> list[str]:
+    """What each controller of the report is, and which file tunes it on each experiment."""
+    lines = ["## The controllers", ""]
+    for c in report.get("controllers", CONTROLLER_LABELS):
+        line = f"- **{CONTROLLER_LABELS[c]}**: {CONTROLLER_DESCRIPTIONS[c]}"
+        by_file = {}
+        for exp, file in report.get("tuning", {}).get(c, {}).items():
+            by_file.setdefault(file, []).append(exp)
+        if by_file:
+            line += ". In this batch: " + "; ".join(
+                (f"`{file}`" if file else f"no `<scenario>_{c}.yaml`: **the defaults**")
+                + " on " + ", ".join(f"({e})" for e in exps) for file, exps in by_file.items())
+        lines.append(line + ".")
+    return lines + [""]
+
+
 def report_markdown(report: dict) -> str:
     """report.json as Markdown."""
-    judged_cols = list(CONTROLLER_LABELS)
+    columns = [c for c in CONTROLLER_LABELS if c in report.get("controllers", CONTROLLER_LABELS)]
     lines = [f"# {report['title']}", "",
              f"`{report['command']}` ({report['date_utc']} UTC; {report['cluster']}; batch wall "
              f"{report['batch_wall_time_s']:.0f} s; run durations {report['durations_s']} s"
              + ("; **quick: shortened runs, the verdicts are not the paper's experiment**" if report["quick"]
-                else "") + ")", "",
-             "## Claims of §V", "",
-             "Each claim is judged by the criterion beside it, computed from the runs' metrics "
-             "(`bfc_drake/batch/claims.py`). Claims about the paper's controller are judged on the "
-             "paper's BFC and, where its scenario exists, on the constrained BFC.", "",
-             "| # | § | claim | criterion | " + " | ".join(CONTROLLER_LABELS[c] for c in judged_cols) + " |",
-             "|---|---|---|---|" + "---|" * len(judged_cols)]
+                else "") + ")", ""]
+    if report.get("plan"):
+        lines += [f"Plan: {report['plan']}.", ""]
+    lines += ["## Claims of §V", "",
+              "Each claim is judged by the criterion beside it, computed from the runs' metrics "
+              "(`bfc_drake/batch/claims.py`). Claims about the paper's controller are judged by the same "
+              "criterion on the paper's BFC and on each of its variants (regulated, constrained, MPC) "
+              "that has the runs it needs; \"–\": no such run in the batch (why: in the criterion). "
+              "Claims about the baseline are judged on the baseline.", "",
+              "| # | § | claim | criterion | " + " | ".join(CONTROLLER_LABELS[c] for c in columns) + " |",
+              "|---|---|---|---|" + "---|" * len(columns)]
     for c in report["claims"]:
-        cells = []
-        for col in judged_cols:
-            j = c["judged"].get(col)
-            cells.append("" if j is None else f"**{j['verdict']}**: {j['value']}")
-        lines.append(f"| {c['id']} | {c['section']} | \"{c['quote']}\" | {c['criterion']} | "
+        criterion, cells = _claim_cells(c, columns)
+        lines.append(f"| {c['id']} | {c['section']} | \"{c['quote']}\" | {criterion} | "
                      + " | ".join(cells) + " |")
     counts = {}
     for c in report["claims"]:
@@ -258,13 +391,13 @@ def report_markdown(report: dict) -> str:
               f"Within ±{100 * report['criteria']['table_ii_relative_tolerance']:g} % of the paper's "
               "value: ✓.", "",
               "| scenario | contact | paper | "
-              + " | ".join(CONTROLLER_LABELS[c] for c in judged_cols) + " |",
-              "|---|---|---|" + "---|" * len(judged_cols)]
+              + " | ".join(CONTROLLER_LABELS[c] for c in columns) + " |",
+              "|---|---|---|" + "---|" * len(columns)]
     for row in report["table_ii"]:
-        cells = [_ratio(row.get(c)) + (" ✓" if row.get(f"{c}_within") else "") for c in judged_cols]
+        cells = [_ratio(row.get(c)) + (" ✓" if row.get(f"{c}_within") else "") for c in columns]
         lines.append(f"| ({row['scenario']}) | {row['contact']} | {row['paper']} | "
                      + " | ".join(cells) + " |")
-    lines += ["", "## Figures", ""]
+    lines += [""] + _tuning_lines(report) + ["## Figures", ""]
     for f in report["figures"]:
         lines += [f"![{f['caption']}]({f['file']})", "", f"*{f['caption']}*", ""]
     lines += ["## Runs", "",

@@ -6,7 +6,7 @@
     bfc-drake tune [SCENARIO] [--out DIR] [--set ...]
     bfc-drake bench [SCENARIO | --all] [--controllers LIST] [--duration S] [--set ...] [--compare-layout]
     bfc-drake batch SCENARIO [SCENARIO ...] [--out DIR] [--set ...] [--bench]
-    bfc-drake reproduce [--out DIR] [--quick] [--set ...]
+    bfc-drake reproduce [--out DIR] [--quick] [--set ...] [--controllers LIST]
     bfc-drake atlas [SCENARIO] [--controllers ...] [--directions 8] [--stiffness-errors ...]
         [--resolution 10]
     bfc-drake atlas --render ATLAS_JSON [--out DIR]

@@ -117,6 +117,9 @@ def make_parser() -> argparse.ArgumentParser:
     rep.add_argument("--set", action="append", default=[], metavar="KEY.PATH=VALUE",
                      help="override a field of every run (repeatable)")
     rep.add_argument("--no-record", action="store_true", help="no recordings")
+    rep.add_argument("--controllers", default=None, metavar="LIST",
+                     help="comma-separated, from bfc, regulated, constrained, mpc, feet_damping: the "
+                          "judged controllers, the report's columns (default: all five)")
     batch_options(rep)
     rep.set_defaults(func=cmd_reproduce)
 

@@ -7,6 +7,20 @@ from bfc_drake.cli.common import EXIT_INTERNAL, EXIT_OK, interrupted, prepare_ou
 from bfc_drake.resources import SCENARIOS_DIR
 
 
+def reproduce_controllers(args) -> tuple[str, ...]:
+    """`--controllers` (comma-separated; default all five), in the report's column order;
+    a bad list is refused with its field (exit 2)."""
+    from bfc_drake.batch import reproduce
+    from bfc_drake.config.errors import ScenarioError
+
+    if args.controllers is None:
+        return tuple(reproduce.CONTROLLER_LABELS)
+    try:
+        return reproduce.check_controllers(c.strip() for c in args.controllers.split(","))
+    except ValueError as e:
+        raise ScenarioError(f"{args.label}: field '--controllers': {e}") from None
+
+
 def cmd_reproduce(args) -> int:
     from bfc_drake.batch import commands as bc
     from bfc_drake.batch import reproduce, runner
@@ -14,16 +28,19 @@ def cmd_reproduce(args) -> int:
     args.label = "bfc-drake reproduce"
     bc.check_batch_options(args)
     refuse_record_twice(args)
+    controllers = reproduce_controllers(args)
     default = Path("runs") / "reproduce"
     planned_out = Path(args.out) if args.out else default
-    tasks, scenarios = reproduce.plan(SCENARIOS_DIR, planned_out, args.set, args.quick)  # bad --set: exit 2
+    tasks, scenarios = reproduce.plan(SCENARIOS_DIR, planned_out, args.set, args.quick,
+                                      controllers=controllers)  # bad --set: exit 2
     below = [e for t in tasks for e in bc.run_entries(f"runs/{t.info['experiment']}/{t.info['controller']}")]
     out = prepare_out_dir(args, default, below=[*below, *bc.REPRODUCE_FILES])
     record = False if args.no_record else None
     with bc.start_cluster(args) as cluster:
         bc.state_plan("bfc-drake reproduce", [s.duration for s in scenarios.values()], cluster.n_workers)
         report = reproduce.reproduce(out, cluster, SCENARIOS_DIR, args.set, args.quick,
-                                     record, args.timeout, command=bc.command_line())
+                                     record, args.timeout, command=bc.command_line(),
+                                     controllers=controllers)
     for c in report["claims"]:
         judged = "; ".join(f"{reproduce.CONTROLLER_LABELS[k]}: {v['verdict']}"
                            for k, v in c["judged"].items())
