@@ -424,8 +424,8 @@ def test_atlas_render_refuses_what_is_not_an_atlas(tmp_path, capsys, monkeypatch
 
 @pytest.mark.parametrize("argv, named", [
     ([BFC], "SCENARIO"), (["--directions", "8"], "--directions"), (["--set", "duration=1"], "--set"),
-    (["--workers", "1", "--criterion", "stood"], "--criterion, --workers"),
-], ids=["scenario", "directions", "set", "workers_criterion"])
+    (["--workers", "1", "--criterion", "stood"], "--criterion, --workers"), (["--resume"], "--resume"),
+], ids=["scenario", "directions", "set", "workers_criterion", "resume"])
 def test_atlas_render_refuses_the_options_of_a_run(tmp_path, capsys, monkeypatch, argv, named):
     monkeypatch.chdir(tmp_path)
     path = tmp_path / "atlas.json"

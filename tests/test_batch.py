@@ -280,6 +280,22 @@ def test_atlas_writes_its_files(tmp_path):
         assert f" {value:g} ({value / limit:.2f}) |" in md, (value, limit)
     for png in ("atlas_polar.png", "atlas_heatmap.png"):
         assert (out / png).stat().st_size > 1000
+    # --resume at a finer resolution: the 200 N probes are the same runs (reused, not run
+    # again), and each cell's bisection goes on from them (one more probe: 100 or 300 N).
+    first = {(c["controller"], c["direction_deg"]): c["probes"][0] for c in atlas["cells"]}
+    stamps = {k: (out / p["run_dir"] / "metrics.json").stat().st_mtime_ns for k, p in first.items()}
+    r = cli("atlas", "scenarios/a_two_feet_push.yaml", "--controllers", "bfc,feet_damping",
+            "--directions", "2", "--resolution", "100", "--max-push", "400", "--duration", "0.55",
+            "--workers", "2", "--out", out, "--resume")
+    assert r.returncode == 0, r.stderr[-3000:]
+    resumed = json.loads((out / "atlas.json").read_text())
+    assert resumed["reused_probes"] == 4 and resumed["runs"] == 8
+    for cell in resumed["cells"]:
+        key = (cell["controller"], cell["direction_deg"])
+        assert cell["probes"][0] == first[key]
+        assert cell["probes"][1]["magnitude_n"] == (300.0 if first[key]["survived"] else 100.0)
+    for k, p in first.items():  # not run again
+        assert (out / p["run_dir"] / "metrics.json").stat().st_mtime_ns == stamps[k]
 
 
 def _synthetic_atlas(max_survived: dict) -> dict:

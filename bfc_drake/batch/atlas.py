@@ -305,11 +305,13 @@ def plan_atlas(scenario_path: Path, controllers, directions=8, stiffness_errors=
 def atlas(scenario_path: Path, out: Path, cluster, controllers=None, directions=8,
           stiffness_errors=None, resolution=10.0, max_push=None, duration=None, criterion="stood",
           overrides=(), timeout=None, progress=True, command: str = "", label: str = "",
-          plan: AtlasPlan | None = None) -> dict:
+          plan: AtlasPlan | None = None, resume: bool = False) -> dict:
     """Run the atlas on `cluster` (a started `runner.BatchCluster`); write its files.
 
     `plan` (from `plan_atlas` with these arguments) saves planning it again; `controllers`
-    None: `default_controllers`."""
+    None: `default_controllers`; `resume`: reuse the finished probes an earlier atlas of
+    the same plan left in `out` (`atlas_resume`)."""
+    from bfc_drake.batch.atlas_resume import replay_finished_probes
     from bfc_drake.batch.capture_limit import scenario_capture_limits
     from bfc_drake.batch.runner import Batch
     from bfc_drake.config.loading import dump_scenario
@@ -331,14 +333,30 @@ def atlas(scenario_path: Path, out: Path, cluster, controllers=None, directions=
     folders = {}  # (cell, magnitude) -> the probe's run folder
     ran = set()  # (cell, magnitude) of the probes whose run wrote its folder
 
-    def submit(key, magnitude):
+    def probe(key, magnitude):
+        """(its folder, its scenario's YAML) of a probe."""
         c, e, a = key
         s = pushed_scenario(variants[(c, e)], magnitude, a)
         s.name = probe_name(s.name, e, a, magnitude)
         folder = probe_dir(out, c, e, a, magnitude)
         folders[(key, magnitude)] = folder
+        return folder, dump_scenario(s)
+
+    reused = 0
+    if resume:
+        reused = replay_finished_probes(bisections, probe, lambda verdict: verdict in survive)
+        for key, b in bisections.items():
+            ran.update((key, m) for m, _, _ in b.probes)
+            if b.done:  # the whole cell reused: nothing of its budget is left to run
+                finished.add(key)
+                batch.progress.add_total(len(b.probes) - budget[key])
+        batch.progress.add_total(-reused)
+
+    def submit(key, magnitude):
+        c, e, a = key
+        folder, scenario_yaml = probe(key, magnitude)
         batch.submit(ScenarioTask(
-            key=f"{c}/e{exact(e)}/d{exact(a)}/{exact(magnitude)}N", scenario_yaml=dump_scenario(s),
+            key=f"{c}/e{exact(e)}/d{exact(a)}/{exact(magnitude)}N", scenario_yaml=scenario_yaml,
             out_dir=str(folder.resolve()), record=False, wall_time_limit=timeout,
             info={"cell": [c, e, a], "magnitude": magnitude}))
 
@@ -375,7 +393,8 @@ def atlas(scenario_path: Path, out: Path, cluster, controllers=None, directions=
         "directions_deg": angles, "resolution_n": resolution, "max_push_n": max_push,
         "duration_s": first.duration, "criterion": criterion, "survives_verdicts": list(survive),
         "pushes": [{"body": p.body, "start": p.start, "duration": p.duration} for p in first.pushes],
-        "runs": sum(len(c["probes"]) for c in cells), "wall_time_s": wall, "cluster": cluster.describe(),
+        "runs": sum(len(c["probes"]) for c in cells), "reused_probes": reused, "wall_time_s": wall,
+        "cluster": cluster.describe(),
         "overrides": list(overrides),
         "capture_limit": limits.to_json(),
         "cells": cells,

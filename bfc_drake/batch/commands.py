@@ -135,7 +135,7 @@ RENDER_IGNORES = (("scenario", "SCENARIO"), ("controllers", "--controllers"), ("
                   ("stiffness_errors", "--stiffness-errors"), ("resolution", "--resolution"),
                   ("max_push", "--max-push"), ("duration", "--duration"), ("criterion", "--criterion"),
                   ("set", "--set"), ("workers", "--workers"), ("scheduler", "--scheduler"),
-                  ("timeout", "--timeout"))
+                  ("timeout", "--timeout"), ("resume", "--resume"))
 
 
 def check_render_options(args) -> None:

@@ -8,7 +8,7 @@
     bfc-drake batch SCENARIO [SCENARIO ...] [--out DIR] [--set ...] [--bench]
     bfc-drake reproduce [--out DIR] [--quick] [--set ...] [--controllers LIST]
     bfc-drake atlas [SCENARIO] [--controllers ...] [--directions 8] [--stiffness-errors ...]
-        [--resolution 10]
+        [--resolution 10] [--resume]
     bfc-drake atlas --render ATLAS_JSON [--out DIR]
     (batch, reproduce, atlas, bench --batch: [--workers N] [--scheduler ADDR] [--timeout S])
 

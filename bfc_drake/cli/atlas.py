@@ -45,7 +45,8 @@ def cmd_atlas(args) -> int:
                     cluster.n_workers, at_most=True)
         result = atlas.atlas(path, out, cluster, controllers, args.directions, args.stiffness_errors,
                              args.resolution, args.max_push, args.duration, args.criterion, args.set,
-                             args.timeout, command=bc.command_line(), label=args.label, plan=plan)
+                             args.timeout, command=bc.command_line(), label=args.label, plan=plan,
+                             resume=bool(args.resume))
     print((out / "atlas.md").read_text(), flush=True)
     print(f"atlas: {out / 'atlas.json'}", flush=True)
     code = interrupted("the atlas of the finished probes is written")

@@ -143,6 +143,10 @@ def make_parser() -> argparse.ArgumentParser:
                      help="override a field of every run (repeatable)")
     atl.add_argument("--out", default=None, help="output folder (default: runs/atlas_<scenario>; "
                                                  "with --render: the atlas.json's folder)")
+    atl.add_argument("--resume", action="store_true", default=None,
+                     help="reuse the finished probes an earlier atlas of the same plan left in --out "
+                          "(each probe's folder holding this probe's scenario.yaml, to the byte, and a "
+                          "completed run) and run only the rest")
     atl.add_argument("--render", default=None, metavar="ATLAS_JSON",
                      help="instead: write atlas.md and the plots again from this atlas.json, with "
                           "the capture-point limit, running no probe")
