@@ -1,0 +1,492 @@
+"""The reduced model's reference along a CoM path: x*(t), u*(t) and the contact wrenches (§VI).
+
+The static design (§IV.A, ``bfc.equilibrium``) holds x* fixed, u* = 0. Along a CoM path
+p(t) (``bfc.motion_path``) with a fixed contact set, this module gives the time-dependent
+reference §VI asks for, a solution of the reduced model's dynamics (eq. 13):
+
+    ẋ*(t) = f(x*(t), u*(t)).
+
+At time t the CoM is at p(t) with velocity ṗ(t), the base keeps the orientation R* of
+the design (ω* = 0), and the contacts must exert on the robot the net wrench that
+accelerates the CoM along the path, about the CoM (eqs. 8 and 11 with ω = 0):
+
+    Σ f_i = m (p̈(t) − g),   Σ (p_c,i − p(t)) × f_i + t_i = 0,
+
+with the feed-forward acceleration p̈(t) included. The project's split of a net wrench
+over the contacts does the rest: ``equilibrium.distribute_wrenches`` (``split =
+"least_norm"``, the default x* of eq. 14) or ``friction_split.min_friction_wrenches``
+(``"min_friction"``), each called with the effective gravity g − p̈(t), about the
+contacts' current poses. Each contact then carries its share w_i(t) through the
+viscoelastic law (eqs. 4–5) around its fixed rest pose (p_cr, R_cr) (the environment,
+``ReducedModel.rest_positions``/``rest_rotations``):
+
+    −K_fp R_cᵀ d − K_fd R_cᵀ ḋ = f_l,i(t),    d = p_c − p_cr,
+    −K_tp Θ(E) − K_td R_cᵀ ω_c = t_l,i(t),   E = R_crᵀ R_c = exp(S(φ)).
+
+With the damping this is not an algebraic "deflection = wrench / stiffness": the
+deflection follows the split through a first-order lag of time constant K_fp⁻¹K_fd
+(33 ms for Table I (a)), and only that makes the reference a solution of the model with
+the split's wrenches exactly. It is integrated from the quasi-static equilibrium at the
+path's start (``quasi_static_deflection``, the static fixed point: the lever arms depend
+on the deflections), segment by segment (``scipy.integrate.solve_ivp``, DOP853, dense
+output), and on for ``settle_time`` after the path so that the reference ends at the
+final equilibrium (the lag decays as exp(−t/τ)). Then
+
+    x*(t) = (p, ṗ, R*, 0, per contact (Rᵀ(p_c − p), Rᵀ R_c, Rᵀ(ḋ − ṗ), Rᵀ ω_c))   (eq. 6),
+    u*(t) = (Rᵀ(p̈_c − p̈), Rᵀ ω̇_c) per contact                                  (eq. 7),
+
+where ḋ and ω_c come from the law above and p̈_c, ω̇_c by central differences in t of
+those rates (one-sided next to a keyframe, where the jerk of a ``minimum_jerk`` path
+jumps and u* with it). ``ReferenceSample.u_star_step_error`` compares two step sizes.
+
+``check_feasibility`` checks each sample's wrenches: f_z ≥ f_min, CoP in the sole, the
+friction cone, the yaw torque; it names the sample, the contact and the keyframe. Where
+the split has no solution within those limits (a CoM beyond the feet), the reference
+uses the weighted least-norm split without them, so the check can say who fails.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from bfc_drake.bfc.equilibrium import DEFAULT_WRENCH_WEIGHTS, distribute_wrenches
+from bfc_drake.bfc.errors import EquilibriumError, InfeasibleWrenchError
+from bfc_drake.bfc.friction_split import min_friction_wrenches
+from bfc_drake.bfc.internal_forces import grasp_matrix
+from bfc_drake.bfc.model import ReducedModel, ReducedState, _check_rotation, state_from_world
+from bfc_drake.bfc.motion_path import CoMKeyframePath
+from bfc_drake.math.so3 import axis_sine, exp_so3, skew
+
+__all__ = ["SPLITS", "ReferenceSample", "MotionReference", "InfeasibleMotionError",
+           "FeasibilityViolation", "FeasibilityReport", "check_feasibility"]
+
+SPLITS = ("least_norm", "min_friction")
+
+
+class InfeasibleMotionError(ValueError):
+    """A reference sample's contact wrenches break a contact's limits (names sample, contact, keyframe)."""
+
+
+@dataclass(frozen=True)
+class _PosedContact:
+    """What the splits read of a contact, at its current pose (cheaper than a ReducedContact)."""
+
+    name: str
+    position: np.ndarray
+    rotation: np.ndarray
+    mu: float
+    half_size: tuple[float, float]
+    f_min: float
+    torsion_mu: float
+
+
+@dataclass(frozen=True)
+class ReferenceSample:
+    """The reference at `time`: x* (eq. 6), its rate ẋ* (tangent, ``model.dynamics`` layout),
+    u* (eq. 7), the contacts' wrenches on the robot (n, 6) in their frames and in the world,
+    the CoM acceleration p̈, whether the split met the contact limits, the path segment and
+    max |u*(h) − u*(h/2)| of the finite differences (NaN unless asked for)."""
+
+    time: float
+    x_star: ReducedState
+    x_star_rate: np.ndarray
+    u_star: np.ndarray
+    wrenches_local: np.ndarray
+    wrenches_world: np.ndarray
+    com_acceleration: np.ndarray
+    split_within_limits: bool
+    segment: int
+    u_star_step_error: float = math.nan
+
+
+class _HermiteDense:
+    """Cubic Hermite interpolation of (t_k, y_k, ẏ_k): the fixed-step integration's dense output."""
+
+    def __init__(self, ts: np.ndarray, ys: np.ndarray, dys: np.ndarray):
+        self.ts, self.ys, self.dys = ts, ys, dys
+
+    def __call__(self, t: float) -> np.ndarray:
+        ts = self.ts
+        k = int(np.clip(np.searchsorted(ts, t, side="right") - 1, 0, len(ts) - 2))
+        h = ts[k + 1] - ts[k]
+        u = (t - ts[k]) / h
+        h00, h10 = 2 * u ** 3 - 3 * u ** 2 + 1, u ** 3 - 2 * u ** 2 + u
+        h01, h11 = -2 * u ** 3 + 3 * u ** 2, u ** 3 - u ** 2
+        return h00 * self.ys[k] + h10 * h * self.dys[k] + h01 * self.ys[k + 1] + h11 * h * self.dys[k + 1]
+
+
+def _right_jacobian_inverse(phi: np.ndarray) -> np.ndarray:
+    """J_r⁻¹(φ): φ̇ = J_r⁻¹ ω_b for R = R₀ exp(S(φ)), Ṙ = R S(ω_b)."""
+    th = float(np.linalg.norm(phi))
+    S = skew(phi)
+    if th < 1e-5:
+        c = 1.0 / 12.0 + th * th / 720.0
+    else:
+        c = 1.0 / th ** 2 - (1.0 + math.cos(th)) / (2.0 * th * math.sin(th))
+    return np.eye(3) + 0.5 * S + c * (S @ S)
+
+
+def _rotation_vector_from_axis_sine(sigma: np.ndarray, name: str) -> np.ndarray:
+    s = float(np.linalg.norm(sigma))
+    if s >= 1.0:
+        raise EquilibriumError(f"contact {name}: the torque needs |Θ| = {s:.3f} ≥ 1 under K_tp; "
+                               "the axis-sine law cannot produce it")
+    return np.zeros(3) if s == 0.0 else math.asin(s) * sigma / s
+
+
+class MotionReference:
+    """x*(t), u*(t) and the contact wrenches along `path` for the model's contact set.
+
+    `model`: the reduced model with the environment's rest poses, e.g. the static design's
+    (``BalanceForceGains.model``, the believed stiffness); `base_rotation`: R* of x*.
+    `split`: ``SPLITS``; `wrench_weights` for ``least_norm``, `cop_margin` and
+    `min_normal_force` for ``min_friction`` (as the scenario's `split_*`). `settle_time`:
+    the time after the path over which the deflections' lag decays (default 20 τ_max).
+    """
+
+    def __init__(self, model: ReducedModel, base_rotation, path: CoMKeyframePath, *,
+                 split: str = "least_norm", wrench_weights=None, cop_margin: float = 0.0,
+                 min_normal_force: float = 0.0, settle_time: float | None = None,
+                 rtol: float = 1e-10, atol: float = 1e-13, fd_step: float = 1e-3):
+        if split not in SPLITS:
+            raise ValueError(f"unknown split {split!r}; choose one of {SPLITS}")
+        if not fd_step > 0:
+            raise ValueError(f"fd_step must be > 0 s, got {fd_step}")
+        self.model = model
+        self.base_rotation = _check_rotation("base_rotation", base_rotation)
+        self.path = path
+        self.split = split
+        self.wrench_weights = np.broadcast_to(np.asarray(
+            DEFAULT_WRENCH_WEIGHTS if wrench_weights is None else wrench_weights, float),
+            (model.n_contacts, 6)).copy()
+        self.cop_margin = float(cop_margin)
+        self.min_normal_force = float(min_normal_force)
+        self.fd_step = float(fd_step)
+        n = model.n_contacts
+        self._K_fd_inv = np.linalg.inv(model.K_fd)
+        self._K_td_inv = np.linalg.inv(model.K_td)
+        taus = [np.max(np.abs(np.linalg.eigvals(model.K_fp_inv[i] @ model.K_fd[i]))) for i in range(n)]
+        taus += [np.max(np.abs(np.linalg.eigvals(model.K_tp_inv[i] @ model.K_td[i]))) for i in range(n)]
+        self.time_constant = float(max(taus))
+        self.settle_time = 20.0 * self.time_constant if settle_time is None else float(settle_time)
+        if self.settle_time < 0:
+            raise ValueError(f"settle_time must be ≥ 0 s, got {self.settle_time}")
+        self.start_time = path.start_time
+        self.end_time = path.end_time + self.settle_time
+        p0 = path.sample(path.start_time)
+        self.initial_deflection, _ = self.quasi_static_deflection(p0.position, p0.acceleration)
+        self._pieces = self._integrate(rtol, atol)
+        pe = path.sample(path.end_time)
+        self.final_deflection = self._deflection(self.end_time)
+        static_end, _ = self.quasi_static_deflection(pe.position, np.zeros(3))
+        self.settle_residual = float(np.abs(self.final_deflection - static_end).max())
+        """max |deflection(t_end) − the final quasi-static one| (m or rad): the lag left over."""
+        self.breakpoints = np.concatenate([path.times, [self.end_time]])
+
+    @classmethod
+    def from_gains(cls, gains, path: CoMKeyframePath, **kwargs) -> MotionReference:
+        """The reference around a static design's model and base orientation (``BalanceForceGains``)."""
+        return cls(gains.model, gains.x_star.R, path, **kwargs)
+
+    # ------------------------------------------------------------------ contact poses and splits
+
+    def _poses(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """World contact positions and rotations for the deflection state s = (d_i, φ_i)_i."""
+        blk = np.asarray(s, float).reshape(-1, 6)
+        return (self.model.rest_positions + blk[:, 0:3],
+                self.model.rest_rotations @ exp_so3(blk[:, 3:6]))
+
+    def _posed(self, positions, rotations) -> list[_PosedContact]:
+        return [_PosedContact(c.name, positions[i], rotations[i], c.mu, c.half_size, c.f_min, c.torsion_mu)
+                for i, c in enumerate(self.model.contacts)]
+
+    def split_wrenches(self, com, com_acceleration, positions, rotations) -> tuple[np.ndarray, bool]:
+        """Contact-frame wrenches (n, 6) producing m(p̈ − g) about `com` with the contacts at
+        (positions, rotations), and whether the split met the limits (else least norm without them)."""
+        m = self.model.mass
+        g_eff = self.model.gravity - np.asarray(com_acceleration, float)
+        contacts = self._posed(positions, rotations)
+        try:
+            if self.split == "least_norm":
+                return distribute_wrenches(m, com, contacts, self.wrench_weights, g_eff), True
+            return min_friction_wrenches(
+                m, com, positions, rotations, [c.mu for c in contacts], [c.half_size for c in contacts],
+                cop_margin=self.cop_margin, min_normal_force=self.min_normal_force, gravity=g_eff), True
+        except InfeasibleWrenchError:
+            G = grasp_matrix(positions, rotations, reference=np.asarray(com, float))
+            h_inv = 1.0 / self.wrench_weights.reshape(-1)
+            b = np.concatenate([-m * g_eff, np.zeros(3)])
+            w = h_inv * (G.T @ np.linalg.solve((G * h_inv) @ G.T, b))
+            return w.reshape(-1, 6), False
+
+    def quasi_static_deflection(self, com, com_acceleration=None, tol: float = 1e-14,
+                                max_iterations: int = 100) -> tuple[np.ndarray, np.ndarray]:
+        """(s, wrenches_local): the deflections at rest (ḋ = 0, ω_c = 0) that carry the split of
+        m(p̈ − g) about `com`, a fixed point (the split's lever arms depend on the deflections).
+
+        Their static design is ``static_equilibrium`` with these contact poses and wrenches."""
+        acc = np.zeros(3) if com_acceleration is None else np.asarray(com_acceleration, float)
+        com = np.asarray(com, float)
+        mdl = self.model
+        n = mdl.n_contacts
+        s = np.zeros(6 * n)
+        blk = s.reshape(n, 6)
+        blk[:, 0:3] = np.stack([c.position for c in mdl.contacts]) - mdl.rest_positions
+        for it in range(max_iterations):
+            pos, rot = self._poses(s)
+            wl, _ = self.split_wrenches(com, acc, pos, rot)
+            new = np.empty_like(s)
+            nb = new.reshape(n, 6)
+            for i, ct in enumerate(mdl.contacts):
+                nb[i, 0:3] = -rot[i] @ (mdl.K_fp_inv[i] @ wl[i, :3])
+                nb[i, 3:6] = _rotation_vector_from_axis_sine(-mdl.K_tp_inv[i] @ wl[i, 3:], ct.name)
+            step = float(np.abs(new - s).max())
+            s = new
+            if step <= tol and it > 0:
+                return s, wl
+        raise EquilibriumError(f"the quasi-static deflections at CoM {com.tolist()} did not converge in "
+                               f"{max_iterations} iterations (last step {step:.3g})")
+
+    def _rates(self, t: float, s: np.ndarray):
+        """ṡ at (t, s) and (ḋ (n, 3), ω_c (n, 3) world, wrenches_local, within_limits, path sample)."""
+        mdl = self.model
+        n = mdl.n_contacts
+        ps = self.path.sample(t)
+        pos, rot = self._poses(s)
+        wl, ok = self.split_wrenches(ps.position, ps.acceleration, pos, rot)
+        blk = np.asarray(s, float).reshape(n, 6)
+        ds = np.empty((n, 6))
+        d_rate = np.empty((n, 3))
+        w_world = np.empty((n, 3))
+        for i in range(n):
+            Rc = rot[i]
+            d_rate[i] = -Rc @ (self._K_fd_inv[i] @ (wl[i, :3] + mdl.K_fp[i] @ (Rc.T @ blk[i, 0:3])))
+            w_body = -self._K_td_inv[i] @ (wl[i, 3:] + mdl.K_tp[i] @ axis_sine(exp_so3(blk[i, 3:6])))
+            ds[i, 0:3] = d_rate[i]
+            ds[i, 3:6] = _right_jacobian_inverse(blk[i, 3:6]) @ w_body
+            w_world[i] = Rc @ w_body
+        return ds.reshape(-1), d_rate, w_world, wl, ok, ps
+
+    def _split_feasible_along_path(self, step: float = 0.01) -> bool:
+        """Whether the split meets the limits on a grid of the path (contacts at their initial poses)."""
+        pos, rot = self._poses(self.initial_deflection)
+        ts = np.arange(self.path.start_time, self.path.end_time + step, step)
+        return all(self.split_wrenches(ps.position, ps.acceleration, pos, rot)[1]
+                   for ps in (self.path.sample(t) for t in ts))
+
+    def _integrate(self, rtol: float, atol: float) -> list:
+        edges = list(self.path.times) + ([self.end_time] if self.settle_time > 0 else [])
+        s = self.initial_deflection.copy()
+        pieces = []
+        # Where the split leaves its limits the wrenches switch to the unconstrained split, a
+        # discontinuous right-hand side an adaptive step cannot cross efficiently: fixed-step RK4.
+        self.fixed_step = not self._split_feasible_along_path()
+        for a, b in zip(edges[:-1], edges[1:], strict=True):
+            if self.fixed_step:
+                dense = self._rk4_piece(a, b, s, self.fd_step)
+                pieces.append((a, b, dense))
+                s = dense(b)
+                continue
+            sol = solve_ivp(lambda t, y: self._rates(t, y)[0], (a, b), s, method="DOP853",
+                            rtol=rtol, atol=atol, dense_output=True)
+            if not sol.success:
+                raise EquilibriumError(f"the reference's deflections failed to integrate on "
+                                       f"[{a}, {b}] s: {sol.message}")
+            pieces.append((a, b, sol.sol))
+            s = sol.y[:, -1]
+        return pieces
+
+    def _rk4_piece(self, a: float, b: float, s: np.ndarray, step: float) -> _HermiteDense:
+        n = max(1, int(math.ceil((b - a) / step)))
+        ts = np.linspace(a, b, n + 1)
+        ys, dys = [s.copy()], []
+
+        def f(t, y):
+            return self._rates(t, y)[0]
+
+        for k in range(n):
+            t, h, y = ts[k], ts[k + 1] - ts[k], ys[-1]
+            k1 = f(t, y)
+            k2 = f(t + 0.5 * h, y + 0.5 * h * k1)
+            k3 = f(t + 0.5 * h, y + 0.5 * h * k2)
+            k4 = f(t + h, y + h * k3)
+            dys.append(k1)
+            ys.append(y + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4))
+        dys.append(f(ts[-1], ys[-1]))
+        return _HermiteDense(ts, np.stack(ys), np.stack(dys))
+
+    def _deflection(self, t: float) -> np.ndarray:
+        if t <= self.start_time:
+            return self.initial_deflection.copy()
+        for a, b, sol in self._pieces:
+            if t <= b:
+                return sol(max(t, a))
+        return self._pieces[-1][2](self._pieces[-1][1]) if self._pieces else self.initial_deflection.copy()
+
+    # ------------------------------------------------------------------ the reference
+
+    def _world_rates(self, t: float) -> np.ndarray:
+        _, d_rate, w_world, *_ = self._rates(t, self._deflection(t))
+        return np.concatenate([d_rate.reshape(-1), w_world.reshape(-1)])
+
+    def _rate_derivative(self, t: float, h: float) -> np.ndarray:
+        """d/dt of (ḋ, ω_c): central differences, one-sided (2nd order) next to a breakpoint."""
+        near = self.breakpoints[np.abs(self.breakpoints - t) < 2.0 * h]
+        if near.size == 0:
+            return (self._world_rates(t + h) - self._world_rates(t - h)) / (2.0 * h)
+        g0 = self._world_rates(t)
+        if np.any(near <= t):   # a breakpoint at or just before t: forward (right-continuous)
+            return (-3.0 * g0 + 4.0 * self._world_rates(t + h) - self._world_rates(t + 2 * h)) / (2.0 * h)
+        return (3.0 * g0 - 4.0 * self._world_rates(t - h) + self._world_rates(t - 2 * h)) / (2.0 * h)
+
+    def sample(self, t: float, check_step: bool = False) -> ReferenceSample:
+        """The reference at t (module docstring); `check_step` also differentiates with h/2."""
+        t = float(t)
+        mdl = self.model
+        n = mdl.n_contacts
+        R = self.base_rotation
+        s = self._deflection(t)
+        _, d_rate, w_world, wl, ok, ps = self._rates(t, s)
+        if t < self.start_time or t > self.end_time:
+            d_rate = np.zeros_like(d_rate)
+            w_world = np.zeros_like(w_world)
+            accel = np.zeros(6 * n)
+        else:
+            accel = self._rate_derivative(t, self.fd_step)
+        err = math.nan
+        if check_step:
+            err = float(np.abs(accel - self._rate_derivative(t, 0.5 * self.fd_step)).max())
+        pos, rot = self._poses(s)
+        x = state_from_world(ps.position, ps.velocity, R, np.zeros(3), pos, rot, d_rate, w_world)
+        p_acc = accel[:3 * n].reshape(n, 3)
+        w_acc = accel[3 * n:].reshape(n, 3)
+        u = np.concatenate([(p_acc - ps.acceleration) @ R, w_acc @ R], axis=1).reshape(-1)
+        rate = np.zeros(mdl.n_state)
+        rate[0:3] = ps.velocity
+        rate[3:6] = ps.acceleration
+        blk = rate[12:].reshape(n, 12)
+        blk[:, 0:3] = x.v_c
+        blk[:, 3:6] = x.omega_cb
+        blk[:, 6:12] = u.reshape(n, 6)
+        ww = np.concatenate([np.einsum("nij,nj->ni", rot, wl[:, :3]),
+                             np.einsum("nij,nj->ni", rot, wl[:, 3:])], axis=1)
+        return ReferenceSample(t, x, rate, u, wl, ww, ps.acceleration.copy(), ok, ps.segment, err)
+
+    def wrenches_at(self, t: float) -> tuple[np.ndarray, bool, int]:
+        """(wrenches_local (n, 6), within_limits, segment) at t: one split, no differences."""
+        _, _, _, wl, ok, ps = self._rates(float(t), self._deflection(float(t)))
+        return wl, ok, ps.segment
+
+    def static_share(self, com) -> np.ndarray:
+        """The contact-frame wrenches (n, 6) that hold the robot still with the CoM at `com`."""
+        return self.quasi_static_deflection(com)[1]
+
+    def static_contact_poses(self, com) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(positions, rotations, wrenches_local) of the contacts at rest with the CoM at `com`:
+        with ``static_equilibrium`` they rebuild the model's rest poses (the static design there)."""
+        s, wl = self.quasi_static_deflection(com)
+        pos, rot = self._poses(s)
+        return pos, rot, wl
+
+
+# --------------------------------------------------------------------------- feasibility
+
+@dataclass(frozen=True)
+class FeasibilityViolation:
+    """One contact limit broken at one sample: `kind` is normal_force (f_z vs f_min), cop_x,
+    cop_y (|CoP| vs the sole's half size, m), friction (‖f_t‖/f_z vs μ) or yaw (|t_z|/f_z vs
+    torsion_mu); `keyframe` the name of the keyframe the path is heading to."""
+
+    sample: int
+    time: float
+    contact: str
+    kind: str
+    value: float
+    limit: float
+    keyframe: str
+
+    def __str__(self) -> str:
+        return (f"t = {self.time:.3f} s (sample {self.sample}, toward {self.keyframe!r}): contact "
+                f"{self.contact}: {self.kind} {self.value:.4g} beyond the limit {self.limit:.4g}")
+
+
+@dataclass(frozen=True)
+class FeasibilityReport:
+    """The samples checked and every violation, in time order."""
+
+    times: np.ndarray
+    violations: tuple[FeasibilityViolation, ...]
+
+    @property
+    def feasible(self) -> bool:
+        return not self.violations
+
+    @property
+    def first(self) -> FeasibilityViolation | None:
+        return self.violations[0] if self.violations else None
+
+    def failing_contacts(self) -> list[str]:
+        return sorted({v.contact for v in self.violations})
+
+    def failing_keyframes(self) -> list[str]:
+        return list(dict.fromkeys(v.keyframe for v in self.violations))
+
+    def raise_if_infeasible(self) -> None:
+        if self.violations:
+            more = f" (and {len(self.violations) - 1} more)" if len(self.violations) > 1 else ""
+            raise InfeasibleMotionError(f"the motion breaks a contact limit: {self.first}{more}; "
+                                        f"keyframes {self.failing_keyframes()}")
+
+
+def check_feasibility(reference: MotionReference, times: Sequence[float] | None = None, *,
+                      sample_step: float = 0.01, min_normal_force=None, half_sizes=None, mu=None,
+                      tolerance: float = 1e-6) -> FeasibilityReport:
+    """Check each sample's contact wrenches against the contacts' limits (§VI: the BFC alone
+    does not keep them; the reference must).
+
+    Limits per contact: f_z ≥ f_min, |t_y|/f_z ≤ X and |t_x|/f_z ≤ Y (the CoP in the
+    (X, Y) half-size rectangle), ‖f_t‖ ≤ μ f_z (the cone, not the split's pyramid), |t_z| ≤
+    torsion_mu f_z. Defaults from the model's ``ReducedContact`` (f_min, half_size, mu);
+    `min_normal_force`, `half_sizes` ((n, 2)) and `mu` override them. `times` default to
+    the reference's span every `sample_step` s. CoP, friction and yaw are not checked where
+    f_z ≤ 0 (the normal force is then the violation).
+    """
+    contacts = reference.model.contacts
+    n = len(contacts)
+    if times is None:
+        steps = max(1, int(math.ceil((reference.end_time - reference.start_time) / sample_step)))
+        times = np.linspace(reference.start_time, reference.end_time, steps + 1)
+    times = np.asarray(times, float)
+    f_min = (np.array([c.f_min for c in contacts]) if min_normal_force is None
+             else np.broadcast_to(np.asarray(min_normal_force, float), (n,)))
+    hs = (np.array([c.half_size for c in contacts], float) if half_sizes is None
+          else np.broadcast_to(np.asarray(half_sizes, float), (n, 2)))
+    mus = (np.array([c.mu for c in contacts]) if mu is None else np.broadcast_to(np.asarray(mu, float), (n,)))
+    scale = reference.model.mass * float(np.linalg.norm(reference.model.gravity))
+    out = []
+    for k, t in enumerate(times):
+        wl, _, seg = reference.wrenches_at(t)
+        label = reference.path.segment_label(seg)
+        for i, c in enumerate(contacts):
+            f, tq = wl[i, :3], wl[i, 3:]
+            fz = float(f[2])
+            if fz < f_min[i] - tolerance * scale:
+                out.append(FeasibilityViolation(k, float(t), c.name, "normal_force", fz, float(f_min[i]),
+                                                label))
+            if fz <= 0.0:
+                continue
+            for kind, value, limit in (
+                ("cop_x", abs(tq[1]) / fz, hs[i, 0]),
+                ("cop_y", abs(tq[0]) / fz, hs[i, 1]),
+                ("friction", float(np.hypot(f[0], f[1])) / fz, mus[i]),
+                ("yaw", abs(tq[2]) / fz, c.torsion_mu),
+            ):
+                if value > limit * (1.0 + tolerance) + tolerance * 1e-3:
+                    out.append(FeasibilityViolation(k, float(t), c.name, kind, float(value), float(limit),
+                                                    label))
+    return FeasibilityReport(times, tuple(out))
