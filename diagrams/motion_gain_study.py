@@ -65,7 +65,7 @@ def contacts(scn: dict, stiffness_error: float, damping_error: float) -> list[Re
     return out
 
 
-def study(profile: str, dt: float) -> list[dict]:
+def study(profile: str, dt: float, method: str = "drake") -> list[dict]:
     scn = _load(SCENARIO)
     com0 = np.array(scn["initial"]["com"], float)
     err = scn.get("model_error", {})
@@ -98,7 +98,7 @@ def study(profile: str, dt: float) -> list[dict]:
         _, pc, Rc, _, _ = contact_world_kinematics(x_ref0)
         x0 = state_from_world(x_ref0.p_com + dp, dv, x_ref0.R, np.zeros(3), pc, Rc)
         t = time.perf_counter()
-        tv = time_varying_lqr(ref, weights)
+        tv = time_varying_lqr(ref, weights, method=method)
         t_tv = time.perf_counter() - t
         sg = scheduled_gains(ref, weights)
         for g, design in ((StaticGain(gains.K, gains.build_time_s["total"]), gains.build_time_s["total"]),
@@ -118,8 +118,11 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--profile", default="minimum_jerk")
     ap.add_argument("--dt", type=float, default=0.001)
+    ap.add_argument("--method", choices=("drake", "scipy"), default="drake",
+                    help="the TVLQR's Riccati solve: Drake's FiniteHorizonLinearQuadraticRegulator "
+                         "(default) or scipy's solve_ivp (faster; the tests')")
     a = ap.parse_args()
-    rows = study(a.profile, a.dt)
+    rows = study(a.profile, a.dt, a.method)
     print(f"Scenario (d) on the reduced model, {a.profile} path, control period {a.dt * 1e3:g} ms "
           f"(reference built in {rows[0]['reference']:.2f} s; feasible: {rows[0]['feasible']})\n")
     print("| condition | gains | CoM RMS (mm) | CoM max (mm) | max ΔF_z RF / LF (% of weight) | "
