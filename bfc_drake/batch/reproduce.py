@@ -22,7 +22,6 @@ folders and recordings, and the batch's summary (failed, timed-out and lost task
 listed).
 """
 
-import copy
 import dataclasses as dc
 import datetime
 import json
@@ -84,7 +83,6 @@ CONTROLLER_LABELS = {
     claims_mod.MPC: "MPC BFC",
     claims_mod.BASELINE: "feet damping (baseline)",
 }
-TUNED_BY_FILE = (claims_mod.CONSTRAINED, claims_mod.MPC)  # compare's `<name>_<controller>.yaml`
 CONTROLLER_DESCRIPTIONS = {
     claims_mod.BFC: "the paper's, as the experiment's scenario file gives it",
     claims_mod.REGULATED: "the paper's BFC with `internal_forces.mode: regulated` "
@@ -97,16 +95,6 @@ CONTROLLER_DESCRIPTIONS = {
                     "`HorizonBalanceForceConfig` with the internal forces regulated",
     claims_mod.BASELINE: "the scenario's tuned `baseline:` (`compare.baseline_variant`)",
 }
-
-
-def tuning_file(scenario_name: str, controller: str) -> Path | None:
-    """The file `compare.controller_variants` takes the controller's tuned fields from when
-    its scenario is named `scenario_name`, or None (the variant's defaults; the paper's,
-    the regulated BFC and the baseline have no such file)."""
-    from bfc_drake.resources import SCENARIOS_DIR
-
-    path = SCENARIOS_DIR / f"{scenario_name}_{controller}.yaml"
-    return path if controller in TUNED_BY_FILE and path.is_file() else None
 
 
 def check_controllers(controllers) -> tuple[str, ...]:
@@ -122,6 +110,8 @@ def check_controllers(controllers) -> tuple[str, ...]:
 
 def experiment_controllers(exp: Experiment, controllers=claims_mod.CONTROLLERS) -> tuple[str, ...]:
     """The controllers of `controllers` that run on `exp` (`Experiment`)."""
+    from bfc_drake.experiments.compare import tuning_file
+
     has_constrained = tuning_file(exp.scenario, claims_mod.CONSTRAINED) is not None and not exp.overrides
     return tuple(c for c in check_controllers(controllers) if c in exp.controllers
                  and (c != claims_mod.CONSTRAINED or has_constrained))
@@ -132,14 +122,7 @@ def experiment_variants(exp: Experiment, bfc, controllers) -> dict:
     scenario `bfc`, the wrapped ones tuned by `exp.tuned_by`'s sibling files."""
     from bfc_drake.experiments.compare import controller_variants
 
-    if exp.tuned_by == bfc.name:
-        return controller_variants(bfc, controllers)
-    probe = copy.deepcopy(bfc)
-    probe.name = exp.tuned_by  # the name compare looks up the siblings by; nothing else reads it
-    variants = controller_variants(probe, controllers)
-    for variant in variants.values():
-        variant.name = bfc.name + variant.name.removeprefix(exp.tuned_by)
-    return variants
+    return controller_variants(bfc, controllers, tuned_by=exp.tuned_by)
 
 
 def plan(scenarios_dir: Path, out: Path, overrides=(), quick=False, record=None,
@@ -154,6 +137,7 @@ def plan(scenarios_dir: Path, out: Path, overrides=(), quick=False, record=None,
     of a wrapped controller without one, or for a controller tuned by no file).
     """
     from bfc_drake.config.loading import dump_scenario, load_scenario
+    from bfc_drake.experiments.compare import tuning_file
 
     overrides = ([f"duration={QUICK_DURATION_S}"] if quick else []) + list(overrides)
     scenarios, tasks = {}, []
@@ -174,6 +158,8 @@ def plan(scenarios_dir: Path, out: Path, overrides=(), quick=False, record=None,
 
 def tuning_table(tasks) -> dict:
     """{controller: {experiment: file or None}} of the wrapped controllers in `tasks`."""
+    from bfc_drake.experiments.compare import TUNED_BY_FILE
+
     table = {}
     for t in tasks:
         if t.info["controller"] in TUNED_BY_FILE:

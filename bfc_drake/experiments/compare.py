@@ -62,13 +62,25 @@ def _paper_name(scenario: Scenario) -> str:
     return scenario.name.removesuffix("_constrained").removesuffix("_mpc")
 
 
-def constrained_variant(scenario: Scenario) -> Scenario:
-    """The scenario with the constrained BFC around its BFC (see the module docstring)."""
+TUNED_BY_FILE = ("constrained", "mpc")  # the controllers tuned by a `<name>_<controller>.yaml`
+
+
+def tuning_file(scenario_name: str, controller: str) -> Path | None:
+    """`scenarios/<scenario_name>_<controller>.yaml`, the file a wrapped controller takes its
+    tuned fields from, or None (its defaults; the paper's BFC, the regulated BFC and the
+    baseline have no such file)."""
+    path = SCENARIOS_DIR / f"{scenario_name}_{controller}.yaml"
+    return path if controller in TUNED_BY_FILE and path.is_file() else None
+
+
+def constrained_variant(scenario: Scenario, tuned_by: str | None = None) -> Scenario:
+    """The scenario with the constrained BFC around its BFC (see the module docstring);
+    `tuned_by`: the scenario name whose sibling file tunes it (default: the scenario's)."""
     if isinstance(scenario.stabilizer, ConstrainedBalanceForceConfig):
         return scenario
     scenario = bfc_variant(scenario)
-    sibling = SCENARIOS_DIR / f"{scenario.name}_constrained.yaml"
-    if sibling.is_file():
+    sibling = tuning_file(tuned_by or scenario.name, "constrained")
+    if sibling is not None:
         config = copy.deepcopy(load_scenario(sibling).stabilizer)
         config.bfc = copy.deepcopy(scenario.stabilizer)
     else:
@@ -79,14 +91,15 @@ def constrained_variant(scenario: Scenario) -> Scenario:
     return variant
 
 
-def mpc_variant(scenario: Scenario) -> Scenario:
-    """The scenario with the MPC BFC around its BFC (see the module docstring)."""
+def mpc_variant(scenario: Scenario, tuned_by: str | None = None) -> Scenario:
+    """The scenario with the MPC BFC around its BFC (see the module docstring); `tuned_by`:
+    the scenario name whose sibling file tunes it (default: the scenario's)."""
     if isinstance(scenario.stabilizer, HorizonBalanceForceConfig):
         return scenario
     paper = bfc_variant(scenario)
     variant = copy.deepcopy(paper)
-    sibling = SCENARIOS_DIR / f"{paper.name}_mpc.yaml"
-    if sibling.is_file():
+    sibling = tuning_file(tuned_by or paper.name, "mpc")
+    if sibling is not None:
         tuned = load_scenario(sibling)
         variant.stabilizer = copy.deepcopy(tuned.stabilizer)
         variant.internal_forces = copy.deepcopy(tuned.internal_forces)
@@ -116,7 +129,8 @@ def bfc_variant(scenario: Scenario) -> Scenario:
     return variant
 
 
-def controller_variants(scenario: Scenario, controllers=DEFAULT_CONTROLLERS) -> dict[str, Scenario]:
+def controller_variants(scenario: Scenario, controllers=DEFAULT_CONTROLLERS,
+                        tuned_by: str | None = None) -> dict[str, Scenario]:
     """The scenario with each of `controllers`: its BFC, the constrained BFC, the tuned
     baseline (`scenario.baseline`)."""
     if not isinstance(scenario.stabilizer, (BalanceForceConfig, *WRAPPED)):
@@ -127,7 +141,8 @@ def controller_variants(scenario: Scenario, controllers=DEFAULT_CONTROLLERS) -> 
         raise ValueError(f"controllers must be distinct names from {list(CONTROLLERS)}, "
                          f"got {list(controllers)}")
     make = {"bfc": bfc_variant, "regulated": regulated_variant,
-            "constrained": constrained_variant, "mpc": mpc_variant,
+            "constrained": lambda s: constrained_variant(s, tuned_by),
+            "mpc": lambda s: mpc_variant(s, tuned_by),
             "feet_damping": lambda s: baseline_variant(bfc_variant(s))}
     return {c: make[c](scenario) for c in controllers}
 
