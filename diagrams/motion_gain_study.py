@@ -4,7 +4,7 @@
 Scenario (d), a weight shift: scenario (a)'s two-feet stance (its contacts, CoM, Table I (a)
 stiffness and damping, `model_error`), the CoM moving 80 % of the way toward the left foot in
 1.5 s, holding 1 s and returning in 1.5 s (minimum jerk). The reference x*(t), u*(t)
-(`bfc.motion_reference`) and three gains for u = u* − K(t) y^Δ (`bfc.tvlqr`): the static K of
+(`bfc.motion.reference`) and three gains for u = u* − K(t) y^Δ (`bfc.motion.tvlqr`): the static K of
 today's BFC, the time-varying LQR and gains scheduled every 10 % of the way. Each closes the
 loop on the nonlinear reduced model (bfc/model.py, RK4, control held over each 1 ms period):
 
@@ -30,9 +30,9 @@ import yaml
 from bfc_drake.bfc.design import design_balance_force_controller
 from bfc_drake.bfc.equilibrium import static_equilibrium
 from bfc_drake.bfc.model import ReducedContact, contact_world_kinematics, state_from_world
-from bfc_drake.bfc.motion_path import CoMKeyframePath, CoMMove, point_toward
-from bfc_drake.bfc.motion_reference import MotionReference, check_feasibility
-from bfc_drake.bfc.tvlqr import (
+from bfc_drake.bfc.motion.path import CoMKeyframePath, CoMMove, point_toward
+from bfc_drake.bfc.motion.reference import MotionReference, check_feasibility
+from bfc_drake.bfc.motion.tvlqr import (
     BlendedLqrWeights,
     StaticGain,
     scheduled_gains,

@@ -1,7 +1,7 @@
 """The reduced model's reference along a CoM path: x*(t), u*(t) and the contact wrenches (§VI).
 
 The static design (§IV.A, ``bfc.equilibrium``) holds x* fixed, u* = 0. Along a CoM path
-p(t) (``bfc.motion_path``) with a fixed contact set, this module gives the time-dependent
+p(t) (``bfc.motion.path``) with a fixed contact set, this module gives the time-dependent
 reference §VI asks for, a solution of the reduced model's dynamics (eq. 13):
 
     ẋ*(t) = f(x*(t), u*(t)).
@@ -59,7 +59,7 @@ from bfc_drake.bfc.errors import EquilibriumError, InfeasibleWrenchError
 from bfc_drake.bfc.friction_split import min_friction_wrenches
 from bfc_drake.bfc.internal_forces import grasp_matrix
 from bfc_drake.bfc.model import ReducedModel, ReducedState, _check_rotation, state_from_world
-from bfc_drake.bfc.motion_path import CoMKeyframePath
+from bfc_drake.bfc.motion.path import CoMKeyframePath
 from bfc_drake.math.so3 import axis_sine, exp_so3, skew
 
 __all__ = ["SPLITS", "ReferenceSample", "MotionReference", "InfeasibleMotionError",
@@ -147,12 +147,16 @@ class MotionReference:
     `split`: ``SPLITS``; `wrench_weights` for ``least_norm``, `cop_margin` and
     `min_normal_force` for ``min_friction`` (as the scenario's `split_*`). `settle_time`:
     the time after the path over which the deflections' lag decays (default 20 τ_max).
+    `integration_step`: integrate the deflections with RK4 at this step (s) instead of
+    the adaptive DOP853 (whose rtol, atol apply otherwise): a bounded number of splits,
+    for the ``min_friction`` split's LP (τ/5 keeps RK4's error below 1e-3 of the lag).
     """
 
     def __init__(self, model: ReducedModel, base_rotation, path: CoMKeyframePath, *,
                  split: str = "least_norm", wrench_weights=None, cop_margin: float = 0.0,
                  min_normal_force: float = 0.0, settle_time: float | None = None,
-                 rtol: float = 1e-10, atol: float = 1e-13, fd_step: float = 1e-3):
+                 rtol: float = 1e-10, atol: float = 1e-13, fd_step: float = 1e-3,
+                 integration_step: float | None = None):
         if split not in SPLITS:
             raise ValueError(f"unknown split {split!r}; choose one of {SPLITS}")
         if not fd_step > 0:
@@ -167,6 +171,9 @@ class MotionReference:
         self.cop_margin = float(cop_margin)
         self.min_normal_force = float(min_normal_force)
         self.fd_step = float(fd_step)
+        if integration_step is not None and not integration_step > 0:
+            raise ValueError(f"integration_step must be > 0 s, got {integration_step}")
+        self.integration_step = None if integration_step is None else float(integration_step)
         n = model.n_contacts
         self._K_fd_inv = np.linalg.inv(model.K_fd)
         self._K_td_inv = np.linalg.inv(model.K_td)
@@ -285,10 +292,12 @@ class MotionReference:
         pieces = []
         # Where the split leaves its limits the wrenches switch to the unconstrained split, a
         # discontinuous right-hand side an adaptive step cannot cross efficiently: fixed-step RK4.
-        self.fixed_step = not self._split_feasible_along_path()
+        # `integration_step` asks for it (a split that costs an LP per call: a fixed number of calls).
+        self.fixed_step = self.integration_step is not None or not self._split_feasible_along_path()
+        step = self.fd_step if self.integration_step is None else self.integration_step
         for a, b in zip(edges[:-1], edges[1:], strict=True):
             if self.fixed_step:
-                dense = self._rk4_piece(a, b, s, self.fd_step)
+                dense = self._rk4_piece(a, b, s, step)
                 pieces.append((a, b, dense))
                 s = dense(b)
                 continue
@@ -439,8 +448,10 @@ class FeasibilityReport:
     def raise_if_infeasible(self) -> None:
         if self.violations:
             more = f" (and {len(self.violations) - 1} more)" if len(self.violations) > 1 else ""
-            raise InfeasibleMotionError(f"the motion breaks a contact limit: {self.first}{more}; "
+            exc = InfeasibleMotionError(f"the motion breaks a contact limit: {self.first}{more}; "
                                         f"keyframes {self.failing_keyframes()}")
+            exc.keyframes = self.failing_keyframes()
+            raise exc
 
 
 def check_feasibility(reference: MotionReference, times: Sequence[float] | None = None, *,

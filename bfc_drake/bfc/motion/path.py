@@ -16,7 +16,7 @@ Two time laws (``PROFILES``):
   the jerk jumps there (s'''(0) = s'''(1) = 60).
 * ``minimum_snap``: s = 35τ⁴ − 84τ⁵ + 70τ⁶ − 20τ⁷, zero velocity, acceleration and jerk
   at both keyframes: p is C³. The reference's contact accelerations u* (eq. 7) involve the
-  jerk (``bfc.motion_reference``), so this law makes u* continuous at the keyframes.
+  jerk (``bfc.motion.reference``), so this law makes u* continuous at the keyframes.
 
 Outside [t_0, t_N] the path holds its first / last keyframe (zero derivatives). Pure numpy.
 """

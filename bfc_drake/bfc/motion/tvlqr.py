@@ -2,7 +2,7 @@
 
 §VI: "more dynamic cases require an adaptation through a linearization around a
 time-dependent reference trajectory, using the same architecture". Around the reference
-x*(t), u*(t) of ``bfc.motion_reference`` the error dynamics (eq. 14) are time-varying,
+x*(t), u*(t) of ``bfc.motion.reference`` the error dynamics (eq. 14) are time-varying,
 
     ẋ^Δ = A(t) x^Δ + B(t) u^Δ,   A(t), B(t) = linearize_analytic(model, x*(t), u*(t))
 
@@ -54,7 +54,7 @@ from bfc_drake.bfc.model import (
     rk4_step,
     state_from_world,
 )
-from bfc_drake.bfc.motion_reference import MotionReference, ReferenceSample
+from bfc_drake.bfc.motion.reference import MotionReference, ReferenceSample
 from bfc_drake.math.lqr import continuous_lqr
 from bfc_drake.math.so3 import skew
 
