@@ -222,7 +222,7 @@ def _typed_blocks():
         elif typing.get_origin(t) is list and dc.is_dataclass(typing.get_args(t)[0]):
             out.append((f"{f.name}[0]", typing.get_args(t)[0]))
         elif typing.get_origin(t) is typing.Union:
-            out += [(f.name, m) for m in typing.get_args(t)]
+            out += [(f.name, m) for m in typing.get_args(t) if m is not type(None)]
     return out
 
 
@@ -230,7 +230,7 @@ def test_every_typed_block_is_covered():
     names = {field for field, _ in _typed_blocks()}
     assert names == {"plant", "supports[0]", "contacts[0]", "initial", "model_error", "pushes[0]",
                      "sensor_noise", "estimation", "stabilizer", "baseline", "qp", "torque",
-                     "internal_forces", "monitor"}
+                     "internal_forces", "monitor", "motion"}
 
 
 def _tag_every_block(node, annotation):
@@ -247,8 +247,9 @@ def _tag_every_block(node, annotation):
     return node
 
 
-@pytest.mark.parametrize("path", [CONSTRAINED, str(SCENARIOS / "b_four_table_push.yaml")],
-                         ids=["a_constrained", "b"])
+@pytest.mark.parametrize("path", [CONSTRAINED, str(SCENARIOS / "b_four_table_push.yaml"),
+                                  str(SCENARIOS / "d_weight_shift.yaml")],
+                         ids=["a_constrained", "b", "d_motion"])
 def test_own_tags_in_a_file_change_nothing(tmp_path, path):
     """Every block of a resolved scenario tagged with its own type: the same Scenario."""
     import yaml
@@ -259,7 +260,8 @@ def test_own_tags_in_a_file_change_nothing(tmp_path, path):
     raw = yaml.load(dump_scenario(plain), Loader=_Loader)
     tagged = yaml.dump(_tag_every_block(raw, Scenario), sort_keys=False)
     for field, cls in _typed_blocks():
-        if field != "stabilizer":
+        value = getattr(plain, field.split("[")[0])
+        if field != "stabilizer" and value is not None and value != []:  # (d): a motion, no push
             assert f"{field.split('[')[0]}: !{cls.__name__}" in tagged or f"- !{cls.__name__}" in tagged
     assert tagged.startswith("!Scenario") and "!PlantConfig" in tagged
     if "Constrained" in tagged:
@@ -272,8 +274,10 @@ def test_own_tags_in_a_file_change_nothing(tmp_path, path):
 def test_own_tag_through_set(field, cls):
     """`--set field=!Type {...}` equals `--set field={...}` for every block and Union member."""
     body = {"contacts[0]": "{name: RF, position: [0.02, -0.1, 0.0]}", "supports[0]": "{name: floor}",
-            "pushes[0]": "{force: [1.0, 0.0, 0.0]}"}.get(field, "{}")
-    base = [] if not field.startswith("pushes") else ["pushes=[{}]"]
+            "pushes[0]": "{force: [1.0, 0.0, 0.0]}",
+            "motion": "{keyframes: [{name: k, duration: 1.0}]}"}.get(field, "{}")
+    base = {"pushes": ["pushes=[{}]"], "motion": ["stabilizer=!BalanceForceConfig {}"]}.get(
+        field.split("[")[0], [])
     tagged = load_scenario(STAND, [*base, f"{field}=!{cls.__name__} {body}"])
     if field == "stabilizer":
         assert type(tagged.stabilizer) is cls

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from bfc_drake.cli.common import resolve_scenario_path, verdict
-from bfc_drake.loop.metrics import LOG_DOC
+from bfc_drake.loop.metrics import LOG_DOC, LOG_DOC_MOTION
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIO = "scenarios/stand_two_feet.yaml"
@@ -255,7 +255,7 @@ def test_console_script_help():
 
 def test_readme_documents_log_names_and_scenarios():
     readme = (ROOT / "README.md").read_text()
-    missing = [name for name in LOG_DOC if f"`{name}`" not in readme]
+    missing = [name for name in (*LOG_DOC, *LOG_DOC_MOTION) if f"`{name}`" not in readme]
     assert not missing, f"README.md does not document log.npz names {missing}"
     for path in (ROOT / "scenarios").glob("*.yaml"):
         assert f"scenarios/{path.name}" in readme, f"README.md does not list {path.name}"

@@ -175,3 +175,27 @@ def test_objects_and_overlay(plant):
     hx = CONTACTS["LF"].half_size[0]
     assert mc.static[("replay/contacts/LF/support/x+", "transform")].translation()[0] == hx
     assert RotationMatrix(X.rotation()).IsExactlyIdentity()
+
+
+def test_a_moving_reference_draws_its_path_and_the_sphere_follows_it(plant):
+    """Issue 19: with a motion the replay shows the reference CoM's path and where it is."""
+    mc = FakeMeshcat()
+    names = ["RF", "LF"]
+    supports = {n: RigidTransform([0.0, -0.1 if n == "RF" else 0.1, 0.0]) for n in names}
+    path = np.stack([np.array([0.02, y, 0.78]) for y in np.linspace(0.0, 0.08, 9)])
+    system = ReplayMarkers(mc, plant, names, supports, {"RF": 0.8, "LF": 0.5}, com_reference=path[0],
+                           push_bodies=(), reference_path=path)
+    sim = Simulator(system)
+    ctx = sim.get_mutable_context()
+    _fix(plant, system, ctx, [np.zeros(6), np.zeros(6)])
+    system.GetInputPort("reference_com").FixValue(ctx, [0.02, 0.05, 0.78])
+    sim.AdvanceTo(0.1)
+    assert mc.objects["replay/com_reference/path"][0] == "Line"
+    assert mc.objects["replay/com_reference/ground_path"][0] == "Line"
+    assert mc.last("replay/com_reference/sphere", "transform")[1].translation() == pytest.approx(
+        [0.02, 0.05, 0.78])
+    assert mc.last("replay/com_reference/ground", "transform")[1].translation()[:2] == pytest.approx(
+        [0.02, 0.05])
+    # Without a path, the reference is static: no input, no frames.
+    static = _markers(plant, FakeMeshcat())
+    assert not static.HasInputPort("reference_com")

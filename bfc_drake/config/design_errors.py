@@ -10,8 +10,18 @@ from bfc_drake.config.errors import INITIAL_POSTURE_FIELDS
 from bfc_drake.config.schema import ConstrainedBalanceForceConfig, HorizonBalanceForceConfig
 
 
-def design_error_fields(exc: Exception, stabilizer=None) -> list[str] | None:
-    """The scenario fields a controller design failure comes from; None if it is not one."""
+def design_error_fields(exc: Exception, stabilizer=None, motion=None) -> list[str] | None:
+    """The scenario fields a controller design failure comes from; None if it is not one.
+
+    `motion`: the scenario's `motion:` block; a reference that breaks a contact limit
+    (`InfeasibleMotionError`) names the keyframes the path was heading to."""
+    from bfc_drake.bfc.motion.reference import InfeasibleMotionError  # noqa: PLC0415 - numpy/scipy only
+    from bfc_drake.config.motion import keyframe_field  # noqa: PLC0415
+
+    if isinstance(exc, InfeasibleMotionError):
+        names = getattr(exc, "keyframes", [])
+        fields = list(dict.fromkeys(keyframe_field(motion, k) for k in names)) if motion is not None else []
+        return fields or ["motion.keyframes"]
     fields = _design_error_fields(exc)
     nested = (ConstrainedBalanceForceConfig, HorizonBalanceForceConfig)
     if fields is not None and isinstance(stabilizer, nested):

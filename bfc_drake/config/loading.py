@@ -222,14 +222,16 @@ def _untag(node, annotation):
     """Turn the checked tree back into YAML that Drake's loader reads.
 
     A Union member keeps its tag; a block's own type tag (checked by `_check`) is
-    dropped: Drake's loader reads a tag on a field that is not a Union as a field
-    named `_tag`.
+    dropped, an Optional block's included: Drake's loader reads a tag on a field that is
+    not a Union as a field named `_tag`.
     """
     if isinstance(node, dict):
         cls = _node_class(annotation, node)
         hints = typing.get_type_hints(cls) if cls is not None else {}
         data = {k: _untag(v, hints.get(k)) for k, v in node.items()}
-        union = typing.get_origin(annotation) in (typing.Union, types.UnionType)
+        # An Optional (`motion`) is no Union to Drake: its block's own tag is dropped too.
+        members = [a for a in typing.get_args(annotation) if a is not type(None)]
+        union = typing.get_origin(annotation) in (typing.Union, types.UnionType) and len(members) > 1
         return _Tagged(node.tag, data) if union and isinstance(node, _TaggedMap) else data
     if isinstance(node, list):
         item = typing.get_args(annotation)[0] if typing.get_origin(annotation) is list else None

@@ -15,6 +15,7 @@ import typing
 from bfc_drake.bfc.internal_forces import InternalForceConfig
 from bfc_drake.config.constrained import ConstraintQpConfig
 from bfc_drake.config.horizon import HorizonQpConfig
+from bfc_drake.config.motion import MotionConfig
 
 CONTACT_NAMES = ("RF", "LF", "RH", "LH")
 SUPPORT_KINDS = ("floor", "table", "panel")
@@ -368,6 +369,14 @@ class Scenario:
             internal forces, but with `internal_forces.mode=regulated` in (b) the
             hands slide (docs/results.md, "The friction-optimal split in the loop"),
             so the default stays `least_norm`.
+        split_weights: the `least_norm` split's weights on (f_x, f_y, f_z, τ_x, τ_y, τ_z)
+            of each contact, in its frame: the BFC's x* (eq. 14) and, with a `motion`, its
+            reference along the path (`bfc.equilibrium.DEFAULT_WRENCH_WEIGHTS`, the
+            paper's x*, by default: cheap ankle torques). Torque weights of 1e4 carry a
+            CoM offset on the normal forces, the CoPs near the soles' centres
+            (scenario (d), docs/results.md).
+        motion: a moving CoM reference the BFC follows (`motion.MotionConfig`, paper
+            §VI); none: the static reference of the paper.
     """
 
     name: str = "stand_two_feet"
@@ -396,6 +405,8 @@ class Scenario:
     torque: TorqueConfig = dc.field(default_factory=TorqueConfig)
     internal_forces: InternalForceConfig = dc.field(default_factory=InternalForceConfig)
     split: str = "least_norm"
+    split_weights: list[float] = dc.field(default_factory=lambda: [1.0e4, 1.0e4, 1.0, 1.0, 1.0, 1.0])
+    motion: typing.Optional[MotionConfig] = None
     monitor: MonitorConfig = dc.field(default_factory=MonitorConfig)
     static_stability_note: str = ""
     record: bool = True

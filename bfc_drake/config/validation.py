@@ -29,6 +29,7 @@ from bfc_drake.bfc.internal_forces import INTERNAL_FORCE_MODES
 from bfc_drake.config.constrained import ConstraintQpConfig, validate_constraint_qp
 from bfc_drake.config.errors import ScenarioError
 from bfc_drake.config.horizon import HorizonQpConfig, validate_horizon_qp
+from bfc_drake.config.motion import validate_motion
 from bfc_drake.config.schema import (
     CONTACT_NAMES,
     FRICTION_MODELS,
@@ -183,6 +184,18 @@ def validate(s: Scenario, label: str = "<scenario>") -> None:
     positive("qp.max_joint_acceleration", s.qp.max_joint_acceleration)
     _validate_stabilizer(s, err)
     check_values(s, err)
+    if s.motion is not None:
+        _check_motion_controller(s, err)
+        validate_motion(s, err, _rotation)
+
+
+def _check_motion_controller(s: Scenario, err) -> None:
+    """A moving reference is followed by the paper's BFC (with either internal-force mode)."""
+    if type(s.stabilizer) is not BalanceForceConfig:
+        err("motion", f"a moving reference is followed by the balance-force controller "
+            f"(stabilizer: !BalanceForceConfig) only, not by !{type(s.stabilizer).__name__}: the MPC and "
+            "the constrained BFC are designed around one static equilibrium, the feet-damping "
+            "baseline's DCM reference is static")
 
 
 def _validate_stabilizer(s: Scenario, err) -> None:
@@ -342,9 +355,27 @@ def _check_reach(s: Scenario, err) -> None:
                     f"{depth[i]:.3g} m, puts contact {names[i]}'s target {why}")
 
 
+MAX_SPLIT_WEIGHT = 1.0e8  # the ratio of two weights sets the split; beyond this, conditioning
+
+
+def _check_split_weights(s: Scenario, err) -> None:
+    """`split_weights`: six positive weights, used by the BFC's least_norm split only."""
+    w = s.split_weights
+    if len(w) != 6:
+        err("split_weights", f"must have 6 entries (f_x, f_y, f_z, tau_x, tau_y, tau_z), got {len(w)}")
+    for i, v in enumerate(w):
+        if not 0.0 < v <= MAX_SPLIT_WEIGHT:
+            err(f"split_weights[{i}]", f"must lie in (0, {MAX_SPLIT_WEIGHT:g}], got {v}")
+    default = [1.0e4, 1.0e4, 1.0, 1.0, 1.0, 1.0]
+    if list(w) != default and (s.split != "least_norm" or type(s.stabilizer) is not BalanceForceConfig):
+        err("split_weights", "applies to the least_norm split of the balance-force controller "
+            "(stabilizer: !BalanceForceConfig, split: least_norm) only")
+
+
 def _check_split(s: Scenario, err) -> None:
     """With `split: min_friction`, refuse a stance that has no such split at rest (the
     preload, x* and the regulator need it), naming the limits that decide it."""
+    _check_split_weights(s, err)
     if s.split != "min_friction":
         return
     from bfc_drake.bfc.errors import InfeasibleWrenchError  # noqa: PLC0415

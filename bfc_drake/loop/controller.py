@@ -42,6 +42,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import DiagramBuilder, OutputPort, PortDataType, System
 
 from bfc_drake.bfc.friction_split import min_friction_wrenches
+from bfc_drake.config.motion import MotionConfig
 from bfc_drake.config.schema import (
     BalanceForceConfig,
     ConstrainedBalanceForceConfig,
@@ -60,8 +61,14 @@ from bfc_drake.systems.feet_damping import FeetDampingStabilizer
 from bfc_drake.systems.hold_stabilizer import HoldStabilizer
 from bfc_drake.systems.horizon_balance_force import HorizonBalanceForceController
 from bfc_drake.systems.internal_force_regulator import InternalForceRegulator
+from bfc_drake.systems.motion_reference_source import MotionReferenceSource
 from bfc_drake.systems.passivity import PassivityTorqueController
 from bfc_drake.systems.sensors import COM_STATE_SIZE, CONTACT_STATE_SIZE, StateEstimator
+from bfc_drake.systems.tracking_balance_force import (
+    REFERENCE_INPUTS,
+    TrackingBalanceForceController,
+    reference_input_sizes,
+)
 from bfc_drake.systems.whole_body_qp import WholeBodyQP
 
 SOURCES = ("contact_states", "com_state", "estimated_state", "measured_wrenches")
@@ -69,7 +76,8 @@ LOG_PREFIX = "log_"
 
 
 def make_stabilizer(scenario: Scenario, controller_plant, q0, contacts: dict[str, Contact]):
-    """The scenario's stabilizer: hold, balance-force (constrained or not) or feet damping.
+    """The scenario's stabilizer: hold, balance-force (constrained or not, or along the
+    scenario's `motion`: `TrackingBalanceForceController`) or feet damping.
 
     `contacts`: the station's records (`Station.contacts`); each stabilizer's
     arguments (names, stiffness, friction, CoP box) are built from them.
@@ -83,11 +91,22 @@ def make_stabilizer(scenario: Scenario, controller_plant, q0, contacts: dict[str
     # The scenario's one split (x*, the preload, the regulator), with the regulator's limits.
     split = dict(split=scenario.split, split_cop_margin=scenario.internal_forces.split_region_margin,
                  split_min_normal_force=scenario.internal_forces.min_normal_force)
+    if isinstance(st, BalanceForceConfig) and scenario.motion is not None:
+        return TrackingBalanceForceController(
+            controller_plant, names, q0, contact_stiffness=stiffness, contact_friction=friction,
+            model_error=scenario.model_error, config=st,
+            path=tracking_path(scenario.motion, controller_plant, q0, contacts,
+                               scenario.estimation.base_rpy_bias_deg),
+            gain_fraction_step=scenario.motion.gain_fraction_step, table_step=scenario.motion.table_step,
+            base_rpy_bias_deg=scenario.estimation.base_rpy_bias_deg, split_weights=scenario.split_weights,
+            **split,
+        )
     if isinstance(st, BalanceForceConfig):
         return BalanceForceController(
             controller_plant, names, q0, contact_stiffness=stiffness, contact_friction=friction,
             model_error=scenario.model_error, config=st,
-            base_rpy_bias_deg=scenario.estimation.base_rpy_bias_deg, **split,
+            base_rpy_bias_deg=scenario.estimation.base_rpy_bias_deg, split_weights=scenario.split_weights,
+            **split,
         )
     if isinstance(st, HorizonBalanceForceConfig):
         return HorizonBalanceForceController(
@@ -110,6 +129,20 @@ def make_stabilizer(scenario: Scenario, controller_plant, q0, contacts: dict[str
         return FeetDampingStabilizer(names, mass, p_com, specs, st, scenario.control_period,
                                      contact_stiffness=normal_pitch)
     raise TypeError(f"unsupported stabilizer {type(st).__name__}")
+
+
+def tracking_path(motion: MotionConfig, controller_plant, q0, contacts: dict[str, Contact],
+                  base_rpy_bias_deg=(0.0, 0.0, 0.0)):
+    """The CoM path of `motion` from the CoM the controller designs at (its initial
+    posture, with the estimator's bias), toward the contacts' frames at that posture."""
+    from bfc_drake.config.motion import motion_path  # noqa: PLC0415
+    from bfc_drake.systems.sensors import biased_positions  # noqa: PLC0415
+
+    q = biased_positions(controller_plant, q0, base_rpy_bias_deg)
+    _, _, p_com, _, ctx = single_rigid_body(controller_plant, q)
+    positions = {n: controller_plant.GetFrameByName(c.frame).CalcPoseInWorld(ctx).translation()
+                 for n, c in contacts.items()}
+    return motion_path(motion, p_com, positions)
 
 
 def split_anchor(scenario: Scenario, stabilizer, controller_plant, q0, contacts: dict[str, Contact]):
@@ -191,6 +224,7 @@ class Controller:
     contact_force_mode: bool
     regulator: InternalForceRegulator | None = None  # internal_forces.mode: regulated
     hold: ControlHold | None = None  # when the control period is longer than the time step
+    reference: MotionReferenceSource | None = None  # with a `motion:` block
 
     @property
     def actuation(self) -> OutputPort:
@@ -227,6 +261,8 @@ def add_controller(builder: DiagramBuilder, station: Station, scenario: Scenario
     if stabilizer is not None:
         sizes = {"contact_states": CONTACT_STATE_SIZE * n, "com_state": COM_STATE_SIZE,
                  "estimated_state": controller_plant.num_multibody_states(), "measured_wrenches": 6 * n}
+        if scenario.motion is not None:
+            sizes.update(reference_input_sizes(n))
         check_stabilizer(stabilizer, sizes, stabilizer_outputs(n, force_mode))
 
     estimator = builder.AddNamedSystem(
@@ -236,6 +272,13 @@ def add_controller(builder: DiagramBuilder, station: Station, scenario: Scenario
     if stabilizer is None:
         stabilizer = make_stabilizer(scenario, controller_plant, q0, contacts)
     stabilizer = builder.AddNamedSystem("stabilizer", stabilizer)
+    reference = None
+    if scenario.motion is not None:
+        table = getattr(stabilizer, "table", None)
+        if table is None:
+            raise ValueError(f"a scenario with a motion needs a stabilizer that tracks it (its `table`: "
+                             f"TrackingBalanceForceController), not {type(stabilizer).__name__}")
+        reference = builder.AddNamedSystem("motion_reference", MotionReferenceSource(table))
     limits = [c.limits for c in contacts.values()]
     qp = builder.AddNamedSystem(
         "whole_body_qp",
@@ -259,6 +302,8 @@ def add_controller(builder: DiagramBuilder, station: Station, scenario: Scenario
         "estimated_state": estimator.GetOutputPort("estimated_state"),
         "measured_wrenches": measured,
     }
+    if reference is not None:
+        sources.update({name: reference.GetOutputPort(name) for name in REFERENCE_INPUTS})
     for i in range(stabilizer.num_input_ports()):
         port = stabilizer.get_input_port(i)
         builder.Connect(sources[port.get_name()], port)
@@ -278,9 +323,17 @@ def add_controller(builder: DiagramBuilder, station: Station, scenario: Scenario
         # Beyond the paper: eq. (2) with the measured net wrench and a distributed
         # internal wrench (InternalForceRegulator).
         anchor = split_anchor(scenario, stabilizer, controller_plant, q0, contacts)
+        # Along a motion the anchor moves, whatever the split: the reference's wrenches at t
+        # (the split the reference was built with, `split_weights` included).
+        moving = reference is not None
+        if moving:
+            anchor = reference.table.at(0.0).wrenches_local
         regulator = builder.AddNamedSystem("internal_force_regulator", InternalForceRegulator(
             names, {n: c.friction for n, c in contacts.items()}, scenario.control_period,
-            scenario.internal_forces, anchor=anchor))
+            scenario.internal_forces, anchor=anchor, moving_anchor=moving))
+        if moving:
+            builder.Connect(reference.GetOutputPort("reference_wrenches"),
+                            regulator.GetInputPort("anchor_wrenches"))
         builder.Connect(measured, regulator.GetInputPort("measured_wrenches"))
         builder.Connect(estimator.GetOutputPort("contact_states"), regulator.GetInputPort("contact_states"))
         builder.Connect(regulator.GetOutputPort("regulated_wrenches"),
@@ -300,4 +353,4 @@ def add_controller(builder: DiagramBuilder, station: Station, scenario: Scenario
         builder.Connect(torque.GetOutputPort("actuation"), station.actuation_input)
     return Controller(controller_plant=controller_plant, estimator=estimator, stabilizer=stabilizer,
                       qp=qp, torque=torque, contact_force_mode=force_mode, regulator=regulator,
-                      hold=hold)
+                      hold=hold, reference=reference)

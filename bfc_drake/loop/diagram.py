@@ -34,6 +34,7 @@ from bfc_drake.plant.contacts import Contact
 from bfc_drake.systems.actuation_hold import ControlHold
 from bfc_drake.systems.internal_force_regulator import InternalForceRegulator
 from bfc_drake.systems.logger import RunLogger
+from bfc_drake.systems.motion_reference_source import MotionReferenceSource
 from bfc_drake.systems.passivity import PassivityTorqueController
 from bfc_drake.systems.push import PushGenerator
 from bfc_drake.systems.replay_markers import ReplayMarkers
@@ -67,6 +68,13 @@ class DiagramHandles:
     hold: ControlHold | None = None  # when the control period is longer than the time step
     station: Station | None = None
     controller: Controller | None = None
+    reference: MotionReferenceSource | None = None  # with a `motion:` block
+
+    def com_reference(self, t: float) -> np.ndarray:
+        """The CoM reference at time t (world): the moving reference's p(t), else the initial CoM."""
+        if self.reference is not None:
+            return self.reference.table.at(t).p_com
+        return np.asarray(self.info["initial_com"], float)
 
 
 def add_logger(builder: DiagramBuilder, station: Station, controller: Controller,
@@ -88,6 +96,9 @@ def add_logger(builder: DiagramBuilder, station: Station, controller: Controller
         logged["qp_wrenches"] = controller.qp.GetOutputPort("contact_wrenches")
     if controller.regulator is not None:
         logged["regulated_wrenches"] = controller.regulator.GetOutputPort("regulated_wrenches")
+    if controller.reference is not None:
+        for name in ("reference_com", "static_normal_forces", "active_contacts"):
+            logged[name] = controller.reference.GetOutputPort(name)
     logged.update(controller.stabilizer_logs())
     logger = builder.AddNamedSystem("logger", RunLogger({k: p.size() for k, p in logged.items()}, period))
     for name, port in logged.items():
@@ -97,13 +108,19 @@ def add_logger(builder: DiagramBuilder, station: Station, controller: Controller
 
 def add_replay_markers(builder: DiagramBuilder, scenario: Scenario, meshcat: Meshcat, station: Station,
                        controller: Controller) -> ReplayMarkers:
-    """The `ReplayMarkers` of a closed loop, connected: estimated CoM, measured wrenches."""
+    """The `ReplayMarkers` of a closed loop, connected: estimated CoM, measured wrenches, and a
+    moving reference's CoM and path (with a `motion:` block)."""
     markers = builder.AddNamedSystem("replay_markers", ReplayMarkers(
         meshcat, station.plant, list(station.contacts),
         supports={n: c.X_WC for n, c in station.contacts.items()},
         friction={n: c.friction for n, c in station.contacts.items()},
         com_reference=station.posture.com, push_bodies=[p.body for p in scenario.pushes],
+        reference_path=(None if controller.reference is None
+                        else controller.reference.table.column("p_com")[::10]),
     ))
+    if controller.reference is not None:
+        builder.Connect(controller.reference.GetOutputPort("reference_com"),
+                        markers.GetInputPort("reference_com"))
     builder.Connect(controller.estimator.GetOutputPort("com_state"), markers.GetInputPort("com_state"))
     builder.Connect(station.measured_wrenches, markers.GetInputPort("wrenches"))
     builder.Connect(station.body_poses, markers.GetInputPort("body_poses"))
@@ -145,7 +162,7 @@ def build_diagram(scenario: Scenario, meshcat: Meshcat | None = None,
         estimator=controller.estimator, sensors=station.sensors, stabilizer=controller.stabilizer,
         qp=controller.qp, torque=controller.torque, push=station.push, logger=logger,
         meshcat=meshcat, markers=markers, info=info, regulator=controller.regulator,
-        hold=controller.hold, station=station, controller=controller,
+        hold=controller.hold, station=station, controller=controller, reference=controller.reference,
     )
 
 

@@ -30,7 +30,7 @@ LOG_DOC = {
     "t": "sample times (s)",
     "com": "CoM position, world (m), from the estimator",
     "com_velocity": "CoM velocity, world (m/s)",
-    "com_reference": "the reference CoM (initial), world (m)",
+    "com_reference": "the reference CoM (initial, or the motion's p(t)), world (m)",
     "com_error": "CoM position minus reference (m)",
     "base_rotation": "base orientation (rows of R), as estimated",
     "q": "plant positions of the robot",
@@ -59,6 +59,12 @@ LOG_DOC = {
                              "the split's solver failed (bfc_drake.bfc.friction_split.SplitSolverError); "
                              "the two arrays above are NaN there",
     "contact_names": "the contacts, in the order of the per-contact arrays",
+}
+# With a `motion:` block (the moving reference's, `MotionReferenceSource`).
+LOG_DOC_MOTION = {
+    "static_normal_forces": "each contact's normal force of the split holding the CoM still at the "
+    "reference p(t) (N)",
+    "active_contacts": "1 for each contact in the reduced model's set",
 }
 # Present only for some stabilizers.
 LOG_DOC_OPTIONAL = {
@@ -94,7 +100,10 @@ def collect_log(handles, context) -> dict:
     safe = np.where(np.abs(fz) > 1e-6, fz, np.nan)
     cop = np.stack([-wt[:, :, 4] / safe, wt[:, :, 3] / safe], axis=-1)
     ratio = np.hypot(wt[:, :, 0], wt[:, :, 1]) / safe
-    ref = np.asarray(handles.info["initial_com"])
+    if "reference_com" in logger.names:
+        ref = data("reference_com")  # the moving reference's p(t)
+    else:
+        ref = np.tile(np.asarray(handles.info["initial_com"]), (len(t), 1))
     p_W, R_W, v_W = contact_frame_trajectories(handles, x)
     R_WS = np.array([handles.contacts[name].X_WC.rotation().matrix() for name in handles.contact_names])
     slip, slip_speed = tangential_slip(p_W, v_W, R_WS)
@@ -107,7 +116,7 @@ def collect_log(handles, context) -> dict:
         "t": t,
         "com": com_state[:, 0:3],
         "com_velocity": com_state[:, 3:6],
-        "com_reference": np.tile(ref, (len(t), 1)),
+        "com_reference": ref,
         "com_error": com_state[:, 0:3] - ref,
         "base_rotation": com_state[:, 6:15],
         "q": x[:, :nq],
@@ -137,6 +146,8 @@ def collect_log(handles, context) -> dict:
             log[name] = data(name).reshape(len(t), -1)
         elif name == "regulated_wrenches":
             log[name] = data(name).reshape(len(t), n, 6)
+        elif name in ("static_normal_forces", "active_contacts"):
+            log[name] = data(name)
     return log
 
 
@@ -317,7 +328,38 @@ def compute_metrics(scenario, handles, log, fell, fall_time, fall_reason, comple
         "num_events": len(events),
         "contact_stiffness": handles.info.get("contact_stiffness"),
     }
+    if getattr(handles, "reference", None) is not None:
+        metrics["motion"] = motion_metrics(scenario, handles, log)
     return metrics
+
+
+def motion_metrics(scenario, handles, log) -> dict:
+    """Tracking of the moving reference (issue 19): the CoM error's RMS and maximum over the
+    run, and each contact's normal force against its static share along the path (the split
+    holding the CoM still at p(t)), in N and as a fraction of the robot's weight."""
+    t = log["t"]
+    table = handles.reference.table
+    model = table.reference.model
+    weight = float(model.mass * np.linalg.norm(model.gravity))
+    err = np.linalg.norm(log["com_error"], axis=1)
+    span = (t >= scenario.motion.start) & (t <= table.end_time)
+    out = {
+        "com_error_rms_m": float(np.sqrt(np.mean(err ** 2))) if len(t) else None,
+        "com_error_max_m": float(err.max()) if len(t) else None,
+        "path_start_s": scenario.motion.start,
+        "reference_end_s": table.end_time,
+        "weight_n": weight,
+        "reference_build_time_s": getattr(handles.stabilizer, "motion_build_time_s", None),
+        "contacts": {},
+    }
+    share = log.get("static_normal_forces")
+    for k, name in enumerate(handles.contact_names):
+        if share is None or not np.any(span):
+            continue
+        dev = np.abs(log["wrench_true"][span, k, 2] - share[span, k])
+        out["contacts"][name] = {"normal_force_share_error_max_n": float(dev.max()),
+                                 "normal_force_share_error_max_fraction": float(dev.max() / weight)}
+    return out
 
 
 def verdict_key(metrics: dict) -> str:

@@ -69,7 +69,6 @@ class FallMonitor:
         self.timed_out = False
         self._next_check = 0.0
         self.cfg = scenario.monitor
-        self.com0 = np.asarray(handles.info["initial_com"])
         self.reason = None
         self.time = None
         plant, sg = handles.plant, handles.scene_graph
@@ -100,7 +99,7 @@ class FallMonitor:
         com = est[:3]
         if com[2] < self.cfg.com_height_min:
             return self._stop(t, f"CoM height {com[2]:.3f} m below {self.cfg.com_height_min} m")
-        err = np.linalg.norm(com - self.com0)
+        err = np.linalg.norm(com - h.com_reference(t))
         if err > self.cfg.com_error_max:
             return self._stop(t, f"CoM error {err:.3f} m above {self.cfg.com_error_max} m")
         touching = self._touching_body(plant_ctx)
@@ -218,7 +217,7 @@ def _run(scenario, out_dir, record, progress, controller_label, camera="three_qu
             handles = build_diagram(scenario, meshcat, camera=camera)
         build_s = time.perf_counter() - wall0
     except Exception as e:  # noqa: BLE001 - a design failure is bad input; others are reported
-        fields = design_error_fields(e, scenario.stabilizer)
+        fields = design_error_fields(e, scenario.stabilizer, scenario.motion)
         if fields is not None:
             raise DesignError(fields, one_line(e)) from None
         error = f"{type(e).__name__}: {e}"
@@ -261,7 +260,7 @@ def _run(scenario, out_dir, record, progress, controller_label, camera="three_qu
             if progress:
                 com = handles.estimator.GetOutputPort("com_state").Eval(
                     handles.estimator.GetMyContextFromRoot(ctx))[:3]
-                err = np.linalg.norm(com - np.asarray(handles.info["initial_com"]))
+                err = np.linalg.norm(com - handles.com_reference(ctx.get_time()))
                 print(
                     f"  t = {ctx.get_time():5.2f} s  CoM error {1000 * err:6.1f} mm  "
                     f"wall {time.perf_counter() - wall0:6.1f} s",

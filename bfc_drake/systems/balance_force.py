@@ -57,14 +57,16 @@ class BalanceForceController(LeafSystem):
 
     def __init__(self, controller_plant, contact_names, q0, contact_stiffness, contact_friction,
                  model_error, config, base_rpy_bias_deg=(0.0, 0.0, 0.0), split: str = "least_norm",
-                 split_cop_margin: float = 0.0, split_min_normal_force: float = 0.0):
+                 split_cop_margin: float = 0.0, split_min_normal_force: float = 0.0,
+                 split_weights=None):
         """`split`: the scenario's (`least_norm`: eq. 14's equilibrium wrenches by
-        `bfc.equilibrium.distribute_wrenches`; `min_friction`: by
-        `friction_split.min_friction_wrenches`, the CoP regions shrunk by
-        `split_cop_margin`, f_z ≥ `split_min_normal_force`)."""
+        `bfc.equilibrium.distribute_wrenches`, weighted by `split_weights` (None: its
+        default); `min_friction`: by `friction_split.min_friction_wrenches`, the CoP
+        regions shrunk by `split_cop_margin`, f_z ≥ `split_min_normal_force`)."""
         super().__init__()
         t0 = time.perf_counter()
         self._split = split
+        self.split_weights = None if split_weights is None else tuple(float(v) for v in split_weights)
         self._names = list(contact_names)
         n = len(self._names)
         # The reference is the initial state as the controller estimates it: with an
@@ -94,6 +96,7 @@ class BalanceForceController(LeafSystem):
             mass, inertia, p_com, R, specs,
             Q_com=tuple(config.q_com), Q_c=tuple(config.q_contact), P=config.p_contact,
             w_f=tuple(config.w_f), w_t=tuple(config.w_t), desired_wrenches=desired,
+            wrench_weights=self.split_weights,
         )
         self.build_time_s = time.perf_counter() - t0
         self._log = SystemEventLog(self, self.EVENT_SOURCE)

@@ -49,10 +49,13 @@ class InternalForceRegulator(LeafSystem):
     """Measured net wrench, distributed internal wrench: the F of eq. (2)."""
 
     def __init__(self, contact_names, contact_friction: dict, period: float,
-                 config: InternalForceConfig, length: float = INTERNAL_WRENCH_LENGTH, anchor=None):
+                 config: InternalForceConfig, length: float = INTERNAL_WRENCH_LENGTH, anchor=None,
+                 moving_anchor: bool = False):
         """`anchor`: F_a, (n, 6) contact-frame wrenches whose internal part F_d keeps (the
         scenario's `split: min_friction`: its static min_friction split, the BFC's x*
-        wrenches); None, the least internal wrench (`split: least_norm`)."""
+        wrenches); None, the least internal wrench (`split: least_norm`).
+        `moving_anchor`: F_a is read every tick from the input `anchor_wrenches` (6n;
+        a moving reference's wrenches, `MotionReferenceSource.reference_wrenches`)."""
         super().__init__()
         self._anchor = None if anchor is None else np.asarray(anchor, float).reshape(-1).copy()
         self._names = list(contact_names)
@@ -71,6 +74,7 @@ class InternalForceRegulator(LeafSystem):
         self._log = SystemEventLog(self, "InternalForceRegulator")
         self._wrench_in = self.DeclareVectorInputPort("measured_wrenches", 6 * n)
         self._contacts_in = self.DeclareVectorInputPort("contact_states", CONTACT_STATE_SIZE * n)
+        self._anchor_in = self.DeclareVectorInputPort("anchor_wrenches", 6 * n) if moving_anchor else None
         self._z = self.DeclareDiscreteState(6 * n)
         # F_m + P (F_d − F_m) and P (F_d − F_m), once per tick for the output and the update.
         self._target = self.DeclareCacheEntry(
@@ -102,27 +106,30 @@ class InternalForceRegulator(LeafSystem):
         """The run's events (infeasible distributions) in `context` (this system's)."""
         return self._log.events(context)
 
-    def split(self, F_m: np.ndarray, positions, rotations):
+    def split(self, F_m: np.ndarray, positions, rotations, anchor=None):
         """F_d: the measured net wrench with the least internal wrench inside the limits
-        (`least_internal_distribution`), or, with an anchor, the internal wrench nearest
-        the anchor's; None if the limits cannot hold it."""
+        (`least_internal_distribution`), or, with an anchor (`anchor`, else the
+        constructor's), the internal wrench nearest the anchor's; None if the limits
+        cannot hold it."""
+        anchor = self._anchor if anchor is None else anchor
         return least_internal_distribution(F_m, positions, rotations, self._limits,
-                                           self._config.min_normal_force, self._length, self._anchor)
+                                           self._config.min_normal_force, self._length, anchor)
 
-    def target(self, F_m: np.ndarray, positions, rotations):
+    def target(self, F_m: np.ndarray, positions, rotations, anchor=None):
         """(F_m + P (F_d − F_m), P (F_d − F_m), P): the regulated wrenches before the
         integral, the internal error, the projector. On a failed distribution (or no
         reading yet) F_m itself and a zero error."""
-        return self._target_and_status(F_m, positions, rotations)[:3]
+        return self._target_and_status(F_m, positions, rotations, anchor)[:3]
 
-    def _target_and_status(self, F_m, positions, rotations):
+    def _target_and_status(self, F_m, positions, rotations, anchor=None):
         """`target`'s three values and whether the distribution failed."""
         P = internal_projector(positions, rotations, self._length)
         if not np.isfinite(F_m).all() or F_m[2::6].sum() < self._n * self._config.min_normal_force:
             # Unloaded contacts (the reaction port reads zero, plus noise, before the
             # first plant step; a robot in the air): no distribution has f_z ≥ f_min.
             return F_m.copy(), np.zeros_like(F_m), P, False
-        F_d = self.split(F_m, positions, rotations)
+        anchor = self._anchor if anchor is None else anchor
+        F_d = self.split(F_m, positions, rotations, anchor)
         infeasible = F_d is None
         if infeasible:
             # No split of the measured net wrench fits the limits (e.g. both CoPs on the
@@ -131,14 +138,15 @@ class InternalForceRegulator(LeafSystem):
             # the anchor's internal part on it, as without active limits (a fallback that
             # dropped it would step the commanded internal wrench at every such tick).
             F_d = F_m - P @ F_m
-            if self._anchor is not None:
-                F_d = F_d + P @ self._anchor
+            if anchor is not None:
+                F_d = F_d + P @ anchor
         error = P @ (F_d - F_m)
         return F_m + error, error, P, infeasible
 
     def _calc_target(self, context):
         p, R = self._poses(context)
-        F, error, P, infeasible = self._target_and_status(self._wrench_in.Eval(context), p, R)
+        anchor = None if self._anchor_in is None else np.array(self._anchor_in.Eval(context))
+        F, error, P, infeasible = self._target_and_status(self._wrench_in.Eval(context), p, R, anchor)
         if infeasible:
             self._log.record(context, "distribution_infeasible",
                              "the measured net wrench fits no distribution inside the limits; the least "

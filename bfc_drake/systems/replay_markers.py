@@ -104,7 +104,10 @@ class ReplayMarkers(LeafSystem):
     def __init__(self, meshcat: Meshcat, plant, contact_names, supports: dict, friction: dict,
                  com_reference, push_bodies=(), publish_period: float = 1.0 / RECORDING_FPS,
                  newtons_per_meter: float = 1000.0, push_newtons_per_meter: float = 500.0,
-                 prefix: str = PREFIX):
+                 prefix: str = PREFIX, reference_path=None):
+        """`reference_path`: a moving CoM reference's points (k, 3), world: drawn as a line
+        with its ground projection, and the reference sphere then follows the input
+        `reference_com` (3); None: the static `com_reference`."""
         super().__init__()
         self._meshcat = meshcat
         self._names = list(contact_names)
@@ -127,6 +130,8 @@ class ReplayMarkers(LeafSystem):
         self._shown: dict[str, bool] = {}
         self._bin: dict[str, int] = {}
 
+        self._ref_path = None if reference_path is None else np.asarray(reference_path, float).reshape(-1, 3)
+        self._ref_in = None if reference_path is None else self.DeclareVectorInputPort("reference_com", 3)
         self._com_in = self.DeclareVectorInputPort("com_state", 18)
         self._wrench_in = self.DeclareVectorInputPort("wrenches", 6 * len(self._names))
         self._poses_in = self.DeclareAbstractInputPort("body_poses", AbstractValue.Make([RigidTransform()]))
@@ -158,6 +163,12 @@ class ReplayMarkers(LeafSystem):
         _overlay(m, self.path("com_reference", "ground"))
         m.SetTransform(self.path("com_reference", "ground"),
                        RigidTransform([self._com_ref[0], self._com_ref[1], self._ground_z + 0.001]))
+        if self._ref_path is not None:
+            # The moving reference's whole path, and its ground projection.
+            m.SetLine(self.path("com_reference", "path"), self._ref_path.T.copy(), 2.0, COM_REFERENCE_RGBA)
+            ground = self._ref_path.copy()
+            ground[:, 2] = self._ground_z + 0.002
+            m.SetLine(self.path("com_reference", "ground_path"), ground.T.copy(), 2.0, COM_REFERENCE_RGBA)
         for n in self._names:
             self._add_support(n)
             self._add_contact(n)
@@ -226,6 +237,11 @@ class ReplayMarkers(LeafSystem):
         m.SetTransform(self.path("com"), RigidTransform(com), t)
         m.SetProperty(self.path("com", "plumb"), "scale", [1.0, 1.0, max(com[2] - self._ground_z, 1e-3)], t)
         m.SetProperty(self.path("com_ground"), "position", [com[0], com[1], self._ground_z + 0.001], t)
+        if self._ref_in is not None:
+            ref = np.asarray(self._ref_in.Eval(context))
+            m.SetTransform(self.path("com_reference", "sphere"), RigidTransform(ref), t)
+            m.SetTransform(self.path("com_reference", "ground"),
+                           RigidTransform([ref[0], ref[1], self._ground_z + 0.001]), t)
         poses = self._poses_in.Eval(context)
         wrenches = np.asarray(self._wrench_in.Eval(context)).reshape(-1, 6)
         for k, n in enumerate(self._names):
