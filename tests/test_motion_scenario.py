@@ -250,3 +250,26 @@ def test_d_friction(weight_shift):
     _, m, _ = weight_shift
     for name, c in m["contacts"].items():
         assert c["friction_ratio_max"] <= 0.3, (name, c["friction_ratio_max"])
+
+
+@pytest.mark.parametrize("command", ["compare", "bench"])
+def test_controllers_that_cannot_follow_a_motion_are_refused_by_name(command, tmp_path, capsys):
+    argv = [command, D, "--controllers", "bfc,feet_damping"]
+    argv += ["--out", str(tmp_path / "out")] if command == "compare" else ["--duration", "0.1"]
+    code = cli.main(argv)
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert [x for x in err.splitlines() if x.startswith("error:")] == [
+        f"error: {D}: field '--controllers': feet_damping cannot follow the scenario's motion (a static "
+        "reference: the constrained and the MPC BFC are designed around one equilibrium, the baseline's "
+        "DCM reference is fixed); with a motion: bfc, regulated"], err
+    assert "Traceback" not in err
+
+
+def test_the_two_bfcs_follow_a_motion():
+    from bfc_drake.experiments.compare import MOTION_CONTROLLERS, controller_variants
+
+    s = load_scenario(D)
+    variants = controller_variants(s, MOTION_CONTROLLERS)
+    assert variants["regulated"].internal_forces.mode == "regulated"
+    assert variants["bfc"].motion == s.motion

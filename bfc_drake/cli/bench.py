@@ -139,12 +139,14 @@ def controller_scenarios(scenario, controllers, label: str) -> dict:
     """{controller label: the scenario with it} (`experiments.compare.controller_variants`),
     or {None: the scenario} without `--controllers`."""
     from bfc_drake.config.errors import ScenarioError
-    from bfc_drake.experiments.compare import controller_variants
+    from bfc_drake.experiments.compare import MotionControllerError, controller_variants
 
     if controllers is None:
         return {None: scenario}
     try:
         return controller_variants(scenario, controllers)
+    except MotionControllerError as e:
+        raise ScenarioError(f"{label}: field '--controllers': {e}") from None
     except ValueError:  # not a BFC scenario
         raise ScenarioError(
             f"{label}: field 'stabilizer': --controllers varies the BFC of a scenario whose stabilizer is "

@@ -19,19 +19,31 @@ from bfc_drake.cli.common import (
 def cmd_compare(args) -> int:
     from bfc_drake.config.command_line import RUN_FOLDER_ENTRIES
     from bfc_drake.config.errors import ScenarioError
-    from bfc_drake.experiments.compare import CONTROLLERS, LABELS, compare, controller_variants
+    from bfc_drake.experiments.compare import (
+        CONTROLLERS,
+        LABELS,
+        MotionControllerError,
+        compare,
+        controller_variants,
+    )
 
-    controllers = tuple(c.strip() for c in args.controllers.split(","))
-    bad = [c for c in controllers if c not in CONTROLLERS]
-    if bad or len(set(controllers)) != len(controllers):
-        raise ScenarioError(f"{args.label}: field '--controllers': expected distinct names from "
-                            f"{', '.join(CONTROLLERS)}, got {args.controllers!r}")
+    controllers = None
+    if args.controllers is not None:
+        controllers = tuple(c.strip() for c in args.controllers.split(","))
+        bad = [c for c in controllers if c not in CONTROLLERS]
+        if bad or len(set(controllers)) != len(controllers):
+            raise ScenarioError(f"{args.label}: field '--controllers': expected distinct names from "
+                                f"{', '.join(CONTROLLERS)}, got {args.controllers!r}")
     scenario = load_scenario_arg(args)
+    if controllers is None:  # the paper's pair; with a motion, the scenario's BFC (the baseline's is static)
+        controllers = ("bfc",) if scenario.motion is not None else ("bfc", "feet_damping")
     refuse_record_twice(args)
     if args.no_record:
         scenario.record = False
     try:
         controller_variants(scenario, controllers)
+    except MotionControllerError as e:
+        raise ScenarioError(f"{args.label}: field '--controllers': {e}") from None
     except ValueError as e:  # not a BFC scenario
         raise ScenarioError(f"{args.label}: field 'stabilizer': {e}") from None
     out = prepare_out_dir(args, Path("runs") / f"compare_{scenario.name}", subfolders=controllers,

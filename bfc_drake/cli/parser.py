@@ -62,8 +62,10 @@ def make_parser() -> argparse.ArgumentParser:
     scenario_arguments(comp)
     comp.add_argument("--out", default=None, help="output folder (default: runs/compare_<scenario>)")
     comp.add_argument("--no-record", action="store_true", help="no recordings")
-    comp.add_argument("--controllers", default="bfc,feet_damping",
-                      help="comma-separated, from bfc, constrained, feet_damping (default: bfc,feet_damping)")
+    comp.add_argument("--controllers", default=None,
+                      help="comma-separated, from bfc, regulated, constrained, mpc, feet_damping (default: "
+                      "bfc,feet_damping; bfc alone for a scenario with a motion, which only bfc and "
+                      "regulated follow)")
     comp.set_defaults(func=cmd_compare)
 
     tune = sub.add_parser("tune", help="grid over the baseline's gains (k_p, A_cop, ω_z) on a scenario")

@@ -129,6 +129,14 @@ def bfc_variant(scenario: Scenario) -> Scenario:
     return variant
 
 
+# The controllers that follow a scenario's `motion:` (the others' references are static).
+MOTION_CONTROLLERS = ("bfc", "regulated")
+
+
+class MotionControllerError(ValueError):
+    """A controller asked for on a scenario with a `motion:` block that cannot follow it."""
+
+
 def controller_variants(scenario: Scenario, controllers=DEFAULT_CONTROLLERS,
                         tuned_by: str | None = None) -> dict[str, Scenario]:
     """The scenario with each of `controllers`: its BFC, the constrained BFC, the tuned
@@ -140,6 +148,12 @@ def controller_variants(scenario: Scenario, controllers=DEFAULT_CONTROLLERS,
     if unknown or not controllers or len(set(controllers)) != len(controllers):
         raise ValueError(f"controllers must be distinct names from {list(CONTROLLERS)}, "
                          f"got {list(controllers)}")
+    static = [c for c in controllers if c not in MOTION_CONTROLLERS]
+    if scenario.motion is not None and static:
+        raise MotionControllerError(
+            f"{', '.join(static)} cannot follow the scenario's motion (a static reference: the "
+            f"constrained and the MPC BFC are designed around one equilibrium, the baseline's DCM "
+            f"reference is fixed); with a motion: {', '.join(MOTION_CONTROLLERS)}")
     make = {"bfc": bfc_variant, "regulated": regulated_variant,
             "constrained": lambda s: constrained_variant(s, tuned_by),
             "mpc": lambda s: mpc_variant(s, tuned_by),
