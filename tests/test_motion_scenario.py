@@ -273,3 +273,10 @@ def test_the_two_bfcs_follow_a_motion():
     variants = controller_variants(s, MOTION_CONTROLLERS)
     assert variants["regulated"].internal_forces.mode == "regulated"
     assert variants["bfc"].motion == s.motion
+
+
+def test_the_monitors_reference_is_the_tables():
+    s = load_scenario(D)
+    h = build_diagram(s)
+    for t in (0.0, 1.234, 2.5, 4.0, 9.0):
+        np.testing.assert_array_equal(h.com_reference(t), h.reference.table.at(t).p_com)

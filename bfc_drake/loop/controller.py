@@ -322,12 +322,11 @@ def add_controller(builder: DiagramBuilder, station: Station, scenario: Scenario
     elif scenario.internal_forces.mode == "regulated":
         # Beyond the paper: eq. (2) with the measured net wrench and a distributed
         # internal wrench (InternalForceRegulator).
-        anchor = split_anchor(scenario, stabilizer, controller_plant, q0, contacts)
         # Along a motion the anchor moves, whatever the split: the reference's wrenches at t
         # (the split the reference was built with, `split_weights` included).
         moving = reference is not None
-        if moving:
-            anchor = reference.table.at(0.0).wrenches_local
+        anchor = (reference.table.at(0.0).wrenches_local if moving
+                  else split_anchor(scenario, stabilizer, controller_plant, q0, contacts))
         regulator = builder.AddNamedSystem("internal_force_regulator", InternalForceRegulator(
             names, {n: c.friction for n, c in contacts.items()}, scenario.control_period,
             scenario.internal_forces, anchor=anchor, moving_anchor=moving))

@@ -73,7 +73,7 @@ class DiagramHandles:
     def com_reference(self, t: float) -> np.ndarray:
         """The CoM reference at time t (world): the moving reference's p(t), else the initial CoM."""
         if self.reference is not None:
-            return self.reference.table.at(t).p_com
+            return self.reference.table.com_at(t)
         return np.asarray(self.info["initial_com"], float)
 
 

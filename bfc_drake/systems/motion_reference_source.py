@@ -18,7 +18,8 @@ The contact set is fixed in this version (every entry of active_contacts is 1).
 """
 
 import numpy as np
-from pydrake.systems.framework import LeafSystem
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from bfc_drake.bfc.motion.table import ReferenceTable
 
@@ -34,6 +35,12 @@ class MotionReferenceSource(LeafSystem):
         self._n = n
         ny = 12 + 12 * n
         time_only = {self.time_ticket()}
+        # The table interpolated once per time, for all seven outputs.
+        self._sample_cache = self.DeclareCacheEntry(
+            "reference_sample",
+            ValueProducer(allocate=lambda: AbstractValue.Make(table.at(0.0)),
+                          calc=lambda c, v: v.set_value(table.at(c.get_time()))),
+            prerequisites_of_calc=time_only)
         self.DeclareVectorOutputPort("reference_state", 18 + 18 * n, self._calc_state,
                                      prerequisites_of_calc=time_only)
         self.DeclareVectorOutputPort("reference_contact_accelerations", 6 * n, self._calc_u,
@@ -52,7 +59,7 @@ class MotionReferenceSource(LeafSystem):
         return self._table
 
     def _sample(self, context):
-        return self._table.at(context.get_time())
+        return self._sample_cache.Eval(context)
 
     def _calc_state(self, context, output):
         output.SetFromVector(self._sample(context).state_array())

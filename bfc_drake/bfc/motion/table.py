@@ -129,6 +129,12 @@ class ReferenceTable:
         d = self._data
         return TableSample(**{f: (1.0 - a) * d[f][k] + a * d[f][k + 1] for f in self._FIELDS})
 
+    def com_at(self, t: float) -> np.ndarray:
+        """p*(t) alone, as ``at(t).p_com`` (the fall monitor's reference)."""
+        k, a = self._bracket(float(t))
+        p = self._data["p_com"]
+        return (1.0 - a) * p[k] + a * p[k + 1]
+
     def column(self, name: str) -> np.ndarray:
         """All samples of one field (``_FIELDS``), a copy."""
         return self._data[name].copy()
