@@ -37,7 +37,7 @@ DEFAULT_WRENCH_WEIGHTS = (1e4, 1e4, 1.0, 1.0, 1.0, 1.0)
 
 
 def distribute_wrenches(mass: float, com_position, contacts: Sequence[ReducedContact],
-                        weights=None, gravity=GRAVITY_VECTOR) -> np.ndarray:
+                        weights=None, gravity=GRAVITY_VECTOR, applied_wrench=None) -> np.ndarray:
     """Desired contact wrenches (docs/modelling_notes.md §3), each in its contact frame, (n, 6).
 
     Minimizes Σ w_iᵀ diag(weights) w_i subject to Σ f + m g = 0 and
@@ -45,6 +45,9 @@ def distribute_wrenches(mass: float, com_position, contacts: Sequence[ReducedCon
     the CoP rectangle |t_x| ≤ Y f_z, |t_y| ≤ X f_z, the yaw limit |t_z| ≤ torsion_mu f_z
     and f_z ≥ f_min, solved with daqp.
     The default weights (1e4 on tangential forces) prefer CoP shifts to friction.
+    `applied_wrench`: (force, torque about the CoM), world, that other contacts already
+    exert (a contact whose wrench is prescribed, ``bfc.motion.contact_schedule``); these
+    contacts carry the rest.
     Raises InfeasibleWrenchError when no distribution exists.
     """
     n = len(contacts)
@@ -63,6 +66,8 @@ def distribute_wrenches(mass: float, com_position, contacts: Sequence[ReducedCon
         Aeq[3:6, 6 * i:6 * i + 3] = skew(ct.position - c) @ Rc
         Aeq[3:6, 6 * i + 3:6 * i + 6] = Rc
     beq = np.concatenate([-mass * g, np.zeros(3)])
+    if applied_wrench is not None:
+        beq = beq - np.asarray(applied_wrench, float).reshape(6)
     big = 1e30
     rows, lo, hi = [], [], []
     for i, ct in enumerate(contacts):

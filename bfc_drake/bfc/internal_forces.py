@@ -171,7 +171,7 @@ def least_internal_distribution(wrenches, positions, rotations, limits, min_norm
         wrenches: (n, 6) or (6n,) measured contact wrenches (f, τ) in their frames.
         positions, rotations: (n, 3), (n, 3, 3) contact frame poses (any common frame).
         limits: per contact (μ, half_x, half_y) of the region to stay in (margins applied).
-        min_normal_force: f_min (N).
+        min_normal_force: f_min (N), one for all or one per contact.
         anchor: F_a, (n, 6) or (6n,): the internal wrench to keep (without active limits
             the solution is (I − P) F_m + P F_a); None = 0, the least internal wrench.
             A scenario's `split: min_friction` anchors at its static min_friction split.
@@ -181,6 +181,7 @@ def least_internal_distribution(wrenches, positions, rotations, limits, min_norm
     s = _scaling(n, length)
     G = grasp_matrix(positions, rotations, reference=np.zeros(3))
     rows, upper, lower = [G / s], [G @ F_m], [G @ F_m]
+    f_min = np.broadcast_to(np.asarray(min_normal_force, float), (n,))
     for i, (mu, hx, hy) in enumerate(limits):
         C = np.vstack([friction_facets(mu), contact_wrench_cone(mu, hx, hy)[4:]])  # CoP and yaw rows
         C = C / np.linalg.norm(C, axis=1, keepdims=True)
@@ -189,7 +190,7 @@ def least_internal_distribution(wrenches, positions, rotations, limits, min_norm
         block[C.shape[0], 6 * i + 2] = 1.0
         rows.append(block / s)
         upper.append(np.r_[np.zeros(C.shape[0]), 1e30])
-        lower.append(np.r_[np.full(C.shape[0], -1e30), min_normal_force])
+        lower.append(np.r_[np.full(C.shape[0], -1e30), f_min[i]])
     A = np.vstack(rows)
     sense = np.zeros(A.shape[0], dtype=np.int32)
     sense[:6] = 5  # the net wrench: equality

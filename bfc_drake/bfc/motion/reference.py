@@ -39,8 +39,16 @@ where ḋ and ω_c come from the law above and p̈_c, ω̇_c by central differen
 those rates (one-sided next to a keyframe, where the jerk of a ``minimum_jerk`` path
 jumps and u* with it). ``ReferenceSample.u_star_step_error`` compares two step sizes.
 
+With a ``ContactSchedule`` (``bfc.motion.contact_schedule``, contacts removed and added)
+the split is over the contacts in the reduced model at t: a contact whose wrench the
+schedule prescribes (unloading, releasing, joining, loading) exerts it, the others carry
+the rest by the same split; a free contact exerts none, its deflection relaxes under the
+law, and its frame is displaced along its surface normal by the schedule's rise or
+descent (whose rate and acceleration enter x* and u*).
+
 ``check_feasibility`` checks each sample's wrenches: f_z ≥ f_min, CoP in the sole, the
-friction cone, the yaw torque; it names the sample, the contact and the keyframe. Where
+friction cone, the yaw torque (in the frames the split kept them in: ``split_frames``); it
+names the sample, the contact and the keyframe. Where
 the split has no solution within those limits (a CoM beyond the feet), the reference
 uses the weighted least-norm split without them, so the check can say who fails.
 """
@@ -59,6 +67,7 @@ from bfc_drake.bfc.errors import EquilibriumError, InfeasibleWrenchError
 from bfc_drake.bfc.friction_split import min_friction_wrenches
 from bfc_drake.bfc.internal_forces import grasp_matrix
 from bfc_drake.bfc.model import ReducedModel, ReducedState, _check_rotation, state_from_world
+from bfc_drake.bfc.motion.contact_schedule import ContactSchedule
 from bfc_drake.bfc.motion.path import CoMKeyframePath
 from bfc_drake.math.so3 import axis_sine, exp_so3, skew
 
@@ -150,17 +159,37 @@ class MotionReference:
     `integration_step`: integrate the deflections with RK4 at this step (s) instead of
     the adaptive DOP853 (whose rtol, atol apply otherwise): a bounded number of splits,
     for the ``min_friction`` split's LP (τ/5 keeps RK4's error below 1e-3 of the lag).
+    `schedule`: contacts removed and added (module docstring; ``least_norm`` only).
+    `split_frames`: the frames the split weighs and limits the wrenches in: ``"deflected"``
+    (the contacts' current frames) or ``"rest"`` (their rest frames, the wrenches then
+    expressed in the current ones). In the deflected frames a contact's roll feeds back
+    through the split: a tilted frame turns its normal force, whose moment about the CoM
+    (m g h, about 585 N·m/rad on scenario (a)) the split answers with ankle torques that
+    roll the frames further, against a roll stiffness of about 100 N·m/rad; with a lightly
+    loaded foot the lag then runs away (measured: 0.32 rad of roll at 95 % of a weight
+    shift). In the rest frames the split does not see the roll.
     """
 
     def __init__(self, model: ReducedModel, base_rotation, path: CoMKeyframePath, *,
                  split: str = "least_norm", wrench_weights=None, cop_margin: float = 0.0,
                  min_normal_force: float = 0.0, settle_time: float | None = None,
                  rtol: float = 1e-10, atol: float = 1e-13, fd_step: float = 1e-3,
-                 integration_step: float | None = None):
+                 integration_step: float | None = None, schedule: ContactSchedule | None = None,
+                 split_frames: str = "deflected"):
         if split not in SPLITS:
             raise ValueError(f"unknown split {split!r}; choose one of {SPLITS}")
         if not fd_step > 0:
             raise ValueError(f"fd_step must be > 0 s, got {fd_step}")
+        if schedule is not None and split != "least_norm":
+            raise ValueError("contact transitions need the least_norm split (a prescribed wrench "
+                             "is subtracted from the net one, the rest split by least norm)")
+        if schedule is not None and schedule.n_contacts != model.n_contacts:
+            raise ValueError(f"the schedule has {schedule.n_contacts} contacts, the model {model.n_contacts}")
+        self.schedule = schedule
+        if split_frames not in ("deflected", "rest"):
+            raise ValueError(f"split_frames must be 'deflected' or 'rest', got {split_frames!r}")
+        self.split_frames = split_frames
+        self._normals = np.asarray(model.rest_rotations)[:, :, 2].copy()
         self.model = model
         self.base_rotation = _check_rotation("base_rotation", base_rotation)
         self.path = path
@@ -184,16 +213,19 @@ class MotionReference:
         if self.settle_time < 0:
             raise ValueError(f"settle_time must be ≥ 0 s, got {self.settle_time}")
         self.start_time = path.start_time
-        self.end_time = path.end_time + self.settle_time
+        last = path.end_time if schedule is None else max(path.end_time, schedule.end_time)
+        self.end_time = last + self.settle_time
         p0 = path.sample(path.start_time)
         self.initial_deflection, _ = self.quasi_static_deflection(p0.position, p0.acceleration)
         self._pieces = self._integrate(rtol, atol)
         pe = path.sample(path.end_time)
         self.final_deflection = self._deflection(self.end_time)
-        static_end, _ = self.quasi_static_deflection(pe.position, np.zeros(3))
+        static_end, _ = self.quasi_static_deflection(pe.position, np.zeros(3), t=self.end_time)
         self.settle_residual = float(np.abs(self.final_deflection - static_end).max())
         """max |deflection(t_end) − the final quasi-static one| (m or rad): the lag left over."""
         self.breakpoints = np.concatenate([path.times, [self.end_time]])
+        if schedule is not None:
+            self.breakpoints = np.unique(np.concatenate([self.breakpoints, schedule.breakpoints]))
 
     @classmethod
     def from_gains(cls, gains, path: CoMKeyframePath, **kwargs) -> MotionReference:
@@ -202,21 +234,88 @@ class MotionReference:
 
     # ------------------------------------------------------------------ contact poses and splits
 
-    def _poses(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """World contact positions and rotations for the deflection state s = (d_i, φ_i)_i."""
+    def _poses(self, s: np.ndarray, t: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """World contact positions and rotations for the deflection state s = (d_i, φ_i)_i
+        (at t, a free contact's frame displaced along its normal by the schedule)."""
         blk = np.asarray(s, float).reshape(-1, 6)
-        return (self.model.rest_positions + blk[:, 0:3],
-                self.model.rest_rotations @ exp_so3(blk[:, 3:6]))
+        pos = self.model.rest_positions + blk[:, 0:3]
+        if self.schedule is not None and t is not None:
+            off = np.array([ph.offset for ph in self.schedule.phases(t)])
+            pos = pos + off[:, None] * self._normals
+        return pos, self.model.rest_rotations @ exp_so3(blk[:, 3:6])
 
     def _posed(self, positions, rotations) -> list[_PosedContact]:
         return [_PosedContact(c.name, positions[i], rotations[i], c.mu, c.half_size, c.f_min, c.torsion_mu)
                 for i, c in enumerate(self.model.contacts)]
 
-    def split_wrenches(self, com, com_acceleration, positions, rotations) -> tuple[np.ndarray, bool]:
+    def _least_norm_subset(self, idx, com, g_eff, contacts, positions, rotations, applied=None):
+        """The least-norm split over the contacts `idx`, the others exerting `applied`
+        (force, torque about the CoM, world); (wrenches (len(idx), 6), within limits)."""
+        m = self.model.mass
+        sub = [contacts[i] for i in idx]
+        w = self.wrench_weights[idx]
+        try:
+            return distribute_wrenches(m, com, sub, w, g_eff, applied), True
+        except InfeasibleWrenchError:
+            G = grasp_matrix(positions[idx], rotations[idx], reference=np.asarray(com, float))
+            h_inv = 1.0 / w.reshape(-1)
+            b = np.concatenate([-m * g_eff, np.zeros(3)])
+            if applied is not None:
+                b = b - applied
+            return (h_inv * (G.T @ np.linalg.solve((G * h_inv) @ G.T, b))).reshape(-1, 6), False
+
+    def _scheduled_split(self, t, com, g_eff, positions, rotations) -> tuple[np.ndarray, bool]:
+        """The split at t under the schedule (module docstring)."""
+        n = self.model.n_contacts
+        phases = self.schedule.phases(t)
+        contacts = self._posed(positions, rotations)
+        in_model = [i for i in range(n) if phases[i].in_model]
+        prescribed = [i for i in in_model if phases[i].prescribed]
+        rest = [i for i in in_model if not phases[i].prescribed]
+        wl = np.zeros((n, 6))
+        ok = True
+        if prescribed:
+            share, ok = self._least_norm_subset(in_model, com, g_eff, contacts, positions, rotations)
+            share = dict(zip(in_model, share, strict=True))
+        applied = np.zeros(6)
+        c = np.asarray(com, float)
+        for i in prescribed:
+            ph = phases[i]
+            wl[i] = ph.share_weight * share[i]
+            # The floor, or the share where it is below (a contact the CoM has left already).
+            wl[i, 2] += ph.floor_weight * min(ph.floor, max(float(share[i][2]), 0.0))
+            f = rotations[i] @ wl[i, :3]
+            applied[:3] += f
+            applied[3:] += np.cross(positions[i] - c, f) + rotations[i] @ wl[i, 3:]
+        if rest:
+            w_rest, ok_rest = self._least_norm_subset(rest, com, g_eff, contacts, positions, rotations,
+                                                      applied)
+            wl[rest] = w_rest
+            ok = ok and ok_rest
+        return wl, ok
+
+    def _split_at_poses(self, com, com_acceleration, positions, rotations, t):
+        """The split the deflections follow: in the deflected frames, or with `split_frames =
+        "rest"` weighed and limited in the rest frames and then expressed in the deflected
+        ones (the law's wrenches, so that ẋ* = f(x*, u*) holds either way)."""
+        if self.split_frames == "deflected":
+            return self.split_wrenches(com, com_acceleration, positions, rotations, t)
+        rest = self.model.rest_rotations
+        wl, ok = self.split_wrenches(com, com_acceleration, positions, rest, t)
+        to_deflected = np.swapaxes(rotations, 1, 2) @ rest
+        return np.concatenate([np.einsum("nij,nj->ni", to_deflected, wl[:, :3]),
+                               np.einsum("nij,nj->ni", to_deflected, wl[:, 3:])], axis=1), ok
+
+    def split_wrenches(self, com, com_acceleration, positions, rotations, t: float | None = None
+                       ) -> tuple[np.ndarray, bool]:
         """Contact-frame wrenches (n, 6) producing m(p̈ − g) about `com` with the contacts at
-        (positions, rotations), and whether the split met the limits (else least norm without them)."""
+        (positions, rotations), and whether the split met the limits (else least norm without
+        them); with a schedule, the split at time t (module docstring)."""
         m = self.model.mass
         g_eff = self.model.gravity - np.asarray(com_acceleration, float)
+        if self.schedule is not None:
+            return self._scheduled_split(self.start_time if t is None else t, com, g_eff,
+                                         np.asarray(positions, float), np.asarray(rotations, float))
         contacts = self._posed(positions, rotations)
         try:
             if self.split == "least_norm":
@@ -232,7 +331,8 @@ class MotionReference:
             return w.reshape(-1, 6), False
 
     def quasi_static_deflection(self, com, com_acceleration=None, tol: float = 1e-14,
-                                max_iterations: int = 100) -> tuple[np.ndarray, np.ndarray]:
+                                max_iterations: int = 100, t: float | None = None
+                                ) -> tuple[np.ndarray, np.ndarray]:
         """(s, wrenches_local): the deflections at rest (ḋ = 0, ω_c = 0) that carry the split of
         m(p̈ − g) about `com`, a fixed point (the split's lever arms depend on the deflections).
 
@@ -244,9 +344,11 @@ class MotionReference:
         s = np.zeros(6 * n)
         blk = s.reshape(n, 6)
         blk[:, 0:3] = np.stack([c.position for c in mdl.contacts]) - mdl.rest_positions
+        if self.schedule is not None and t is None:
+            t = self.start_time
         for it in range(max_iterations):
-            pos, rot = self._poses(s)
-            wl, _ = self.split_wrenches(com, acc, pos, rot)
+            pos, rot = self._poses(s, t)
+            wl, _ = self._split_at_poses(com, acc, pos, rot, t)
             new = np.empty_like(s)
             nb = new.reshape(n, 6)
             for i, ct in enumerate(mdl.contacts):
@@ -264,8 +366,8 @@ class MotionReference:
         mdl = self.model
         n = mdl.n_contacts
         ps = self.path.sample(t)
-        pos, rot = self._poses(s)
-        wl, ok = self.split_wrenches(ps.position, ps.acceleration, pos, rot)
+        pos, rot = self._poses(s, t)
+        wl, ok = self._split_at_poses(ps.position, ps.acceleration, pos, rot, t)
         blk = np.asarray(s, float).reshape(n, 6)
         ds = np.empty((n, 6))
         d_rate = np.empty((n, 3))
@@ -277,7 +379,12 @@ class MotionReference:
             ds[i, 0:3] = d_rate[i]
             ds[i, 3:6] = _right_jacobian_inverse(blk[i, 3:6]) @ w_body
             w_world[i] = Rc @ w_body
-        return ds.reshape(-1), d_rate, w_world, wl, ok, ps
+        ds = ds.reshape(-1)
+        if self.schedule is not None:
+            # A free contact's frame moves along its normal too (its velocity, not ḋ).
+            rate = np.array([ph.offset_rate for ph in self.schedule.phases(t)])
+            d_rate = d_rate + rate[:, None] * self._normals
+        return ds, d_rate, w_world, wl, ok, ps
 
     def _split_feasible_along_path(self, step: float = 0.01) -> bool:
         """Whether the split meets the limits on a grid of the path (contacts at their initial poses)."""
@@ -288,12 +395,17 @@ class MotionReference:
 
     def _integrate(self, rtol: float, atol: float) -> list:
         edges = list(self.path.times) + ([self.end_time] if self.settle_time > 0 else [])
+        if self.schedule is not None:
+            edges = sorted(set(edges) | {b for b in self.schedule.breakpoints if b < self.end_time})
+            if self.settle_time == 0 and edges[-1] < self.end_time:
+                edges.append(self.end_time)
         s = self.initial_deflection.copy()
         pieces = []
         # Where the split leaves its limits the wrenches switch to the unconstrained split, a
         # discontinuous right-hand side an adaptive step cannot cross efficiently: fixed-step RK4.
         # `integration_step` asks for it (a split that costs an LP per call: a fixed number of calls).
-        self.fixed_step = self.integration_step is not None or not self._split_feasible_along_path()
+        self.fixed_step = (self.integration_step is not None or self.schedule is not None
+                           or not self._split_feasible_along_path())
         step = self.fd_step if self.integration_step is None else self.integration_step
         for a, b in zip(edges[:-1], edges[1:], strict=True):
             if self.fixed_step:
@@ -370,7 +482,7 @@ class MotionReference:
         err = math.nan
         if check_step:
             err = float(np.abs(accel - self._rate_derivative(t, 0.5 * self.fd_step)).max())
-        pos, rot = self._poses(s)
+        pos, rot = self._poses(s, t)
         x = state_from_world(ps.position, ps.velocity, R, np.zeros(3), pos, rot, d_rate, w_world)
         p_acc = accel[:3 * n].reshape(n, 3)
         w_acc = accel[3 * n:].reshape(n, 3)
@@ -390,6 +502,12 @@ class MotionReference:
         """(wrenches_local (n, 6), within_limits, segment) at t: one split, no differences."""
         _, _, _, wl, ok, ps = self._rates(float(t), self._deflection(float(t)))
         return wl, ok, ps.segment
+
+    def static_share_at(self, com, t: float) -> np.ndarray:
+        """The contact-frame wrenches (n, 6) that hold the robot still with the CoM at `com`
+        under the schedule's phases at t (the contacts at their initial static poses)."""
+        pos, rot = self._poses(self.initial_deflection, t)
+        return self._split_at_poses(com, np.zeros(3), pos, rot, t)[0]
 
     def static_share(self, com) -> np.ndarray:
         """The contact-frame wrenches (n, 6) that hold the robot still with the CoM at `com`."""
@@ -480,13 +598,29 @@ def check_feasibility(reference: MotionReference, times: Sequence[float] | None 
     mus = (np.array([c.mu for c in contacts]) if mu is None else np.broadcast_to(np.asarray(mu, float), (n,)))
     scale = reference.model.mass * float(np.linalg.norm(reference.model.gravity))
     out = []
+    schedule = reference.schedule
     for k, t in enumerate(times):
         wl, _, seg = reference.wrenches_at(t)
+        if reference.split_frames == "rest":
+            # The limits in the frames the split kept them in (the rest frames).
+            rot = reference._poses(reference._deflection(t), t)[1]
+            to_rest = np.swapaxes(reference.model.rest_rotations, 1, 2) @ rot
+            wl = np.concatenate([np.einsum("nij,nj->ni", to_rest, wl[:, :3]),
+                                 np.einsum("nij,nj->ni", to_rest, wl[:, 3:])], axis=1)
         label = reference.path.segment_label(seg)
+        phases = None if schedule is None else schedule.phases(t)
+        if phases is not None:
+            events = [ph.event for ph in phases if ph.event and ph.mode not in ("loaded", "free")]
+            if events:
+                label = f"{label}; contact event {events[0]!r}"
         for i, c in enumerate(contacts):
+            if phases is not None and not phases[i].in_model:
+                continue  # a free contact exerts nothing
             f, tq = wl[i, :3], wl[i, 3:]
             fz = float(f[2])
-            if fz < f_min[i] - tolerance * scale:
+            if phases is not None and phases[i].prescribed:
+                pass  # its normal force is the schedule's ramp, below f_min at its ends
+            elif fz < f_min[i] - tolerance * scale:
                 out.append(FeasibilityViolation(k, float(t), c.name, "normal_force", fz, float(f_min[i]),
                                                 label))
             if fz <= 0.0:

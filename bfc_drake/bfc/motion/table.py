@@ -16,7 +16,10 @@ samples around t. What the loop needs of a sample:
 * the wrenches each contact carries along the reference (contact frame), and the
   static share: the split that holds the CoM still at p(t) (no feed-forward), for the
   metrics;
-* K(t) of the chosen gains (``tvlqr.scheduled_gains`` or ``time_varying_lqr``).
+* K(t) of the chosen gains (``tvlqr.scheduled_gains`` or ``time_varying_lqr``, or
+  ``transition_gains.TransitionGains`` with contact events);
+* with a contact schedule, each contact's weight in the reduced model, 1 − β
+  (``ContactSchedule.active_weights``: 1 in, 0 out, between while its gains blend).
 """
 
 from __future__ import annotations
@@ -52,6 +55,7 @@ class TableSample:
     K: np.ndarray
     wrenches_local: np.ndarray
     static_normal_forces: np.ndarray
+    active: np.ndarray
 
     def state_array(self) -> np.ndarray:
         """x* as ``ReducedState.as_array`` lays it out (18 + 18 n)."""
@@ -65,7 +69,7 @@ class ReferenceTable:
     """Samples of a ``MotionReference`` and of its gains every `step` s (module docstring)."""
 
     _FIELDS = ("p_com", "v_com", "RT", "omega", "p_c", "RcbT", "v_c", "omega_cb", "zf", "zt", "u_star", "K",
-               "wrenches_local", "static_normal_forces")
+               "wrenches_local", "static_normal_forces", "active")
 
     def __init__(self, reference: MotionReference, gains, step: float = 0.005, static_step: float = 0.02):
         """`gains`: anything with ``gain(t)`` (``ScheduledGains``, ``TimeVaryingLqrGains``);
@@ -98,12 +102,17 @@ class ReferenceTable:
             cols["u_star"].append(s.u_star)
             cols["K"].append(gains.gain(t))
             cols["wrenches_local"].append(s.wrenches_local)
+            cols["active"].append(np.ones(n) if reference.schedule is None
+                                  else reference.schedule.active_weights(t))
         n_static = max(1, int(math.ceil(self.times[-1] / static_step)))
         static_times = np.linspace(0.0, self.times[-1], n_static + 1)
         pos, rot, _ = reference.static_contact_poses(reference.path.positions[0])
         shares = []
         for t in static_times:
-            wl, _ = reference.split_wrenches(reference.path.position(t), np.zeros(3), pos, rot)
+            if reference.schedule is None:
+                wl, _ = reference.split_wrenches(reference.path.position(t), np.zeros(3), pos, rot)
+            else:
+                wl = reference.static_share_at(reference.path.position(t), t)
             shares.append(wl[:, 2])
         shares = np.stack(shares)
         cols["static_normal_forces"] = [np.array([np.interp(t, static_times, shares[:, i]) for i in range(n)])
