@@ -202,3 +202,47 @@ def test_scenarios_b_c_with_regulation_meet_the_issue_targets(name):
     for c in m["contacts"].values():
         assert c["friction_ratio_max"] < 0.8, m["contacts"]
         assert c["slip_max_m"] < 1e-3, m["contacts"]
+
+
+def _moving_anchor_regulator(wrenches, anchor):
+    builder = DiagramBuilder()
+    reg = builder.AddSystem(InternalForceRegulator(["RF", "LF"], {"RF": 1.0, "LF": 1.0}, 1e-3,
+                                                   InternalForceConfig(mode="regulated"), anchor=anchor,
+                                                   moving_anchor=True))
+    ctx = builder.Build().CreateDefaultContext()
+    rc = reg.GetMyMutableContextFromRoot(ctx)
+    states = np.zeros(2 * CONTACT_STATE_SIZE)
+    for k in range(2):
+        states[k * CONTACT_STATE_SIZE:k * CONTACT_STATE_SIZE + 3] = FEET[k]
+        states[k * CONTACT_STATE_SIZE + 3:k * CONTACT_STATE_SIZE + 12] = np.eye(3).ravel()
+    reg.GetInputPort("contact_states").FixValue(rc, states)
+    reg.GetInputPort("measured_wrenches").FixValue(rc, wrenches)
+    reg.GetInputPort("anchor_wrenches").FixValue(rc, np.asarray(anchor, float).reshape(-1))
+    return reg.GetOutputPort("regulated_wrenches").Eval(rc).reshape(2, 6)
+
+
+def test_a_foot_being_unloaded_stays_regulated_down_to_half_its_anchor():
+    """Issue 19 §2: the right foot's anchor at 8 N (below f_min = 15 N) while it is unloaded:
+    it keeps f_z ≥ 4 N in the distribution and its squeeze is still taken out."""
+    F_m = np.zeros((2, 6))
+    F_m[0, 2], F_m[1, 2] = 8.0, 747.0
+    F_m[0, 1], F_m[1, 1] = 6.0, -6.0  # a squeeze at 0.75 of the light foot's load
+    anchor = np.zeros((2, 6))
+    anchor[0, 2], anchor[1, 2] = 8.0, 747.0
+    F = _moving_anchor_regulator(F_m.reshape(-1), anchor)
+    G = grasp_matrix(FEET, FLAT)
+    np.testing.assert_allclose(G @ F.reshape(-1), G @ F_m.reshape(-1), atol=1e-8)
+    assert abs(F[0, 1]) < 1e-6 and F[0, 2] >= 4.0 - 1e-9
+
+
+def test_a_foot_the_anchor_does_not_load_passes_its_measured_wrench_through():
+    """A lifted foot (anchor 0): its F is its reading, the other carries the rest regulated."""
+    F_m = np.zeros((2, 6))
+    F_m[0] = [0.3, -0.2, 0.4, 0.01, 0.0, 0.0]  # noise on a foot in the air
+    F_m[1, 2] = 755.0
+    F_m[1, 1] = 5.0
+    anchor = np.zeros((2, 6))
+    anchor[1, 2] = 755.0
+    F = _moving_anchor_regulator(F_m.reshape(-1), anchor)
+    np.testing.assert_allclose(F[0], F_m[0])
+    np.testing.assert_allclose(F[1], F_m[1], atol=1e-8)  # one contact: nothing internal to change

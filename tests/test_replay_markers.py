@@ -199,3 +199,27 @@ def test_a_moving_reference_draws_its_path_and_the_sphere_follows_it(plant):
     # Without a path, the reference is static: no input, no frames.
     static = _markers(plant, FakeMeshcat())
     assert not static.HasInputPort("reference_com")
+
+
+def test_contact_events_show_which_contacts_the_model_holds(plant):
+    """Issue 19 §2: a contact out of the reduced model has a grey outline instead of the blue one."""
+    mc = FakeMeshcat()
+    names = ["RF", "LF"]
+    supports = {n: RigidTransform([0.0, -0.1 if n == "RF" else 0.1, 0.0]) for n in names}
+    path = np.stack([np.array([0.02, 0.0, 0.78])] * 2)
+    system = ReplayMarkers(mc, plant, names, supports, {"RF": 0.8, "LF": 0.5}, com_reference=path[0],
+                           push_bodies=(), reference_path=path, contact_events=True)
+    sim = Simulator(system)
+    ctx = sim.get_mutable_context()
+    _fix(plant, system, ctx, [np.zeros(6), np.zeros(6)])
+    system.GetInputPort("reference_com").FixValue(ctx, path[0])
+    system.GetInputPort("active_contacts").FixValue(ctx, [1.0, 1.0])
+    sim.AdvanceTo(0.1)
+    assert mc.objects["replay/contacts/RF/support_out/x+"][0] == "Box"
+    assert mc.last("replay/contacts/RF/support_out", "visible")[1] is False
+    system.GetInputPort("active_contacts").FixValue(ctx, [0.0, 1.0])  # the right foot lifted
+    sim.AdvanceTo(0.2)
+    t, shown = mc.last("replay/contacts/RF/support_out", "visible")
+    assert shown is True and t > 0.1
+    assert mc.last("replay/contacts/RF/support", "visible")[1] is False
+    assert mc.last("replay/contacts/LF/support", "visible")[1] is True

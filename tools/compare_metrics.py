@@ -15,7 +15,8 @@ import json
 import math
 import sys
 
-TIMINGS = {"wall_time_s", "build_time_s", "stabilizer_build_time_s", "realtime_factor"}
+TIMINGS = {"wall_time_s", "build_time_s", "stabilizer_build_time_s", "realtime_factor",
+           "reference_build_time_s"}
 
 
 def flatten(x, prefix=""):

@@ -16,6 +16,22 @@ Each keyframe is a CoM target reached `duration` s after the previous one and he
 (its frame's position in `contacts`), plus `offset` (world, m); with no `toward` the
 target is the initial CoM plus `offset`, so `{name: back, duration: 1.5}` returns.
 
+Contacts are removed and added by `contacts` events (`bfc.motion.contact_schedule`):
+
+      contacts:
+      - {name: lift_right, contact: RF, action: remove, at: 2.2, ramp: 1.0, height: 0.03, travel: 0.5}
+      - {name: place_right, contact: RF, action: add, at: 5.8, travel: 0.8, ramp: 1.0}
+
+A removal unloads the contact over `ramp` s to `floor` N, switches the reduced model over
+`switch` s and lifts the frame `height` m in `travel` s; an addition brings it down over
+`travel` s to its site (its position in `contacts`), waits for the touch-down the
+detector sees (`touch_down`, `systems.touch_down_detector`), switches it in and loads it
+over `ramp` s. Each event is refused by name if its contact is unknown, is removed twice
+or added while in place, if it removes the last contact or leaves the CoM outside the
+remaining contacts' support polygon, if two transitions overlap, if the CoM moves while
+a transition runs (a transition needs a keyframe's hold), or if an approach comes down
+faster than `MAX_APPROACH_SPEED`.
+
 `validate_motion` refuses, naming the field, before any simulation: unknown or repeated
 names, a `toward` that is no contact of the scenario, durations out of their bounds, a
 path that ends after the run, a target outside the support polygon (the convex hull of
@@ -32,6 +48,7 @@ import dataclasses as dc
 
 import numpy as np
 
+from bfc_drake.bfc.motion.contact_schedule import ACTIONS, ContactEvent, ContactSchedule
 from bfc_drake.bfc.motion.path import PROFILES, CoMKeyframePath, CoMMove
 
 __all__ = ["CoMKeyframeConfig", "MotionConfig", "keyframe_targets", "motion_path", "validate_motion",
@@ -48,6 +65,11 @@ MAX_HEIGHT_CHANGE = 0.05
 MAX_OFFSET = 0.3  # m: an offset beyond this is outside every stance the robot can take
 # s: the reference is tabulated every `table_step` (one sample costs about 1 ms to build).
 TABLE_STEP_RANGE = (1.0e-3, 0.05)
+# m/s: an approach's peak speed (a contact lands at most this fast; issue 19 (e): 0.1 m/s).
+MAX_APPROACH_SPEED = 0.1
+MAX_LIFT_HEIGHT = 0.15  # m
+EVENT_BOUNDS = {"ramp": (0.2, 60.0), "switch": (0.02, 2.0), "travel": (0.1, 60.0),
+                "height": (0.0, MAX_LIFT_HEIGHT), "seek": (0.0, 0.02), "floor": (0.0, 50.0)}
 
 
 @dc.dataclass
@@ -65,6 +87,36 @@ class CoMKeyframeConfig:
 
 
 @dc.dataclass
+class ContactEventConfig:
+    """A contact removed or added (module docstring; `bfc.motion.contact_schedule.ContactEvent`):
+    `at` s; `ramp`, `switch`, `travel` s; `height`, `seek` m; `floor` N."""
+
+    name: str = ""
+    contact: str = ""
+    action: str = "remove"
+    at: float = 0.0
+    ramp: float = 1.0
+    switch: float = 0.1
+    travel: float = 0.5
+    height: float = 0.0
+    seek: float = 0.005
+    floor: float = 10.0
+
+
+@dc.dataclass
+class TouchDownConfig:
+    """The touch-down detector's thresholds (`systems.touch_down_detector.TouchDownThresholds`)
+    and how long the reference waits for a touch-down before it reports a miss (s)."""
+
+    touch_force: float = 20.0
+    release_force: float = 5.0
+    height_tolerance: float = 0.01
+    lateral_tolerance: float = 0.03
+    debounce: float = 0.02
+    timeout: float = 2.0
+
+
+@dc.dataclass
 class MotionConfig:
     """The moving CoM reference (module docstring).
 
@@ -77,6 +129,11 @@ class MotionConfig:
             this fraction of each segment and interpolated (`tvlqr.scheduled_gains`).
         table_step: s; the reference x*(t), u*(t) is tabulated at this step, linear in
             between.
+        contacts: contact events, removals and additions (`ContactEventConfig`).
+        touch_down: the detector's thresholds for an addition (`TouchDownConfig`).
+        free_contact_frequency: rad/s; a free contact tracks its rise or approach with
+            a critically damped task of this frequency (`transition_gains`).
+        gain_time_step: s; with contact events the gains are designed on this time grid.
     """
 
     start: float = 0.5
@@ -84,10 +141,21 @@ class MotionConfig:
     keyframes: list[CoMKeyframeConfig] = dc.field(default_factory=list)
     gain_fraction_step: float = 0.1
     table_step: float = 0.005
+    contacts: list[ContactEventConfig] = dc.field(default_factory=list)
+    touch_down: TouchDownConfig = dc.field(default_factory=TouchDownConfig)
+    free_contact_frequency: float = 10.0
+    gain_time_step: float = 0.05
 
 
 def keyframe_field(motion: MotionConfig, name: str) -> str:
-    """`motion.keyframes[i]` of the keyframe called `name` (or of its hold), else `motion.keyframes`."""
+    """`motion.keyframes[i]` of the keyframe called `name` (or of its hold), `motion.contacts[i]`
+    of a contact event (a label "...; contact event 'name'"), else `motion.keyframes`."""
+    if "; contact event '" in name:
+        event = name.split("; contact event '", 1)[1].rstrip("'")
+        for i, ev in enumerate(motion.contacts):
+            if ev.name == event:
+                return f"motion.contacts[{i}]"
+        name = name.split("; contact event", 1)[0]
     base = name.removesuffix(" (hold)")
     for i, kf in enumerate(motion.keyframes):
         if kf.name == base:
@@ -115,6 +183,20 @@ def motion_path(motion: MotionConfig, initial_com, contact_positions: dict) -> C
              for kf, p in zip(motion.keyframes, targets, strict=True)]
     return CoMKeyframePath.from_moves(np.asarray(initial_com, float), moves, start_time=0.0,
                                       initial_hold=motion.start, profile=motion.profile)
+
+
+def contact_events(motion: MotionConfig, contact_names) -> list[ContactEvent]:
+    """The block's `contacts` as `ContactEvent`s, contacts by index in `contact_names`."""
+    names = list(contact_names)
+    return [ContactEvent(e.name, names.index(e.contact), e.action, e.at, e.ramp, e.switch, e.travel, e.height,
+                         e.seek, e.floor) for e in motion.contacts]
+
+
+def contact_schedule(motion: MotionConfig, contact_names) -> ContactSchedule | None:
+    """The block's `ContactSchedule`, None without contact events."""
+    if not motion.contacts:
+        return None
+    return ContactSchedule(len(list(contact_names)), contact_events(motion, contact_names))
 
 
 def _sole_corners(position, rotation, half_size) -> np.ndarray:
@@ -204,3 +286,95 @@ def validate_motion(s, err, rotation_of) -> None:
             if dist > reach.com[c.name]:
                 err(f, f"keyframe '{kf.name}': the CoM target is {dist:.3f} m from contact {c.name} "
                     f"(contacts[{j}]), beyond the {reach.com[c.name]:.3f} m the robot reaches from it")
+    if m.contacts:
+        _validate_contact_events(s, err, rotation_of, seen)
+
+
+def _validate_contact_events(s, err, rotation_of, keyframe_names) -> None:
+    """The `motion.contacts` events of scenario `s` (module docstring)."""
+    from bfc_drake.robot.humanoid import CONTACTS  # noqa: PLC0415 - needs Drake
+
+    m = s.motion
+    names = [c.name for c in s.contacts]
+    by_name = {c.name: c for c in s.contacts}
+    if s.split != "least_norm":
+        err("split", f"contact events need the least_norm split (a prescribed wrench and the rest by "
+            f"least norm), got '{s.split}'")
+    w = list(s.stabilizer.w_f) + list(s.stabilizer.w_t)
+    if any(not v < 1.0 for v in w):
+        err("stabilizer.w_f", f"contact events need blend weights below 1 (a free contact tracks its "
+            f"pose), got {w}")
+    if not 1.0 <= m.free_contact_frequency <= 100.0:
+        err("motion.free_contact_frequency", f"must lie in [1, 100] rad/s, got {m.free_contact_frequency}")
+    if not 0.005 <= m.gain_time_step <= 0.5:
+        err("motion.gain_time_step", f"must lie in [0.005, 0.5] s, got {m.gain_time_step}")
+    td = m.touch_down
+    for k in ("touch_force", "height_tolerance", "lateral_tolerance", "debounce", "timeout"):
+        v = getattr(td, k)
+        if not (np.isfinite(v) and v > 0):
+            err(f"motion.touch_down.{k}", f"must be a positive number, got {v}")
+    if not 0.0 <= td.release_force < td.touch_force:
+        err("motion.touch_down.release_force", f"must lie in [0, touch_force = {td.touch_force}), "
+            f"got {td.release_force}")
+    path = motion_path(m, s.initial.com, {c.name: np.asarray(c.position, float) for c in s.contacts})
+    loaded = dict.fromkeys(names, True)
+    heights = {}
+    seen = {}
+    last_end, last_name = -np.inf, ""
+    for i, ev in enumerate(sorted(enumerate(m.contacts), key=lambda ie: ie[1].at)):
+        i, ev = ev
+        f = f"motion.contacts[{i}]"
+        if not ev.name:
+            err(f"{f}.name", "every contact event needs a name (the run's events and errors name it)")
+        if ev.name in seen or ev.name in keyframe_names:
+            err(f"{f}.name", f"the name '{ev.name}' is used twice (events and keyframes share names)")
+        seen[ev.name] = i
+        if ev.contact not in names:
+            err(f"{f}.contact", f"unknown contact '{ev.contact}': the scenario's contacts are {names}")
+        if ev.action not in ACTIONS:
+            err(f"{f}.action", f"unknown action '{ev.action}', allowed: {list(ACTIONS)}")
+        if not 0.0 <= ev.at < s.duration:
+            err(f"{f}.at", f"must lie in [0, duration = {s.duration}) s, got {ev.at}")
+        for k, (lo, hi) in EVENT_BOUNDS.items():
+            v = getattr(ev, k)
+            if not lo <= v <= hi:
+                err(f"{f}.{k}", f"must lie in [{lo}, {hi}], got {v}")
+        event = contact_events(dc.replace(m, contacts=[ev]), names)[0]
+        if ev.at < last_end - 1e-9:
+            err(f"{f}.at", f"event '{ev.name}' starts at {ev.at:g} s, before '{last_name}' ends "
+                f"({last_end:g} s): one contact transition at a time")
+        if event.end > s.duration + 1e-9:
+            err(f"{f}.at", f"event '{ev.name}' ends at {event.end:g} s, after the run's duration "
+                f"({s.duration:g} s)")
+        ts = np.linspace(ev.at, event.end, 50)
+        moved = max(float(np.linalg.norm(path.position(t) - path.position(ev.at))) for t in ts)
+        if moved > 1e-9:
+            err(f"{f}.at", f"the CoM moves {1000 * moved:.1f} mm while event '{ev.name}' runs "
+                f"([{ev.at:g}, {event.end:g}] s): a contact transition needs the CoM at rest (a keyframe's "
+                "hold)")
+        if ev.action == "remove":
+            if not loaded[ev.contact]:
+                err(f"{f}.action", f"event '{ev.name}' removes contact {ev.contact}, which is already "
+                    "removed")
+            others = [c for c in names if loaded[c] and c != ev.contact]
+            if not others:
+                err(f"{f}.contact", f"event '{ev.name}' removes {ev.contact}, the last contact that carries "
+                    "the robot")
+            corners = np.concatenate([_sole_corners(by_name[c].position, rotation_of(by_name[c].rpy_deg),
+                                                    CONTACTS[c].half_size) for c in others])
+            p = path.position(ev.at)
+            d = support_polygon_distance(corners, p[:2]) if len(corners) >= 3 else -np.inf
+            if d < 0.0:
+                err(f"{f}.contact", f"event '{ev.name}' removes {ev.contact} with the CoM {-d * 1000:.1f} mm "
+                    f"outside the support polygon of the contacts left ({others}): nothing carries the robot")
+            heights[ev.contact] = ev.height
+        else:
+            if loaded[ev.contact]:
+                err(f"{f}.action", f"event '{ev.name}' adds contact {ev.contact}, which is in place "
+                    "(a contact is removed before it is added)")
+            speed = 1.875 * (heights.get(ev.contact, 0.0) + ev.seek) / ev.travel
+            if speed > MAX_APPROACH_SPEED + 1e-12:
+                err(f"{f}.travel", f"event '{ev.name}' comes down at {speed:.3f} m/s at its peak, faster "
+                    f"than {MAX_APPROACH_SPEED} m/s: a longer travel")
+        loaded[ev.contact] = ev.action == "add"
+        last_end, last_name = event.end, ev.name

@@ -64,6 +64,7 @@ from bfc_drake.systems.internal_force_regulator import InternalForceRegulator
 from bfc_drake.systems.motion_reference_source import MotionReferenceSource
 from bfc_drake.systems.passivity import PassivityTorqueController
 from bfc_drake.systems.sensors import COM_STATE_SIZE, CONTACT_STATE_SIZE, StateEstimator
+from bfc_drake.systems.touch_down_detector import TouchDownDetector, TouchDownThresholds
 from bfc_drake.systems.tracking_balance_force import (
     REFERENCE_INPUTS,
     TrackingBalanceForceController,
@@ -92,6 +93,8 @@ def make_stabilizer(scenario: Scenario, controller_plant, q0, contacts: dict[str
     split = dict(split=scenario.split, split_cop_margin=scenario.internal_forces.split_region_margin,
                  split_min_normal_force=scenario.internal_forces.min_normal_force)
     if isinstance(st, BalanceForceConfig) and scenario.motion is not None:
+        from bfc_drake.config.motion import contact_schedule  # noqa: PLC0415
+
         return TrackingBalanceForceController(
             controller_plant, names, q0, contact_stiffness=stiffness, contact_friction=friction,
             model_error=scenario.model_error, config=st,
@@ -99,6 +102,9 @@ def make_stabilizer(scenario: Scenario, controller_plant, q0, contacts: dict[str
                                scenario.estimation.base_rpy_bias_deg),
             gain_fraction_step=scenario.motion.gain_fraction_step, table_step=scenario.motion.table_step,
             base_rpy_bias_deg=scenario.estimation.base_rpy_bias_deg, split_weights=scenario.split_weights,
+            schedule=contact_schedule(scenario.motion, names),
+            free_contact_frequency=scenario.motion.free_contact_frequency,
+            gain_time_step=scenario.motion.gain_time_step,
             **split,
         )
     if isinstance(st, BalanceForceConfig):
@@ -225,6 +231,7 @@ class Controller:
     regulator: InternalForceRegulator | None = None  # internal_forces.mode: regulated
     hold: ControlHold | None = None  # when the control period is longer than the time step
     reference: MotionReferenceSource | None = None  # with a `motion:` block
+    touch_down: TouchDownDetector | None = None  # with contact additions in the motion
 
     @property
     def actuation(self) -> OutputPort:
@@ -278,7 +285,8 @@ def add_controller(builder: DiagramBuilder, station: Station, scenario: Scenario
         if table is None:
             raise ValueError(f"a scenario with a motion needs a stabilizer that tracks it (its `table`: "
                              f"TrackingBalanceForceController), not {type(stabilizer).__name__}")
-        reference = builder.AddNamedSystem("motion_reference", MotionReferenceSource(table))
+        reference = builder.AddNamedSystem("motion_reference", MotionReferenceSource(
+            table, scenario.control_period, scenario.motion.touch_down.timeout, names))
     limits = [c.limits for c in contacts.values()]
     qp = builder.AddNamedSystem(
         "whole_body_qp",
@@ -302,8 +310,11 @@ def add_controller(builder: DiagramBuilder, station: Station, scenario: Scenario
         "estimated_state": estimator.GetOutputPort("estimated_state"),
         "measured_wrenches": measured,
     }
+    touch_down = None
     if reference is not None:
         sources.update({name: reference.GetOutputPort(name) for name in REFERENCE_INPUTS})
+        if reference.waits_for_touch_down:
+            touch_down = add_touch_down_detector(builder, scenario, contacts, estimator, measured, reference)
     for i in range(stabilizer.num_input_ports()):
         port = stabilizer.get_input_port(i)
         builder.Connect(sources[port.get_name()], port)
@@ -352,4 +363,26 @@ def add_controller(builder: DiagramBuilder, station: Station, scenario: Scenario
         builder.Connect(torque.GetOutputPort("actuation"), station.actuation_input)
     return Controller(controller_plant=controller_plant, estimator=estimator, stabilizer=stabilizer,
                       qp=qp, torque=torque, contact_force_mode=force_mode, regulator=regulator,
-                      hold=hold, reference=reference)
+                      hold=hold, reference=reference, touch_down=touch_down)
+
+
+def add_touch_down_detector(builder, scenario: Scenario, contacts: dict[str, Contact], estimator, measured,
+                            reference) -> TouchDownDetector:
+    """The `TouchDownDetector` of a motion with contact additions, wired to the estimator, the
+    F/T readings and the reference's `in_contact`/`touch_down_time` inputs. Its sites are the
+    supports' undeformed surfaces under the contacts (`Contact.X_WC`, z the outward normal):
+    a contact touching lightly has its frame there (loaded, it is pressed below: 12.6 mm
+    under a foot's half weight on scenario (a))."""
+    poses = [c.X_WC for c in contacts.values()]
+    td = scenario.motion.touch_down
+    detector = builder.AddNamedSystem("touch_down_detector", TouchDownDetector(
+        list(contacts), [X.translation() for X in poses], [X.rotation().matrix()[:, 2] for X in poses],
+        scenario.control_period, TouchDownThresholds(td.touch_force, td.release_force, td.height_tolerance,
+                                                     td.lateral_tolerance, td.debounce)))
+    for name in ("com_state", "contact_states"):
+        builder.Connect(estimator.GetOutputPort(name), detector.GetInputPort(name))
+        builder.Connect(estimator.GetOutputPort(name), reference.GetInputPort(name))
+    builder.Connect(measured, detector.GetInputPort("measured_wrenches"))
+    for name in ("in_contact", "touch_down_time"):
+        builder.Connect(detector.GetOutputPort(name), reference.GetInputPort(name))
+    return detector

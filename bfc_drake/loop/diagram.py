@@ -70,9 +70,14 @@ class DiagramHandles:
     controller: Controller | None = None
     reference: MotionReferenceSource | None = None  # with a `motion:` block
 
-    def com_reference(self, t: float) -> np.ndarray:
-        """The CoM reference at time t (world): the moving reference's p(t), else the initial CoM."""
+    def com_reference(self, t: float, root_context=None) -> np.ndarray:
+        """The CoM reference at time t (world): the moving reference's p(t), else the initial CoM.
+        A reference that waits for touch-downs runs on its own time τ: pass the diagram's
+        `root_context` (the reference's output there)."""
         if self.reference is not None:
+            if self.reference.waits_for_touch_down and root_context is not None:
+                return self.reference.GetOutputPort("reference_com").Eval(
+                    self.reference.GetMyContextFromRoot(root_context))
             return self.reference.table.com_at(t)
         return np.asarray(self.info["initial_com"], float)
 
@@ -97,7 +102,7 @@ def add_logger(builder: DiagramBuilder, station: Station, controller: Controller
     if controller.regulator is not None:
         logged["regulated_wrenches"] = controller.regulator.GetOutputPort("regulated_wrenches")
     if controller.reference is not None:
-        for name in ("reference_com", "static_normal_forces", "active_contacts"):
+        for name in ("reference_com", "static_normal_forces", "active_contacts", "reference_time"):
             logged[name] = controller.reference.GetOutputPort(name)
     logged.update(controller.stabilizer_logs())
     logger = builder.AddNamedSystem("logger", RunLogger({k: p.size() for k, p in logged.items()}, period))
@@ -110,6 +115,7 @@ def add_replay_markers(builder: DiagramBuilder, scenario: Scenario, meshcat: Mes
                        controller: Controller) -> ReplayMarkers:
     """The `ReplayMarkers` of a closed loop, connected: estimated CoM, measured wrenches, and a
     moving reference's CoM and path (with a `motion:` block)."""
+    events = controller.reference is not None and controller.reference.table.reference.schedule is not None
     markers = builder.AddNamedSystem("replay_markers", ReplayMarkers(
         meshcat, station.plant, list(station.contacts),
         supports={n: c.X_WC for n, c in station.contacts.items()},
@@ -117,10 +123,14 @@ def add_replay_markers(builder: DiagramBuilder, scenario: Scenario, meshcat: Mes
         com_reference=station.posture.com, push_bodies=[p.body for p in scenario.pushes],
         reference_path=(None if controller.reference is None
                         else controller.reference.table.column("p_com")[::10]),
+        contact_events=events,
     ))
     if controller.reference is not None:
         builder.Connect(controller.reference.GetOutputPort("reference_com"),
                         markers.GetInputPort("reference_com"))
+    if events:
+        builder.Connect(controller.reference.GetOutputPort("active_contacts"),
+                        markers.GetInputPort("active_contacts"))
     builder.Connect(controller.estimator.GetOutputPort("com_state"), markers.GetInputPort("com_state"))
     builder.Connect(station.measured_wrenches, markers.GetInputPort("wrenches"))
     builder.Connect(station.body_poses, markers.GetInputPort("body_poses"))

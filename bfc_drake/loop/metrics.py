@@ -64,7 +64,10 @@ LOG_DOC = {
 LOG_DOC_MOTION = {
     "static_normal_forces": "each contact's normal force of the split holding the CoM still at the "
     "reference p(t) (N)",
-    "active_contacts": "1 for each contact in the reduced model's set",
+    "active_contacts": "each contact's weight in the reduced model: 1 in, 0 out (removed, free), "
+    "between while its gains blend (contact events)",
+    "reference_time": "the reference's time τ (s): t, or behind it while the reference waited for a "
+    "detected touch-down",
 }
 # Present only for some stabilizers.
 LOG_DOC_OPTIONAL = {
@@ -148,6 +151,8 @@ def collect_log(handles, context) -> dict:
             log[name] = data(name).reshape(len(t), n, 6)
         elif name in ("static_normal_forces", "active_contacts"):
             log[name] = data(name)
+        elif name == "reference_time":
+            log[name] = data(name).reshape(-1)
     return log
 
 
@@ -263,12 +268,17 @@ def compute_metrics(scenario, handles, log, fell, fall_time, fall_reason, comple
     duration = float(sim_time)
     err = np.linalg.norm(log["com_error"], axis=1) if len(t) else np.zeros(0)
     contacts = {}
+    # With contact events a contact's CoP, friction and losses count while it is in the
+    # reduced model (active 1), not while it is removed, lifted or switching.
+    active = log.get("active_contacts")
+    in_model = (np.ones((len(t), len(handles.contact_names)), bool) if active is None
+                else np.asarray(active) >= 1.0 - 1e-9)
     for k, name in enumerate(handles.contact_names):
         record = handles.contacts[name]
         hx, hy = record.half_size
         cop = log["cop"][:, k]
         fz = log["wrench_true"][:, k, 2]
-        valid = (t > 2 * scenario.time_step) & np.isfinite(cop[:, 0])
+        valid = (t > 2 * scenario.time_step) & np.isfinite(cop[:, 0]) & in_model[:, k]
         # No sample after the first two steps (a fall at t = 0, a very coarse step):
         # the CoP statistics are unknown (null in metrics.json), not zero.
         c = cop[valid] if np.any(valid) else np.full((1, 2), np.nan)
@@ -284,9 +294,9 @@ def compute_metrics(scenario, handles, log, fell, fall_time, fall_reason, comple
             "cop_max_abs_m": _nanmax(np.abs(c), axis=0).tolist(),
             "cop_margin_min_m": float(-_nanmax(-margin)),
             "friction_ratio_max": float(_nanmax(ratio)),
-            "normal_force_min_n": float(np.min(fz[t > 2 * scenario.time_step]))
-            if np.any(t > 2 * scenario.time_step) else None,
-            "lost_contact": bool(np.any(fz[t > 2 * scenario.time_step] < LOADED_FORCE)),
+            "normal_force_min_n": float(np.min(fz[(t > 2 * scenario.time_step) & in_model[:, k]]))
+            if np.any((t > 2 * scenario.time_step) & in_model[:, k]) else None,
+            "lost_contact": bool(np.any(fz[(t > 2 * scenario.time_step) & in_model[:, k]] < LOADED_FORCE)),
             "friction": mu,
             "slid": bool(np.any(log["friction_ratio"][loaded, k] >= SLIDE_FRACTION * mu)),
         }
@@ -330,6 +340,9 @@ def compute_metrics(scenario, handles, log, fell, fall_time, fall_reason, comple
     }
     if getattr(handles, "reference", None) is not None:
         metrics["motion"] = motion_metrics(scenario, handles, log)
+        if handles.reference.table.reference.schedule is not None:
+            metrics["motion"]["contact_events"] = contact_event_metrics(handles, log)
+            metrics["motion"]["single_support"] = single_support_metrics(handles, log)
     return metrics
 
 
@@ -353,13 +366,70 @@ def motion_metrics(scenario, handles, log) -> dict:
         "contacts": {},
     }
     share = log.get("static_normal_forces")
+    active = log.get("active_contacts")
     for k, name in enumerate(handles.contact_names):
         if share is None or not np.any(span):
             continue
-        dev = np.abs(log["wrench_true"][span, k, 2] - share[span, k])
+        sel = span if active is None else span & (np.asarray(active)[:, k] >= 1.0 - 1e-9)
+        if not np.any(sel):
+            continue
+        dev = np.abs(log["wrench_true"][sel, k, 2] - share[sel, k])
         out["contacts"][name] = {"normal_force_share_error_max_n": float(dev.max()),
                                  "normal_force_share_error_max_fraction": float(dev.max() / weight)}
     return out
+
+
+def contact_event_metrics(handles, log) -> list[dict]:
+    """Each contact event of the motion (issue 19 §2), on the reference's time τ (log
+    `reference_time`): when it ran; for an addition, when its touch-down was planned and
+    when the reference saw it (its join), the contact's peak normal force from the approach
+    to 0.3 s after the join (the touch-down's), its normal force at the end of its load
+    ramp, and its slip since the join (the contact frame's tangential displacement)."""
+    t = log["t"]
+    tau = log.get("reference_time", t)
+    names = handles.contact_names
+    schedule = handles.reference.table.reference.schedule
+    out = []
+    for ev in schedule.events:
+        k = ev.contact
+        row = {"name": ev.name, "contact": names[k], "action": ev.action, "planned_start_s": ev.start}
+        began = np.flatnonzero(tau >= ev.start)
+        row["start_s"] = float(t[began[0]]) if len(began) else None
+        done = np.flatnonzero(tau >= ev.end)
+        row["end_s"] = float(t[done[0]]) if len(done) else None
+        if ev.action == "add":
+            fz = log["wrench_true"][:, k, 2]
+            joined = np.flatnonzero(tau >= ev.touch_down_time)
+            row["planned_touch_down_s"] = ev.touch_down_time
+            row["joined_s"] = float(t[joined[0]]) if len(joined) else None
+            if len(joined) and len(began):
+                window = (t >= t[began[0]]) & (t <= t[joined[0]] + 0.3)
+                row["touch_down_peak_n"] = float(fz[window].max())
+                slip = np.linalg.norm(log["slip"][:, k] - log["slip"][joined[0], k], axis=-1)
+                row["slip_since_join_max_m"] = float(slip[joined[0]:].max())
+            row["load_at_ramp_end_n"] = float(fz[done[0]]) if len(done) else None
+        out.append(row)
+    return out
+
+
+def single_support_metrics(handles, log) -> dict:
+    """While one contact alone is in the reduced model and the others are out: how long,
+    and that contact's CoP margin and friction ratio (None if there was no such time)."""
+    active = np.asarray(log["active_contacts"])
+    t = log["t"]
+    n_in = np.sum(active >= 1.0 - 1e-9, axis=1)
+    alone = (n_in == 1) & (np.sum(active <= 1e-9, axis=1) == active.shape[1] - 1)
+    if not np.any(alone):
+        return {"duration_s": 0.0}
+    k = int(np.argmax(active[np.flatnonzero(alone)[0]]))
+    record = handles.contacts[handles.contact_names[k]]
+    hx, hy = record.half_size
+    cop = log["cop"][alone, k]
+    margin = np.minimum(hx - np.abs(cop[:, 0]), hy - np.abs(cop[:, 1]))
+    dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
+    return {"contact": handles.contact_names[k], "duration_s": float(np.count_nonzero(alone) * dt),
+            "cop_margin_min_m": float(np.nanmin(margin)),
+            "friction_ratio_max": float(np.nanmax(log["friction_ratio"][alone, k]))}
 
 
 def verdict_key(metrics: dict) -> str:

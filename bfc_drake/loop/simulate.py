@@ -99,7 +99,7 @@ class FallMonitor:
         com = est[:3]
         if com[2] < self.cfg.com_height_min:
             return self._stop(t, f"CoM height {com[2]:.3f} m below {self.cfg.com_height_min} m")
-        err = np.linalg.norm(com - h.com_reference(t))
+        err = np.linalg.norm(com - h.com_reference(t, root_context))
         if err > self.cfg.com_error_max:
             return self._stop(t, f"CoM error {err:.3f} m above {self.cfg.com_error_max} m")
         touching = self._touching_body(plant_ctx)
@@ -260,7 +260,7 @@ def _run(scenario, out_dir, record, progress, controller_label, camera="three_qu
             if progress:
                 com = handles.estimator.GetOutputPort("com_state").Eval(
                     handles.estimator.GetMyContextFromRoot(ctx))[:3]
-                err = np.linalg.norm(com - handles.com_reference(ctx.get_time()))
+                err = np.linalg.norm(com - handles.com_reference(ctx.get_time(), ctx))
                 print(
                     f"  t = {ctx.get_time():5.2f} s  CoM error {1000 * err:6.1f} mm  "
                     f"wall {time.perf_counter() - wall0:6.1f} s",
@@ -281,7 +281,8 @@ def _run(scenario, out_dir, record, progress, controller_label, camera="three_qu
     wall = time.perf_counter() - wall0
     ctx = sim.get_context()
     log = metrics_mod.collect_log(handles, ctx)
-    events.extend(run_events((handles.qp, handles.torque, handles.stabilizer, handles.regulator), ctx))
+    events.extend(run_events((handles.qp, handles.torque, handles.stabilizer, handles.regulator,
+                              handles.reference, handles.controller and handles.controller.touch_down), ctx))
     signum = interrupt.requested()
     timed_out = monitor is not None and monitor.timed_out
     metrics = metrics_mod.compute_metrics(

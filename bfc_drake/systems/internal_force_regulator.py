@@ -28,6 +28,14 @@ torque layer's `contact_wrenches`. Where no split of the measured net wrench fit
 the limits, F_d = (I − P) F_m (no internal wrench at all) for that tick, with an event
 (`events(context)`); unloaded contacts (Σ f_z below n·f_min: before the first plant step, or in
 the air) pass F_m through (the paper's eq. 2), without one.
+
+With a moving anchor (a moving reference's wrenches), a contact the anchor unloads (a
+contact being removed or added, `bfc.motion.contact_schedule`) keeps f_z ≥ min(f_min, ½ its
+anchor's f_z) in the distribution, so that its internal force stays regulated down to the
+model switch; a contact the anchor does not load at all (removed, in the air) leaves the
+distribution: its F is its measured wrench, and the others share the rest of the net wrench.
+(Passing an unloading contact's measured wrench through instead let the internal force
+random-walk as with eq. (2): 140 N of squeeze on scenario (f)'s right foot at 10 N of load.)
 """
 
 import numpy as np
@@ -123,13 +131,27 @@ class InternalForceRegulator(LeafSystem):
 
     def _target_and_status(self, F_m, positions, rotations, anchor=None):
         """`target`'s three values and whether the distribution failed."""
+        anchor = self._anchor if anchor is None else anchor
+        f_min = self._config.min_normal_force
+        if anchor is not None and self._anchor_in is not None:
+            a_fz = np.asarray(anchor).reshape(-1, 6)[:, 2]
+            if np.any(a_fz < f_min):
+                keep = np.flatnonzero(a_fz > 0.0)
+                if len(keep):
+                    return self._subset_target(F_m, positions, rotations, anchor, keep,
+                                               np.minimum(f_min, 0.5 * a_fz[keep]))
+        return self._distribute(F_m, positions, rotations, anchor, self._limits, f_min)
+
+    def _distribute(self, F_m, positions, rotations, anchor, limits, f_min):
+        """`_target_and_status` over contacts with these `limits` and normal-force floors
+        `f_min` (one, or one per contact; all of F_m's contacts)."""
         P = internal_projector(positions, rotations, self._length)
-        if not np.isfinite(F_m).all() or F_m[2::6].sum() < self._n * self._config.min_normal_force:
+        floors = np.broadcast_to(np.asarray(f_min, float), (len(limits),))
+        if not np.isfinite(F_m).all() or F_m[2::6].sum() < floors.sum():
             # Unloaded contacts (the reaction port reads zero, plus noise, before the
             # first plant step; a robot in the air): no distribution has f_z ≥ f_min.
             return F_m.copy(), np.zeros_like(F_m), P, False
-        anchor = self._anchor if anchor is None else anchor
-        F_d = self.split(F_m, positions, rotations, anchor)
+        F_d = least_internal_distribution(F_m, positions, rotations, limits, f_min, self._length, anchor)
         infeasible = F_d is None
         if infeasible:
             # No split of the measured net wrench fits the limits (e.g. both CoPs on the
@@ -142,6 +164,21 @@ class InternalForceRegulator(LeafSystem):
                 F_d = F_d + P @ anchor
         error = P @ (F_d - F_m)
         return F_m + error, error, P, infeasible
+
+    def _subset_target(self, F_m, positions, rotations, anchor, keep, f_min):
+        """`_target_and_status` over the contacts `keep` (their floors `f_min`); the others
+        pass F_m through."""
+        cols = np.concatenate([np.arange(6 * i, 6 * i + 6) for i in keep])
+        F, error, P_sub, infeasible = self._distribute(
+            F_m[cols], positions[keep], rotations[keep], np.asarray(anchor)[cols],
+            [self._limits[i] for i in keep], f_min)
+        F_out = F_m.copy()
+        F_out[cols] = F
+        err_out = np.zeros_like(F_m)
+        err_out[cols] = error
+        P = np.zeros((len(F_m), len(F_m)))
+        P[np.ix_(cols, cols)] = P_sub
+        return F_out, err_out, P, infeasible
 
     def _calc_target(self, context):
         p, R = self._poses(context)

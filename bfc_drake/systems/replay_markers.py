@@ -15,7 +15,10 @@ moved, scaled or shown/hidden):
   property is not animatable, and the animatable `material.color` would break a
   live viewer (Meshcat sets it as a plain array there);
 - per pushed body: an arrow ending at the body's origin, along the push, visible
-  while it acts.
+  while it acts;
+- with contact events (input `active_contacts`), which contacts the reduced model holds:
+  a contact's support outline is blue while it is in the model and grey while it is out
+  (removed, lifted, switching).
 
 Markers are drawn on top of the robot (no depth test), since the CoM and the
 arrows sit inside its links. `camera_pose` gives a camera that frames the robot.
@@ -40,6 +43,7 @@ PUSH_RADIUS = 0.015  # m, push arrows
 COM_RGBA = Rgba(1.0, 0.85, 0.0, 1.0)
 COM_REFERENCE_RGBA = Rgba(1.0, 0.85, 0.0, 0.3)
 SUPPORT_RGBA = Rgba(0.0, 0.55, 1.0, 1.0)
+SUPPORT_OUT_RGBA = Rgba(0.55, 0.55, 0.55, 1.0)  # a contact out of the reduced model
 COP_RGBA = Rgba(0.85, 0.0, 0.85, 1.0)
 PUSH_RGBA = Rgba(0.35, 0.2, 1.0, 1.0)
 
@@ -104,10 +108,11 @@ class ReplayMarkers(LeafSystem):
     def __init__(self, meshcat: Meshcat, plant, contact_names, supports: dict, friction: dict,
                  com_reference, push_bodies=(), publish_period: float = 1.0 / RECORDING_FPS,
                  newtons_per_meter: float = 1000.0, push_newtons_per_meter: float = 500.0,
-                 prefix: str = PREFIX, reference_path=None):
+                 prefix: str = PREFIX, reference_path=None, contact_events: bool = False):
         """`reference_path`: a moving CoM reference's points (k, 3), world: drawn as a line
         with its ground projection, and the reference sphere then follows the input
-        `reference_com` (3); None: the static `com_reference`."""
+        `reference_com` (3); None: the static `com_reference`. `contact_events`: an input
+        `active_contacts` (n, the reference's) shows which contacts are in the model."""
         super().__init__()
         self._meshcat = meshcat
         self._names = list(contact_names)
@@ -132,6 +137,8 @@ class ReplayMarkers(LeafSystem):
 
         self._ref_path = None if reference_path is None else np.asarray(reference_path, float).reshape(-1, 3)
         self._ref_in = None if reference_path is None else self.DeclareVectorInputPort("reference_com", 3)
+        self._active_in = (self.DeclareVectorInputPort("active_contacts", len(self._names)) if contact_events
+                           else None)
         self._com_in = self.DeclareVectorInputPort("com_state", 18)
         self._wrench_in = self.DeclareVectorInputPort("wrenches", 6 * len(self._names))
         self._poses_in = self.DeclareAbstractInputPort("body_poses", AbstractValue.Make([RigidTransform()]))
@@ -172,27 +179,31 @@ class ReplayMarkers(LeafSystem):
         for n in self._names:
             self._add_support(n)
             self._add_contact(n)
+            if self._active_in is not None:
+                self._add_support(n, "support_out", SUPPORT_OUT_RGBA)
+                self._shown[self.path("contacts", n, "support_out")] = False
+                self._shown[self.path("contacts", n, "support")] = True
         for name in self._push_bodies.values():
             self._add_arrow(self.path("push", name), PUSH_RADIUS, PUSH_RGBA)
             self._shown[self.path("push", name)] = False
         # Everything that may be hidden starts hidden, in the first frame too: before
         # its first key an animated property takes that key's value.
-        for path in self._shown:
-            m.SetProperty(path, "visible", False)
-            m.SetProperty(path, "visible", False, context.get_time())
+        for path, shown in self._shown.items():
+            m.SetProperty(path, "visible", shown)
+            m.SetProperty(path, "visible", shown, context.get_time())
         self._publish(context)
 
-    def _add_support(self, name):
+    def _add_support(self, name, key: str = "support", rgba: Rgba = SUPPORT_RGBA):
         """The sole or palm rectangle as four thin bars, 1 mm above the support."""
         hx, hy = CONTACTS[name].half_size
         w, h = 0.006, 0.002
         bars = {"x+": ([hx, 0, 0], [w, 2 * hy + w, h]), "x-": ([-hx, 0, 0], [w, 2 * hy + w, h]),
                 "y+": ([0, hy, 0], [2 * hx + w, w, h]), "y-": ([0, -hy, 0], [2 * hx + w, w, h])}
-        base = self.path("contacts", name, "support")
+        base = self.path("contacts", name, key)
         self._meshcat.SetTransform(base, self._supports[name] @ RigidTransform([0, 0, 0.001]))
-        for key, (offset, size) in bars.items():
-            p = f"{base}/{key}"
-            self._meshcat.SetObject(p, Box(*size), SUPPORT_RGBA)
+        for side, (offset, size) in bars.items():
+            p = f"{base}/{side}"
+            self._meshcat.SetObject(p, Box(*size), rgba)
             self._meshcat.SetTransform(p, RigidTransform(offset))
             _overlay(self._meshcat, p)
 
@@ -246,6 +257,11 @@ class ReplayMarkers(LeafSystem):
         wrenches = np.asarray(self._wrench_in.Eval(context)).reshape(-1, 6)
         for k, n in enumerate(self._names):
             self._publish_contact(n, poses, wrenches[k], self._contact_body[k], t)
+        if self._active_in is not None:
+            active = np.asarray(self._active_in.Eval(context)) >= 1.0 - 1e-9
+            for k, n in enumerate(self._names):
+                self._show(self.path("contacts", n, "support"), bool(active[k]), t)
+                self._show(self.path("contacts", n, "support_out"), not active[k], t)
         if self._push_bodies:
             self._publish_pushes(poses, self._push_in.Eval(context), t)
 

@@ -20,6 +20,12 @@ reads x*(t), u*(t), the reference wrenches and K(t) from its inputs, which the
 inputs alone. Before the path and after it, the reference is the static equilibrium
 and the output the paper's.
 
+With contact events (a `ContactSchedule`, `bfc.motion.contact_schedule`) the reference
+carries the schedule's prescribed wrenches and free contacts' rises and descents, and the
+gains are `transition_gains.TransitionGains`: designs on the contacts in the reduced model
+at each time, blended across each switch, with the free-contact task's rows for the
+contacts out of it (their rows of u track their reference poses).
+
 Inputs (beyond `BalanceForceController`'s): reference_state, reference_contact_accelerations,
 reference_wrenches, reference_gain (`systems.motion_reference_source`).
 """
@@ -31,6 +37,7 @@ import numpy as np
 from bfc_drake.bfc.errors import EquilibriumError, InfeasibleWrenchError
 from bfc_drake.bfc.motion.reference import InfeasibleMotionError, MotionReference, check_feasibility
 from bfc_drake.bfc.motion.table import ReferenceTable
+from bfc_drake.bfc.motion.transition_gains import FREE_CONTACT_FREQUENCY, TransitionGains
 from bfc_drake.bfc.motion.tvlqr import BlendedLqrWeights, scheduled_gains
 from bfc_drake.math.compiled_kernels import all_finite
 from bfc_drake.math.compiled_kernels import blended_error as compiled_blended_error
@@ -61,9 +68,11 @@ class TrackingBalanceForceController(BalanceForceController):
                  model_error, config, path, gain_fraction_step: float = 0.1, table_step: float = 0.005,
                  base_rpy_bias_deg=(0.0, 0.0, 0.0), split: str = "least_norm",
                  split_cop_margin: float = 0.0, split_min_normal_force: float = 0.0,
-                 split_weights=None):
-        """`path`: the CoM's `CoMKeyframePath` (`config.motion.motion_path`); the rest as
-        `BalanceForceController`'s and the scenario's `motion` block."""
+                 split_weights=None, schedule=None, free_contact_frequency: float = FREE_CONTACT_FREQUENCY,
+                 gain_time_step: float = 0.05):
+        """`path`: the CoM's `CoMKeyframePath` (`config.motion.motion_path`); `schedule`: a
+        `ContactSchedule` or None; the rest as `BalanceForceController`'s and the scenario's
+        `motion` block."""
         super().__init__(controller_plant, contact_names, q0, contact_stiffness, contact_friction,
                          model_error, config, base_rpy_bias_deg, split, split_cop_margin,
                          split_min_normal_force, split_weights)
@@ -72,16 +81,21 @@ class TrackingBalanceForceController(BalanceForceController):
             self.reference = MotionReference.from_gains(
                 self.gains, path, split=split, cop_margin=split_cop_margin,
                 min_normal_force=split_min_normal_force, wrench_weights=self.split_weights,
-                integration_step=REFERENCE_INTEGRATION_STEP)
+                integration_step=REFERENCE_INTEGRATION_STEP, schedule=schedule,
+                split_frames="deflected" if schedule is None else "rest")
             check_feasibility(self.reference).raise_if_infeasible()
-            self.schedule = scheduled_gains(self.reference, BlendedLqrWeights.from_gains(self.gains),
-                                            gain_fraction_step)
+            weights = BlendedLqrWeights.from_gains(self.gains)
+            if schedule is None:
+                self.gain_schedule = scheduled_gains(self.reference, weights, gain_fraction_step)
+            else:
+                self.gain_schedule = TransitionGains(self.reference, weights, gain_time_step,
+                                                     free_contact_frequency)
         except (EquilibriumError, InfeasibleWrenchError) as e:
             # No equilibrium at a point of the path (the static design there): the motion's fault.
             exc = InfeasibleMotionError(f"the reference along the motion has no equilibrium: {e}")
             exc.keyframes = []
             raise exc from None
-        self.table = ReferenceTable(self.reference, self.schedule, table_step)
+        self.table = ReferenceTable(self.reference, self.gain_schedule, table_step)
         self.motion_build_time_s = time.perf_counter() - t0
         n = self._n
         sizes = reference_input_sizes(n)
