@@ -30,8 +30,9 @@ import yaml
 from bfc_drake.bfc.design import design_balance_force_controller
 from bfc_drake.bfc.equilibrium import static_equilibrium
 from bfc_drake.bfc.model import ReducedContact, contact_world_kinematics, state_from_world
+from bfc_drake.bfc.motion.feasibility import check_feasibility
 from bfc_drake.bfc.motion.path import CoMKeyframePath, CoMMove, point_toward
-from bfc_drake.bfc.motion.reference import MotionReference, check_feasibility
+from bfc_drake.bfc.motion.reference import MotionReference
 from bfc_drake.bfc.motion.tvlqr import (
     BlendedLqrWeights,
     StaticGain,

@@ -8,8 +8,9 @@ import pytest
 from bfc_drake.bfc.design import design_balance_force_controller
 from bfc_drake.bfc.model import ReducedContact
 from bfc_drake.bfc.motion.contact_schedule import ContactEvent, ContactSchedule, smooth_step
+from bfc_drake.bfc.motion.feasibility import check_feasibility
 from bfc_drake.bfc.motion.path import CoMKeyframePath, CoMMove, point_toward
-from bfc_drake.bfc.motion.reference import MotionReference, check_feasibility
+from bfc_drake.bfc.motion.reference import MotionReference
 from bfc_drake.bfc.motion.transition_gains import TransitionGains, embed_gain, free_contact_gain
 from bfc_drake.bfc.motion.tvlqr import BlendedLqrWeights
 
@@ -87,7 +88,9 @@ def test_the_prescribed_wrench_and_the_blend_are_continuous_at_every_phase_bound
 
 @pytest.mark.parametrize("events, message", [
     ([LIFT, ContactEvent("again", 0, "remove", 3.0)], "already removed"),
-    ([PLACE], "adds a contact that is in place"),
+    ([LIFT, PLACE, ContactEvent("twice", 0, "add", 4.0)], "adds a contact that is in place"),
+    ([ContactEvent("a", 0, "add", 1.0, height=0.02), ContactEvent("b", 1, "add", 3.0, height=0.02)],
+     "every contact starts free"),
     ([LIFT, ContactEvent("other", 1, "remove", 3.0)], "the last contact"),
     ([LIFT, ContactEvent("early", 0, "add", 1.5)], "one transition at a time"),
 ])
@@ -305,3 +308,70 @@ def test_the_free_tasks_world_error_is_the_kinematics_to_first_order():
     e = np.zeros(24)
     e[6:9] = [1e-3, -2e-3, 5e-4]
     assert K[0:3] @ e == pytest.approx(-100.0 * xs.R.T @ skew(lever) @ e[6:9])
+
+
+# --------------------------------------------------------------------------- a contact that starts free
+
+HAND = ContactEvent("place_hand", 0, "add", 0.5, travel=0.6, height=0.05, switch=0.1, ramp=0.4, load=0.2)
+LIFT_HAND = ContactEvent("lift_hand", 0, "remove", 2.0, ramp=0.4, switch=0.1, height=0.05, travel=0.3)
+
+
+def test_a_contact_whose_first_event_is_an_addition_starts_free_at_its_height():
+    sch = ContactSchedule(2, [HAND, LIFT_HAND])
+    assert sch.initially_free == {0: 0.05}
+    start = sch.phase(0.0, 0)
+    assert start.mode == "free" and start.offset == 0.05 and start.beta == 1.0
+    assert sch.phase(HAND.start + 0.3, 0).mode == "approaching"
+    # From its height to `seek` below the site.
+    assert sch.phase(HAND.touch_down_time - EPS, 0).offset == pytest.approx(-HAND.seek, abs=1e-9)
+    assert sch.peak_speed(HAND) == pytest.approx(1.875 * 0.055 / 0.6)
+
+
+def test_a_held_load_is_the_contacts_share_from_its_join_to_its_removal():
+    sch = ContactSchedule(2, [HAND, LIFT_HAND])
+    loaded = sch.phase(1.8, 0)
+    assert loaded.mode == "loaded" and loaded.target == 0.2 and loaded.prescribed
+    assert sch.phase(HAND.boundaries[2] + 0.1, 0).target == 0.2  # loading toward it
+    assert sch.phase(LIFT_HAND.start + 0.1, 0).target == 0.2  # unloading from it
+    assert sch.phase(LIFT_HAND.end + 0.1, 0).target == 0.0  # free again
+
+
+@pytest.fixture(scope="module")
+def hand_reference(gains):
+    """The first contact (RF of the test model) starts 5 cm up, is put down with 20 % of the
+    weight held, and lifted again; the CoM still."""
+    from bfc_drake.bfc.design import with_free_contacts
+
+    com = COM + [0.0, 0.06, 0.0]  # over the left foot's sole, 40 mm from its centre
+    path = CoMKeyframePath.from_moves(com, [CoMMove(com, 0.5, 2.6, "stay")], initial_hold=0.0)
+    sub = design_balance_force_controller(MASS, INERTIA, com, np.eye(3), two_feet()[1:],
+                                          wrench_weights=WEIGHTS)
+    raised = two_feet()
+    raised[0] = ReducedContact("RF", [0.02, -0.1, 0.05], np.eye(3), 3e4, 1e3, 400.0, 15.0, half_size=FOOT)
+    full = with_free_contacts(sub, raised, {0: 0.05})
+    ref = MotionReference.from_gains(full, path, schedule=ContactSchedule(2, [HAND, LIFT_HAND]),
+                                     wrench_weights=WEIGHTS, integration_step=0.001, split_frames="rest",
+                                     settle_time=0.2)
+    return ref, full, sub
+
+
+def test_with_free_contacts_embeds_the_loaded_design(hand_reference):
+    _, full, sub = hand_reference
+    assert full.model.rest_positions[0] == pytest.approx([0.02, -0.1, 0.0])  # its site, 5 cm below
+    assert not np.any(full.K[0:6]) and not np.any(full.K[:, 12:24])
+    assert np.array_equal(full.K[6:12, 24:36], sub.K[:, 12:24])
+    assert np.array_equal(full.K[6:12, :12], sub.K[:, :12])
+    assert full.Q.shape == (36, 36) and full.W.shape == (36,)
+
+
+def test_the_held_load_is_carried_and_ramped(hand_reference):
+    ref, _, _ = hand_reference
+    weight = MASS * 9.81
+    assert ref.wrenches_at(0.2)[0][0, 2] == 0.0  # in the air
+    s = ref.sample(1.8)
+    assert s.wrenches_local[0, 2] == pytest.approx(0.2 * weight, rel=1e-3)
+    p_rf = s.x_star.p_com + s.x_star.R @ s.x_star.p_c[0]
+    assert p_rf[2] == pytest.approx(-0.2 * weight / 3e4, abs=2e-4)  # on its site, pressed
+    ramp = [ref.wrenches_at(t)[0][0, 2] for t in np.linspace(HAND.boundaries[2], HAND.boundaries[3], 6)]
+    assert all(b >= a - 1e-9 for a, b in zip(ramp, ramp[1:], strict=False))
+    assert check_feasibility(ref).feasible

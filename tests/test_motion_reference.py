@@ -9,8 +9,9 @@ import pytest
 
 from bfc_drake.bfc.design import design_balance_force_controller
 from bfc_drake.bfc.model import ReducedContact, contact_wrenches, dynamics, error, retract, rk4_step
+from bfc_drake.bfc.motion.feasibility import check_feasibility
 from bfc_drake.bfc.motion.path import PROFILES, CoMKeyframe, CoMKeyframePath, CoMMove, point_toward
-from bfc_drake.bfc.motion.reference import InfeasibleMotionError, MotionReference, check_feasibility
+from bfc_drake.bfc.motion.reference import InfeasibleMotionError, MotionReference
 from bfc_drake.bfc.motion.tvlqr import (
     BlendedLqrWeights,
     StaticGain,

@@ -23,13 +23,13 @@ from bfc_drake.bfc.linearization import (
     linearize_numerical,
     model_blend_vector,
 )
-from bfc_drake.bfc.model import _NC, _NCOM, ReducedContact, ReducedModel, ReducedState
+from bfc_drake.bfc.model import _NC, _NCOM, ReducedContact, ReducedModel, ReducedState, state_from_world
 from bfc_drake.math.constants import GRAVITY_VECTOR
 from bfc_drake.math.lqr import LqrError, continuous_lqr, paper_block_weights
 
 __all__ = [
     "BalanceForceGains", "blend_weights", "blended_system", "design_balance_force_controller",
-    "blended_error", "control",
+    "blended_error", "control", "with_free_contacts",
 ]
 
 
@@ -197,3 +197,62 @@ def blended_error(gains: BalanceForceGains, x: ReducedState, measured_wrenches) 
 def control(gains: BalanceForceGains, x: ReducedState, measured_wrenches) -> np.ndarray:
     """u = u* − K y^Δ (eq. 22), with y^Δ from `blended_error` (eq. 16)."""
     return gains.u_star - gains.K @ blended_error(gains, x, measured_wrenches)
+
+
+def with_free_contacts(gains: BalanceForceGains, contacts: Sequence[ReducedContact],
+                       free: dict[int, float], Q_com=(1e4, 1.0, 3e4, 1.0), Q_c=(3e4, 1.0, 3e4, 1.0), P=1.0,
+                       w_f=(0.0, 0.0, 0.5), w_t=(0.5, 0.5, 0.0)) -> BalanceForceGains:
+    """The design `gains` of the loaded contacts, in the layout of all `contacts` (issue 19 §2).
+
+    `free`: {index in `contacts`: height (m)}, contacts that start free (a motion adds them
+    later), each posed `height` above its site along its normal: its rest pose, the site,
+    is its pose moved down by that height. The loaded contacts keep their blocks of x*,
+    z*, K (and A, B, M, N, A_y, B_y); a free contact's rows and columns of K are zero, its
+    wrench and z* zero; Q, P and W are the full ones (eqs. 17–18, 22), for the designs of
+    the contact set's changes (`bfc.motion.transition_gains`)."""
+    n = len(contacts)
+    loaded = [i for i in range(n) if i not in free]
+    if len(loaded) != gains.model.n_contacts or not loaded:
+        raise ValueError(f"{len(loaded)} loaded contacts for a design of {gains.model.n_contacts}")
+    sub = gains.model
+    rest_p = np.empty((n, 3))
+    rest_R = np.empty((n, 3, 3))
+    rest_p[loaded] = sub.rest_positions
+    rest_R[loaded] = sub.rest_rotations
+    for i, h in free.items():
+        rest_p[i] = contacts[i].position - h * contacts[i].rotation[:, 2]
+        rest_R[i] = contacts[i].rotation
+    model = ReducedModel(sub.mass, sub.inertia, contacts, rest_p, rest_R, sub.gravity)
+    xs0 = gains.x_star
+    xs = state_from_world(xs0.p_com, np.zeros(3), xs0.R, np.zeros(3),
+                          np.stack([c.position for c in contacts]), np.stack([c.rotation for c in contacts]))
+    blocks = [np.arange(_NCOM + _NC * i, _NCOM + _NC * (i + 1)) for i in loaded]
+    cols = np.concatenate([np.arange(_NCOM)] + blocks)
+    rows = np.concatenate([np.arange(6 * i, 6 * i + 6) for i in loaded])
+    ny, nu = _NCOM + _NC * n, 6 * n
+
+    def embed(X, r, c, shape):
+        out = np.zeros(shape)
+        out[np.ix_(r, c)] = X
+        return out
+
+    w = blend_weights(n, w_f, w_t)
+    Qm, Pm = _weights(n, Q_com, Q_c, P)
+    z_star = np.zeros(ny)
+    z_star[cols] = gains.z_star
+    zblk = z_star[_NCOM:].reshape(n, _NC)
+    wl = np.zeros((n, 6))
+    wl[loaded] = gains.wrenches_local
+    ww = np.zeros((n, 6))
+    ww[loaded] = gains.wrenches_world
+    zidx = np.concatenate([np.arange(_NCOM + _NC * i, _NCOM + _NC * i + 6) for i in range(n)])
+    N = embed(gains.N, cols, cols, (ny, ny))
+    N[np.diag_indices(ny)] = np.where(N.diagonal() == 0.0, 1.0, N.diagonal())
+    return BalanceForceGains(
+        model=model, x_star=xs, z_star=z_star, u_star=np.zeros(nu),
+        A=embed(gains.A, cols, cols, (ny, ny)), B=embed(gains.B, cols, rows, (ny, nu)),
+        M=embed(gains.M, cols, cols, (ny, ny)), W=w, N=N, A_y=embed(gains.A_y, cols, cols, (ny, ny)),
+        B_y=embed(gains.B_y, cols, rows, (ny, nu)), Q=Qm, P=Pm, K=embed(gains.K, rows, cols, (nu, ny)),
+        wrenches_local=wl, wrenches_world=ww, closed_loop_eigenvalues=gains.closed_loop_eigenvalues,
+        build_time_s=gains.build_time_s, z_index=zidx, zf_star=zblk[:, 0:3].copy(),
+        zt_star=zblk[:, 3:6].copy(), RT_star=xs.R.T.copy(), RcbT_star=np.swapaxes(xs.R_cb, 1, 2).copy())

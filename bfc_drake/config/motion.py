@@ -39,7 +39,7 @@ the contacts' soles and palms, projected on the ground; a CoM beyond it cannot b
 rest on any contact set of the scenario), a target height beyond `MAX_HEIGHT_CHANGE`, and
 a target farther from a contact than the robot reaches (`humanoid.kinematic_reach`, the
 check of `initial.com`). The reduced model's own check (each contact's wrench along the
-path against its f_min, sole and friction cone, `motion.reference.check_feasibility`)
+path against its f_min, sole and friction cone, `motion.feasibility.check_feasibility`)
 runs when the controller is built, and its failure names the keyframe
 (`design_errors`). `motion_path` turns the block into a `CoMKeyframePath`.
 """
@@ -69,7 +69,8 @@ TABLE_STEP_RANGE = (1.0e-3, 0.05)
 MAX_APPROACH_SPEED = 0.1
 MAX_LIFT_HEIGHT = 0.15  # m
 EVENT_BOUNDS = {"ramp": (0.2, 60.0), "switch": (0.02, 2.0), "travel": (0.1, 60.0),
-                "height": (0.0, MAX_LIFT_HEIGHT), "seek": (0.0, 0.02), "floor": (0.0, 50.0)}
+                "height": (0.0, MAX_LIFT_HEIGHT), "seek": (0.0, 0.02), "floor": (0.0, 50.0),
+                "load": (0.0, 0.9)}
 
 
 @dc.dataclass
@@ -89,7 +90,9 @@ class CoMKeyframeConfig:
 @dc.dataclass
 class ContactEventConfig:
     """A contact removed or added (module docstring; `bfc.motion.contact_schedule.ContactEvent`):
-    `at` s; `ramp`, `switch`, `travel` s; `height`, `seek` m; `floor` N."""
+    `at` s; `ramp`, `switch`, `travel` s; `height`, `seek` m; `floor` N; `load` an addition's
+    held normal force, a fraction of the weight (0: its share). A contact whose first event
+    is an addition starts free, `height` above its site."""
 
     name: str = ""
     contact: str = ""
@@ -101,6 +104,7 @@ class ContactEventConfig:
     height: float = 0.0
     seek: float = 0.005
     floor: float = 10.0
+    load: float = 0.0
 
 
 @dc.dataclass
@@ -189,7 +193,20 @@ def contact_events(motion: MotionConfig, contact_names) -> list[ContactEvent]:
     """The block's `contacts` as `ContactEvent`s, contacts by index in `contact_names`."""
     names = list(contact_names)
     return [ContactEvent(e.name, names.index(e.contact), e.action, e.at, e.ramp, e.switch, e.travel, e.height,
-                         e.seek, e.floor) for e in motion.contacts]
+                         e.seek, e.floor, e.load) for e in motion.contacts]
+
+
+def initially_free_contacts(motion) -> dict[str, float]:
+    """{contact name: height (m)}: the contacts whose first event is an addition, which start
+    that far above their sites (none without a motion)."""
+    if motion is None:
+        return {}
+    out, seen = {}, set()
+    for e in sorted(motion.contacts, key=lambda e: e.at):
+        if e.contact not in seen and e.action == "add":
+            out[e.contact] = e.height
+        seen.add(e.contact)
+    return out
 
 
 def contact_schedule(motion: MotionConfig, contact_names) -> ContactSchedule | None:
@@ -317,8 +334,22 @@ def _validate_contact_events(s, err, rotation_of, keyframe_names) -> None:
         err("motion.touch_down.release_force", f"must lie in [0, touch_force = {td.touch_force}), "
             f"got {td.release_force}")
     path = motion_path(m, s.initial.com, {c.name: np.asarray(c.position, float) for c in s.contacts})
-    loaded = dict.fromkeys(names, True)
-    heights = {}
+    free = initially_free_contacts(m)
+    loaded = {c: c not in free for c in names}
+    heights = dict(free)
+    touched = set()  # contacts an earlier event moved
+    standing = [c for c in names if loaded[c]]
+    if not standing:
+        err("motion.contacts", "every contact starts free (its first event an addition): nothing carries "
+            "the robot")
+    if free:
+        corners = np.concatenate([_sole_corners(by_name[c].position, rotation_of(by_name[c].rpy_deg),
+                                                CONTACTS[c].half_size) for c in standing])
+        com0 = np.asarray(s.initial.com, float)[:2]
+        d = support_polygon_distance(corners, com0) if len(corners) >= 3 else -1.0
+        if d < 0.0:
+            err("initial.com", f"the initial CoM is {-d * 1000:.1f} mm outside the support polygon of the "
+                f"contacts that start loaded ({standing}; {sorted(free)} start free)")
     seen = {}
     last_end, last_name = -np.inf, ""
     for i, ev in enumerate(sorted(enumerate(m.contacts), key=lambda ie: ie[1].at)):
@@ -372,9 +403,13 @@ def _validate_contact_events(s, err, rotation_of, keyframe_names) -> None:
             if loaded[ev.contact]:
                 err(f"{f}.action", f"event '{ev.name}' adds contact {ev.contact}, which is in place "
                     "(a contact is removed before it is added)")
+            if ev.contact in free and ev.contact not in touched and ev.height <= 0.0:
+                err(f"{f}.height", f"event '{ev.name}' adds {ev.contact}, which starts free: its height "
+                    "above its site must be > 0")
             speed = 1.875 * (heights.get(ev.contact, 0.0) + ev.seek) / ev.travel
             if speed > MAX_APPROACH_SPEED + 1e-12:
                 err(f"{f}.travel", f"event '{ev.name}' comes down at {speed:.3f} m/s at its peak, faster "
                     f"than {MAX_APPROACH_SPEED} m/s: a longer travel")
         loaded[ev.contact] = ev.action == "add"
+        touched.add(ev.contact)
         last_end, last_name = event.end, ev.name

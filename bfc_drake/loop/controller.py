@@ -373,12 +373,16 @@ def add_touch_down_detector(builder, scenario: Scenario, contacts: dict[str, Con
     supports' undeformed surfaces under the contacts (`Contact.X_WC`, z the outward normal):
     a contact touching lightly has its frame there (loaded, it is pressed below: 12.6 mm
     under a foot's half weight on scenario (a))."""
+    from bfc_drake.config.motion import initially_free_contacts  # noqa: PLC0415
+
     poses = [c.X_WC for c in contacts.values()]
     td = scenario.motion.touch_down
+    free = initially_free_contacts(scenario.motion)
     detector = builder.AddNamedSystem("touch_down_detector", TouchDownDetector(
         list(contacts), [X.translation() for X in poses], [X.rotation().matrix()[:, 2] for X in poses],
         scenario.control_period, TouchDownThresholds(td.touch_force, td.release_force, td.height_tolerance,
-                                                     td.lateral_tolerance, td.debounce)))
+                                                     td.lateral_tolerance, td.debounce),
+        initially_in_contact=[name not in free for name in contacts]))
     for name in ("com_state", "contact_states"):
         builder.Connect(estimator.GetOutputPort(name), detector.GetInputPort(name))
         builder.Connect(estimator.GetOutputPort(name), reference.GetInputPort(name))

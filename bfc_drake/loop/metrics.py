@@ -384,7 +384,8 @@ def contact_event_metrics(handles, log) -> list[dict]:
     `reference_time`): when it ran; for an addition, when its touch-down was planned and
     when the reference saw it (its join), the contact's peak normal force from the approach
     to 0.3 s after the join (the touch-down's), its normal force at the end of its load
-    ramp, and its slip since the join (the contact frame's tangential displacement)."""
+    ramp, and its slip from the join to its next removal (the contact frame's tangential
+    displacement)."""
     t = log["t"]
     tau = log.get("reference_time", t)
     names = handles.contact_names
@@ -405,8 +406,13 @@ def contact_event_metrics(handles, log) -> list[dict]:
             if len(joined) and len(began):
                 window = (t >= t[began[0]]) & (t <= t[joined[0]] + 0.3)
                 row["touch_down_peak_n"] = float(fz[window].max())
+                # Until the contact's next removal begins (then it is lifted, not slipping).
+                later = [r.start for r in schedule.events if r.contact == k and r.action == "remove"
+                         and r.start > ev.start]
+                stop = np.flatnonzero(tau >= later[0]) if later else np.array([], int)
+                end = int(stop[0]) if len(stop) else len(t)
                 slip = np.linalg.norm(log["slip"][:, k] - log["slip"][joined[0], k], axis=-1)
-                row["slip_since_join_max_m"] = float(slip[joined[0]:].max())
+                row["slip_since_join_max_m"] = float(slip[joined[0]:end].max())
             row["load_at_ramp_end_n"] = float(fz[done[0]]) if len(done) else None
         out.append(row)
     return out

@@ -67,24 +67,32 @@ def add_supports(plant: MultibodyPlant, scenario: Scenario) -> None:
     parser.AddModelsFromString(sdf, "sdf")
 
 
-def static_normal_loads(scenario: Scenario, mass: float, targets) -> np.ndarray:
+def static_normal_loads(scenario: Scenario, mass: float, targets, loaded=None) -> np.ndarray:
     """Each contact's normal load (N) holding the robot still at `initial.com`, with the
-    contact frames at `targets` (RigidTransforms, the scenario's contact order).
+    contact frames at `targets` (RigidTransforms, the scenario's contact order); `loaded`:
+    which contacts carry (default all; the others, starting free, carry 0).
 
     The scenario's `split` decides it: `least_norm`, the normal parts of the least-squares
     contact wrenches (`contact_model.static_normal_forces`); `min_friction`, those of the
     least largest friction utilization (`friction_split.min_friction_wrenches`, with the
     internal_forces block's CoP margin and least normal force).
     """
+    keep = np.ones(len(targets), bool) if loaded is None else np.asarray(loaded, bool)
+    idx = np.flatnonzero(keep)
+    targets = [targets[i] for i in idx]
+    contacts = [scenario.contacts[i] for i in idx]
     com = np.asarray(scenario.initial.com, float)
     positions = [t.translation() for t in targets]
+    out = np.zeros(len(keep))
     if scenario.split == "min_friction":
         fc = scenario.internal_forces
-        return min_friction_wrenches(
+        out[idx] = min_friction_wrenches(
             mass, com, positions, [t.rotation().matrix() for t in targets],
-            [c.friction for c in scenario.contacts], [CONTACTS[c.name].half_size for c in scenario.contacts],
+            [c.friction for c in contacts], [CONTACTS[c.name].half_size for c in contacts],
             cop_margin=fc.split_region_margin, min_normal_force=fc.min_normal_force)[:, 2]
-    return static_normal_forces(mass, com, positions, [t.rotation().col(2) for t in targets])
+    else:
+        out[idx] = static_normal_forces(mass, com, positions, [t.rotation().col(2) for t in targets])
+    return out
 
 
 def static_contact_loads(scenario: Scenario) -> dict[str, float]:

@@ -16,7 +16,7 @@ import time
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
-from bfc_drake.bfc.design import design_balance_force_controller
+from bfc_drake.bfc.design import design_balance_force_controller, with_free_contacts
 from bfc_drake.bfc.friction_split import min_friction_wrenches
 from bfc_drake.bfc.model import ReducedContact, ReducedState
 from bfc_drake.math.compiled_kernels import all_finite
@@ -58,11 +58,14 @@ class BalanceForceController(LeafSystem):
     def __init__(self, controller_plant, contact_names, q0, contact_stiffness, contact_friction,
                  model_error, config, base_rpy_bias_deg=(0.0, 0.0, 0.0), split: str = "least_norm",
                  split_cop_margin: float = 0.0, split_min_normal_force: float = 0.0,
-                 split_weights=None):
+                 split_weights=None, free_contacts=None):
         """`split`: the scenario's (`least_norm`: eq. 14's equilibrium wrenches by
         `bfc.equilibrium.distribute_wrenches`, weighted by `split_weights` (None: its
         default); `min_friction`: by `friction_split.min_friction_wrenches`, the CoP
-        regions shrunk by `split_cop_margin`, f_z ≥ `split_min_normal_force`)."""
+        regions shrunk by `split_cop_margin`, f_z ≥ `split_min_normal_force`).
+        `free_contacts`: {name: height (m)} of contacts that start free, that far above their
+        sites (a motion adds them): the design is the loaded contacts', in the layout of all
+        (`bfc.design.with_free_contacts`)."""
         super().__init__()
         t0 = time.perf_counter()
         self._split = split
@@ -86,18 +89,21 @@ class BalanceForceController(LeafSystem):
                 name=name, position=X_WC.translation(), rotation=X_WC.rotation().matrix(),
                 mu=contact_friction[name], half_size=spec.half_size, **K,
             ))
+        free = {self._names.index(k): float(h) for k, h in (free_contacts or {}).items()}
+        loaded = [c for i, c in enumerate(specs) if i not in free]
         desired = None
         if split == "min_friction":
             desired = min_friction_wrenches(
-                mass, p_com, [c.position for c in specs], [c.rotation for c in specs], [c.mu for c in specs],
-                [c.half_size for c in specs], cop_margin=split_cop_margin,
+                mass, p_com, [c.position for c in loaded], [c.rotation for c in loaded],
+                [c.mu for c in loaded], [c.half_size for c in loaded], cop_margin=split_cop_margin,
                 min_normal_force=split_min_normal_force)
+        weights = dict(Q_com=tuple(config.q_com), Q_c=tuple(config.q_contact), P=config.p_contact,
+                       w_f=tuple(config.w_f), w_t=tuple(config.w_t))
         self.gains = design_balance_force_controller(
-            mass, inertia, p_com, R, specs,
-            Q_com=tuple(config.q_com), Q_c=tuple(config.q_contact), P=config.p_contact,
-            w_f=tuple(config.w_f), w_t=tuple(config.w_t), desired_wrenches=desired,
-            wrench_weights=self.split_weights,
-        )
+            mass, inertia, p_com, R, loaded, desired_wrenches=desired, wrench_weights=self.split_weights,
+            **weights)
+        if free:
+            self.gains = with_free_contacts(self.gains, specs, free, **weights)
         self.build_time_s = time.perf_counter() - t0
         self._log = SystemEventLog(self, self.EVENT_SOURCE)
         self._n = n

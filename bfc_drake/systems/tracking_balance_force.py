@@ -35,7 +35,8 @@ import time
 import numpy as np
 
 from bfc_drake.bfc.errors import EquilibriumError, InfeasibleWrenchError
-from bfc_drake.bfc.motion.reference import InfeasibleMotionError, MotionReference, check_feasibility
+from bfc_drake.bfc.motion.feasibility import check_feasibility
+from bfc_drake.bfc.motion.reference import InfeasibleMotionError, MotionReference
 from bfc_drake.bfc.motion.table import ReferenceTable
 from bfc_drake.bfc.motion.transition_gains import FREE_CONTACT_FREQUENCY, TransitionGains
 from bfc_drake.bfc.motion.tvlqr import BlendedLqrWeights, scheduled_gains
@@ -73,9 +74,11 @@ class TrackingBalanceForceController(BalanceForceController):
         """`path`: the CoM's `CoMKeyframePath` (`config.motion.motion_path`); `schedule`: a
         `ContactSchedule` or None; the rest as `BalanceForceController`'s and the scenario's
         `motion` block."""
+        free = ({} if schedule is None else
+                {list(contact_names)[i]: h for i, h in schedule.initially_free.items()})
         super().__init__(controller_plant, contact_names, q0, contact_stiffness, contact_friction,
                          model_error, config, base_rpy_bias_deg, split, split_cop_margin,
-                         split_min_normal_force, split_weights)
+                         split_min_normal_force, split_weights, free_contacts=free)
         t0 = time.perf_counter()
         try:
             self.reference = MotionReference.from_gains(

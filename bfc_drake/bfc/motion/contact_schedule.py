@@ -26,8 +26,11 @@ An addition (`action: add`) of a free contact, from `start`:
     loading     [.., +ramp]       w = s share + (1 − s) floor; then loaded
 
 σ is the minimum-jerk law 10τ³ − 15τ⁴ + 6τ⁵ (C² joins), as are the frame's rise and
-descent. A contact with no event is loaded throughout; shares come from the split of
-the contacts whose wrench is not prescribed (`MotionReference.split_wrenches`). Pure numpy.
+descent. A contact with no event is loaded throughout; a contact whose first event is an
+addition starts free, `height` above its site (that event's). Shares come from the split of
+the contacts whose wrench is not prescribed (`MotionReference.split_wrenches`), except for
+a contact added with a `load` (a fraction of the weight): from its join until its next
+removal ends, its "share" is that normal force, held (mode `loaded` with `target`). Pure numpy.
 """
 
 from __future__ import annotations
@@ -68,8 +71,10 @@ class ContactEvent:
 
     `ramp`: the unloading or loading time (s); `switch`: the gain blend (s); `travel`:
     the rise or descent (s); `height`: a removal's rise (m; an addition comes down from
-    the height its contact was lifted to); `seek`: how far below its site an addition's
-    approach ends (m); `floor`: the normal force (N) at the model switch."""
+    the height its contact was lifted to, or, for a contact that starts free, from its own
+    `height`); `seek`: how far below its site an addition's approach ends (m); `floor`: the
+    normal force (N) at the model switch; `load`: an addition's normal force once loaded, a
+    fraction of the weight (0: its share of the split)."""
 
     name: str
     contact: int
@@ -81,6 +86,7 @@ class ContactEvent:
     height: float = 0.0
     seek: float = 0.005
     floor: float = 10.0
+    load: float = 0.0
 
     def __post_init__(self):
         if self.action not in ACTIONS:
@@ -88,8 +94,8 @@ class ContactEvent:
         for f in ("ramp", "switch", "travel"):
             if not getattr(self, f) > 0:
                 raise ValueError(f"event {self.name!r}: {f} must be > 0 s, got {getattr(self, f)}")
-        if self.height < 0 or self.seek < 0 or self.floor < 0:
-            raise ValueError(f"event {self.name!r}: height, seek and floor must be ≥ 0")
+        if self.height < 0 or self.seek < 0 or self.floor < 0 or not 0.0 <= self.load < 1.0:
+            raise ValueError(f"event {self.name!r}: height, seek and floor must be ≥ 0, load in [0, 1)")
 
     @property
     def boundaries(self) -> tuple[float, ...]:
@@ -121,7 +127,8 @@ class ContactPhase:
     `floor_weight` × the floor (prescribed modes); `beta` the blend toward the design without
     it (0 in the model, 1 out); `offset`, `offset_rate`, `offset_acceleration`: the frame's
     displacement along the surface normal from its rest pose (m, m/s, m/s²); `event` the
-    event's name ('' before any)."""
+    event's name ('' before any); `target` the held load (a fraction of the weight) that
+    replaces its share, 0 for none."""
 
     mode: str
     share_weight: float = 1.0
@@ -132,6 +139,7 @@ class ContactPhase:
     offset_acceleration: float = 0.0
     event: str = ""
     floor: float = 0.0
+    target: float = 0.0
 
     @property
     def in_model(self) -> bool:
@@ -139,7 +147,8 @@ class ContactPhase:
 
     @property
     def prescribed(self) -> bool:
-        return self.mode in PRESCRIBED
+        """Its wrench is the schedule's (a ramp, or a held target), not the split's."""
+        return self.mode in PRESCRIBED or (self.mode == "loaded" and self.target > 0.0)
 
 
 def _travel(h0: float, h1: float, t: float, t0: float, duration: float) -> tuple[float, float, float]:
@@ -157,11 +166,21 @@ class ContactSchedule:
         self.n_contacts = int(n_contacts)
         self.events = tuple(sorted(events, key=lambda e: e.start))
         self._per_contact: list[list[ContactEvent]] = [[] for _ in range(self.n_contacts)]
-        loaded = np.ones(self.n_contacts, bool)
-        last_end = -np.inf
         for e in self.events:
             if not 0 <= e.contact < self.n_contacts:
                 raise ValueError(f"event {e.name!r}: contact index {e.contact} out of range")
+        loaded = np.ones(self.n_contacts, bool)
+        self.initially_free: dict[int, float] = {}
+        """{contact: height (m)}: the contacts whose first event is an addition start free."""
+        for e in self.events:
+            if e.contact not in self.initially_free and e.action == "add" and not any(
+                    f.contact == e.contact and f.start < e.start for f in self.events):
+                self.initially_free[e.contact] = e.height
+                loaded[e.contact] = False
+        if not loaded.any():
+            raise ValueError("every contact starts free: nothing carries the robot")
+        last_end = -np.inf
+        for e in self.events:
             if e.start < last_end - 1e-12:
                 raise ValueError(f"event {e.name!r} starts at {e.start:g} s, before the previous "
                                  f"transition ends ({last_end:g} s): one transition at a time")
@@ -176,13 +195,19 @@ class ContactSchedule:
             last_end = e.end
             self._per_contact[e.contact].append(e)
         self._heights = {}
-        for evs in self._per_contact:
-            h = 0.0
+        self._targets = {}
+        for i, evs in enumerate(self._per_contact):
+            h = self.initially_free.get(i, 0.0)
+            target = 0.0
             for e in evs:
                 if e.action == "remove":
                     h = e.height
+                    self._targets[e.name] = target  # unloaded from the held load
+                    target = 0.0
                 else:
                     self._heights[e.name] = h
+                    target = e.load
+                    self._targets[e.name] = target
 
     @property
     def breakpoints(self) -> np.ndarray:
@@ -207,16 +232,19 @@ class ContactSchedule:
             if e.start <= t:
                 current = e
         if current is None:
+            if i in self.initially_free:
+                return ContactPhase("free", 0.0, 0.0, 1.0, self.initially_free[i])
             return ContactPhase("loaded")
         e, b = current, current.boundaries
         s = smooth_step
+        target = self._targets.get(e.name, 0.0)
         if e.action == "remove":
             if t < b[1]:
                 u = s((t - b[0]) / e.ramp)
-                return ContactPhase("unloading", 1.0 - u, u, 0.0, event=e.name, floor=e.floor)
+                return ContactPhase("unloading", 1.0 - u, u, 0.0, event=e.name, floor=e.floor, target=target)
             if t < b[2]:
                 u = s((t - b[1]) / e.switch)
-                return ContactPhase("releasing", 0.0, 1.0 - u, u, event=e.name, floor=e.floor)
+                return ContactPhase("releasing", 0.0, 1.0 - u, u, event=e.name, floor=e.floor, target=target)
             h, v, a = _travel(0.0, e.height, t, b[2], e.travel)
             return ContactPhase("free", 0.0, 0.0, 1.0, h, v, a, event=e.name)
         if t < b[1]:
@@ -224,11 +252,11 @@ class ContactSchedule:
             return ContactPhase("approaching", 0.0, 0.0, 1.0, h, v, a, event=e.name)
         if t < b[2]:
             u = s((t - b[1]) / e.switch)
-            return ContactPhase("joining", 0.0, u, 1.0 - u, event=e.name, floor=e.floor)
+            return ContactPhase("joining", 0.0, u, 1.0 - u, event=e.name, floor=e.floor, target=target)
         if t < b[3]:
             u = s((t - b[2]) / e.ramp)
-            return ContactPhase("loading", u, 1.0 - u, 0.0, event=e.name, floor=e.floor)
-        return ContactPhase("loaded", event=e.name)
+            return ContactPhase("loading", u, 1.0 - u, 0.0, event=e.name, floor=e.floor, target=target)
+        return ContactPhase("loaded", event=e.name, target=target)
 
     def phases(self, t: float) -> list[ContactPhase]:
         return [self.phase(t, i) for i in range(self.n_contacts)]

@@ -46,7 +46,7 @@ the rest by the same split; a free contact exerts none, its deflection relaxes u
 law, and its frame is displaced along its surface normal by the schedule's rise or
 descent (whose rate and acceleration enter x* and u*).
 
-``check_feasibility`` checks each sample's wrenches: f_z ≥ f_min, CoP in the sole, the
+``bfc.motion.feasibility.check_feasibility`` checks each sample's wrenches: f_z ≥ f_min, CoP in the sole, the
 friction cone, the yaw torque (in the frames the split kept them in: ``split_frames``); it
 names the sample, the contact and the keyframe. Where
 the split has no solution within those limits (a CoM beyond the feet), the reference
@@ -56,7 +56,6 @@ uses the weighted least-norm split without them, so the check can say who fails.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -71,8 +70,7 @@ from bfc_drake.bfc.motion.contact_schedule import ContactSchedule
 from bfc_drake.bfc.motion.path import CoMKeyframePath
 from bfc_drake.math.so3 import axis_sine, exp_so3, skew
 
-__all__ = ["SPLITS", "ReferenceSample", "MotionReference", "InfeasibleMotionError",
-           "FeasibilityViolation", "FeasibilityReport", "check_feasibility"]
+__all__ = ["SPLITS", "ReferenceSample", "MotionReference", "InfeasibleMotionError"]
 
 SPLITS = ("least_norm", "min_friction")
 
@@ -270,15 +268,29 @@ class MotionReference:
         phases = self.schedule.phases(t)
         contacts = self._posed(positions, rotations)
         in_model = [i for i in range(n) if phases[i].in_model]
-        prescribed = [i for i in in_model if phases[i].prescribed]
-        rest = [i for i in in_model if not phases[i].prescribed]
+        # A contact with a held load (`target`): that normal force is its share.
+        targeted = [i for i in in_model if phases[i].target > 0.0]
+        others = [i for i in in_model if phases[i].target <= 0.0]
+        prescribed = [i for i in others if phases[i].prescribed]
+        rest = [i for i in others if not phases[i].prescribed]
         wl = np.zeros((n, 6))
         ok = True
-        if prescribed:
-            share, ok = self._least_norm_subset(in_model, com, g_eff, contacts, positions, rotations)
-            share = dict(zip(in_model, share, strict=True))
         applied = np.zeros(6)
         c = np.asarray(com, float)
+        share = {}
+        weight = self.model.mass * float(np.linalg.norm(self.model.gravity))
+        for i in targeted:
+            share[i] = np.array([0.0, 0.0, phases[i].target * weight, 0.0, 0.0, 0.0])
+            prescribed.insert(0, i)
+        held = np.zeros(6)
+        for i in targeted:
+            f = rotations[i] @ share[i][:3]
+            held[:3] += f
+            held[3:] += np.cross(positions[i] - c, f)
+        if any(i not in share for i in prescribed):
+            s_others, ok = self._least_norm_subset(others, com, g_eff, contacts, positions, rotations,
+                                                   held if targeted else None)
+            share.update(zip(others, s_others, strict=True))
         for i in prescribed:
             ph = phases[i]
             wl[i] = ph.share_weight * share[i]
@@ -409,7 +421,7 @@ class MotionReference:
         step = self.fd_step if self.integration_step is None else self.integration_step
         for a, b in zip(edges[:-1], edges[1:], strict=True):
             if self.fixed_step:
-                dense = self._rk4_piece(a, b, s, step)
+                dense = self._rk4_piece(a, b, s, step, settles=self._static_piece(a, b))
                 pieces.append((a, b, dense))
                 s = dense(b)
                 continue
@@ -422,7 +434,31 @@ class MotionReference:
             s = sol.y[:, -1]
         return pieces
 
-    def _rk4_piece(self, a: float, b: float, s: np.ndarray, step: float) -> _HermiteDense:
+    # m or rad per s: in a piece where nothing moves (`_static_piece`), a deflection rate below
+    # this ends the integration; the state is held from there (the lag's e^(-t/τ) tail, far
+    # below the F/T noise).
+    SETTLED_RATE = 1e-9
+
+    def _static_piece(self, a: float, b: float) -> bool:
+        """Whether nothing drives the deflections on [a, b]: the CoM holds (a keyframe's hold,
+        or before or after the path) and, with a schedule, every contact's phase is constant
+        (loaded or free at rest, no ramp, no rise). Only with a schedule (a reference without
+        one integrates every step, as it always has)."""
+        if self.schedule is None:
+            return False
+        mid = 0.5 * (a + b)
+        k = self.path.segment_at(mid)
+        if 0 <= k and mid < self.path.end_time:
+            p0, p1 = self.path.segment_endpoints(k)
+            if not np.allclose(p0, p1, rtol=0.0, atol=0.0):
+                return False
+        for ph_a, ph_m in zip(self.schedule.phases(a + 1e-9), self.schedule.phases(mid), strict=True):
+            if ph_m.mode not in ("loaded", "free") or ph_m.offset_rate != 0.0 or ph_a != ph_m:
+                return False
+        return True
+
+    def _rk4_piece(self, a: float, b: float, s: np.ndarray, step: float,
+                   settles: bool = False) -> _HermiteDense:
         n = max(1, int(math.ceil((b - a) / step)))
         ts = np.linspace(a, b, n + 1)
         ys, dys = [s.copy()], []
@@ -433,6 +469,11 @@ class MotionReference:
         for k in range(n):
             t, h, y = ts[k], ts[k + 1] - ts[k], ys[-1]
             k1 = f(t, y)
+            if settles and float(np.abs(k1).max()) < self.SETTLED_RATE:
+                # Settled where nothing moves: the state is held to the piece's end.
+                dys.append(np.zeros_like(k1))
+                return _HermiteDense(np.array([*ts[:k + 1], b]), np.stack([*ys, y]),
+                                     np.stack([*dys, np.zeros_like(k1)]))
             k2 = f(t + 0.5 * h, y + 0.5 * h * k1)
             k3 = f(t + 0.5 * h, y + 0.5 * h * k2)
             k4 = f(t + h, y + h * k3)
@@ -519,119 +560,3 @@ class MotionReference:
         s, wl = self.quasi_static_deflection(com)
         pos, rot = self._poses(s)
         return pos, rot, wl
-
-
-# --------------------------------------------------------------------------- feasibility
-
-@dataclass(frozen=True)
-class FeasibilityViolation:
-    """One contact limit broken at one sample: `kind` is normal_force (f_z vs f_min), cop_x,
-    cop_y (|CoP| vs the sole's half size, m), friction (‖f_t‖/f_z vs μ) or yaw (|t_z|/f_z vs
-    torsion_mu); `keyframe` the name of the keyframe the path is heading to."""
-
-    sample: int
-    time: float
-    contact: str
-    kind: str
-    value: float
-    limit: float
-    keyframe: str
-
-    def __str__(self) -> str:
-        return (f"t = {self.time:.3f} s (sample {self.sample}, toward {self.keyframe!r}): contact "
-                f"{self.contact}: {self.kind} {self.value:.4g} beyond the limit {self.limit:.4g}")
-
-
-@dataclass(frozen=True)
-class FeasibilityReport:
-    """The samples checked and every violation, in time order."""
-
-    times: np.ndarray
-    violations: tuple[FeasibilityViolation, ...]
-
-    @property
-    def feasible(self) -> bool:
-        return not self.violations
-
-    @property
-    def first(self) -> FeasibilityViolation | None:
-        return self.violations[0] if self.violations else None
-
-    def failing_contacts(self) -> list[str]:
-        return sorted({v.contact for v in self.violations})
-
-    def failing_keyframes(self) -> list[str]:
-        return list(dict.fromkeys(v.keyframe for v in self.violations))
-
-    def raise_if_infeasible(self) -> None:
-        if self.violations:
-            more = f" (and {len(self.violations) - 1} more)" if len(self.violations) > 1 else ""
-            exc = InfeasibleMotionError(f"the motion breaks a contact limit: {self.first}{more}; "
-                                        f"keyframes {self.failing_keyframes()}")
-            exc.keyframes = self.failing_keyframes()
-            raise exc
-
-
-def check_feasibility(reference: MotionReference, times: Sequence[float] | None = None, *,
-                      sample_step: float = 0.01, min_normal_force=None, half_sizes=None, mu=None,
-                      tolerance: float = 1e-6) -> FeasibilityReport:
-    """Check each sample's contact wrenches against the contacts' limits (§VI: the BFC alone
-    does not keep them; the reference must).
-
-    Limits per contact: f_z ≥ f_min, |t_y|/f_z ≤ X and |t_x|/f_z ≤ Y (the CoP in the
-    (X, Y) half-size rectangle), ‖f_t‖ ≤ μ f_z (the cone, not the split's pyramid), |t_z| ≤
-    torsion_mu f_z. Defaults from the model's ``ReducedContact`` (f_min, half_size, mu);
-    `min_normal_force`, `half_sizes` ((n, 2)) and `mu` override them. `times` default to
-    the reference's span every `sample_step` s. CoP, friction and yaw are not checked where
-    f_z ≤ 0 (the normal force is then the violation).
-    """
-    contacts = reference.model.contacts
-    n = len(contacts)
-    if times is None:
-        steps = max(1, int(math.ceil((reference.end_time - reference.start_time) / sample_step)))
-        times = np.linspace(reference.start_time, reference.end_time, steps + 1)
-    times = np.asarray(times, float)
-    f_min = (np.array([c.f_min for c in contacts]) if min_normal_force is None
-             else np.broadcast_to(np.asarray(min_normal_force, float), (n,)))
-    hs = (np.array([c.half_size for c in contacts], float) if half_sizes is None
-          else np.broadcast_to(np.asarray(half_sizes, float), (n, 2)))
-    mus = (np.array([c.mu for c in contacts]) if mu is None else np.broadcast_to(np.asarray(mu, float), (n,)))
-    scale = reference.model.mass * float(np.linalg.norm(reference.model.gravity))
-    out = []
-    schedule = reference.schedule
-    for k, t in enumerate(times):
-        wl, _, seg = reference.wrenches_at(t)
-        if reference.split_frames == "rest":
-            # The limits in the frames the split kept them in (the rest frames).
-            rot = reference._poses(reference._deflection(t), t)[1]
-            to_rest = np.swapaxes(reference.model.rest_rotations, 1, 2) @ rot
-            wl = np.concatenate([np.einsum("nij,nj->ni", to_rest, wl[:, :3]),
-                                 np.einsum("nij,nj->ni", to_rest, wl[:, 3:])], axis=1)
-        label = reference.path.segment_label(seg)
-        phases = None if schedule is None else schedule.phases(t)
-        if phases is not None:
-            events = [ph.event for ph in phases if ph.event and ph.mode not in ("loaded", "free")]
-            if events:
-                label = f"{label}; contact event {events[0]!r}"
-        for i, c in enumerate(contacts):
-            if phases is not None and not phases[i].in_model:
-                continue  # a free contact exerts nothing
-            f, tq = wl[i, :3], wl[i, 3:]
-            fz = float(f[2])
-            if phases is not None and phases[i].prescribed:
-                pass  # its normal force is the schedule's ramp, below f_min at its ends
-            elif fz < f_min[i] - tolerance * scale:
-                out.append(FeasibilityViolation(k, float(t), c.name, "normal_force", fz, float(f_min[i]),
-                                                label))
-            if fz <= 0.0:
-                continue
-            for kind, value, limit in (
-                ("cop_x", abs(tq[1]) / fz, hs[i, 0]),
-                ("cop_y", abs(tq[0]) / fz, hs[i, 1]),
-                ("friction", float(np.hypot(f[0], f[1])) / fz, mus[i]),
-                ("yaw", abs(tq[2]) / fz, c.torsion_mu),
-            ):
-                if value > limit * (1.0 + tolerance) + tolerance * 1e-3:
-                    out.append(FeasibilityViolation(k, float(t), c.name, kind, float(value), float(limit),
-                                                    label))
-    return FeasibilityReport(times, tuple(out))
