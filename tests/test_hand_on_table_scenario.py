@@ -1,0 +1,95 @@
+"""A contact that starts free (issue 19 §2): scenario (e)'s hand put down on the table from the air,
+loaded, pushed, unloaded and lifted; its posture, its checks and its closed loop."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from bfc_drake import cli
+from bfc_drake.config.loading import load_scenario
+from bfc_drake.config.motion import initially_free_contacts
+
+ROOT = Path(__file__).resolve().parents[1]
+E = str(ROOT / "scenarios" / "e_hand_on_table.yaml")
+
+
+def test_the_hand_starts_free_5_cm_above_its_site():
+    from bfc_drake.plant.posture import initial_posture
+    from bfc_drake.robot.humanoid import CONTACTS, make_controller_plant
+
+    s = load_scenario(E)
+    assert initially_free_contacts(s.motion) == {"RH": 0.05}
+    plant = make_controller_plant()
+    posture = initial_posture(s, plant)
+    ctx = plant.CreateDefaultContext()
+    plant.SetPositions(ctx, posture.q)
+    p = plant.GetFrameByName(CONTACTS["RH"].frame).CalcPoseInWorld(ctx).translation()
+    site = np.array([c.position for c in s.contacts if c.name == "RH"][0])
+    assert p == pytest.approx(site + [0.0, 0.0, 0.05], abs=1e-4)
+
+
+FREE_CASES = [
+    ("no_height", ["motion.contacts[0].height=0.0"],
+     "field 'motion.contacts[0].height': event 'place_hand' adds RH, which starts free: its height above its "
+     "site must be > 0"),
+    ("load_bound", ["motion.contacts[0].load=0.95"],
+     "field 'motion.contacts[0].load': must lie in [0.0, 0.9], got 0.95"),
+]
+
+
+@pytest.mark.parametrize("case", FREE_CASES, ids=[c[0] for c in FREE_CASES])
+def test_a_bad_free_contact_is_refused_by_name(case, tmp_path, capsys):
+    _, overrides, words = case
+    argv = ["run", E, "--no-record", "--out", str(tmp_path / "out")]
+    for item in overrides:
+        argv += ["--set", item]
+    code = cli.main(argv)
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert [line for line in err.splitlines() if line.startswith("error:")] == [f"error: {E}: {words}"], err
+
+
+@pytest.fixture(scope="module")
+def hand_on_table(tmp_path_factory):
+    out = tmp_path_factory.mktemp("e") / "run"
+    cli.main(["run", E, "--no-record", "--out", str(out)])
+    return json.loads((out / "metrics.json").read_text()), np.load(out / "log.npz")
+
+
+def test_e_the_hand_comes_down_touches_takes_its_load_and_leaves(hand_on_table):
+    m, _ = hand_on_table
+    assert not m["fell"] and m["completed"], m["fall_reason"]
+    add, remove = m["motion"]["contact_events"]
+    assert add["joined_s"] is not None
+    kinds = [e["kind"] for e in m["events"] if e["system"] in ("TouchDownDetector", "MotionReferenceSource")]
+    assert "touch_down" in kinds and "contact_joined" in kinds and "lift_off" in kinds
+    weight = m["motion"]["weight_n"]
+    # 20 % of the weight at the end of its load ramp, within the F/T noise and the loop's error.
+    assert add["load_at_ramp_end_n"] == pytest.approx(0.2 * weight, rel=0.15)
+    # The touch-down's peak against its final load (issue 19 (e)).
+    assert add["touch_down_peak_n"] <= 1.5 * add["load_at_ramp_end_n"] + 20.0
+    assert remove["end_s"] is not None
+    assert add["slip_since_join_max_m"] <= 0.001  # the hand's slip while it is on the table
+
+
+@pytest.mark.xfail(strict=True, reason="measured: friction 1.06 of mu (0.5 asked): the left foot and the "
+                   "left hand in the three-contact stance before the touch-down and after the lift (1.05, "
+                   "1.06; the regulator finds no distribution inside its limits there), the right foot and "
+                   "the left hand in the push (0.96); 0.40 with the hand down before the push")
+def test_e_friction_within_half_mu(hand_on_table):
+    m, _ = hand_on_table
+    assert all(c["friction_ratio_max"] <= 0.5 * c["friction"] for c in m["contacts"].values())
+
+
+@pytest.mark.xfail(strict=True, reason="measured: the CoM 10.9 mm from its reference outside the push, at "
+                   "the end, in the three-contact stance after the lift (it drifts 3-4 mm a second there); "
+                   "4 mm with the hand down")
+def test_e_com_error_outside_the_push(hand_on_table):
+    m, log = hand_on_table
+    t = log["t"]
+    push = (t >= 4.8) & (t <= 5.8)  # the push and 0.9 s after it
+    assert np.linalg.norm(log["com_error"][~push], axis=1).max() <= 0.010
