@@ -281,8 +281,10 @@ def _run(scenario, out_dir, record, progress, controller_label, camera="three_qu
     wall = time.perf_counter() - wall0
     ctx = sim.get_context()
     log = metrics_mod.collect_log(handles, ctx)
-    events.extend(run_events((handles.qp, handles.torque, handles.stabilizer, handles.regulator,
-                              handles.reference, handles.controller and handles.controller.touch_down), ctx))
+    # The contact transitions' events first: metrics.json keeps the first 200 (a regulator
+    # can log hundreds of infeasible distributions in a run).
+    events.extend(run_events((handles.reference, handles.controller and handles.controller.touch_down,
+                              handles.qp, handles.torque, handles.stabilizer, handles.regulator), ctx))
     signum = interrupt.requested()
     timed_out = monitor is not None and monitor.timed_out
     metrics = metrics_mod.compute_metrics(
