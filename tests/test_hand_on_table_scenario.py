@@ -38,6 +38,9 @@ FREE_CASES = [
      "site must be > 0"),
     ("load_bound", ["motion.contacts[0].load=0.95"],
      "field 'motion.contacts[0].load': must lie in [0.0, 0.9], got 0.95"),
+    ("added_in_place", ["motion.contacts[1].action=add"],
+     "field 'motion.contacts[1].action': event 'lift_hand' adds contact RH, which is in place (a contact is "
+     "removed before it is added)"),
 ]
 
 

@@ -31,14 +31,14 @@ EVENT_CASES = [
      "field 'motion.contacts[0].action': unknown action 'jump', allowed: ['remove', 'add']"),
     ("removed_twice", ["motion.contacts[1].action=remove"],
      "field 'motion.contacts[1].action': event 'place_right' removes contact RF, which is already removed"),
-    ("added_in_place", ["motion.contacts[0].action=add"],
-     "field 'motion.contacts[0].action': event 'lift_right' adds contact RF, which is in place (a contact is "
-     "removed before it is added)"),
+    ("starts_free_off_balance", ["motion.contacts[0].action=add"],
+     "field 'initial.com': the initial CoM is 35.0 mm outside the support polygon of the contacts that "
+     "start loaded (['LF']; ['RF'] start free)"),
     ("the_last_contact", ["motion.contacts[1]={name: lift_left, contact: LF, action: remove, at: 5.9, "
                           "ramp: 0.2, switch: 0.02, travel: 0.1}"],
      "field 'motion.contacts[1].contact': event 'lift_left' removes LF, the last contact that carries the "
      "robot"),
-    ("outside_the_polygon_left", ["motion.contacts[0].contact=LF"],
+    ("outside_the_polygon_left", ["motion.contacts[0].contact=LF", "motion.contacts[1].contact=LF"],
      "field 'motion.contacts[0].contact': event 'lift_right' removes LF with the CoM 130.0 mm outside the "
      "support polygon of the contacts left (['RF']): nothing carries the robot"),
     ("while_the_com_moves", ["motion.contacts[0].at=3.0"],

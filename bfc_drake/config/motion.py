@@ -333,6 +333,12 @@ def _validate_contact_events(s, err, rotation_of, keyframe_names) -> None:
     if not 0.0 <= td.release_force < td.touch_force:
         err("motion.touch_down.release_force", f"must lie in [0, touch_force = {td.touch_force}), "
             f"got {td.release_force}")
+    for i, ev in enumerate(m.contacts):  # the names first: the checks below read them
+        if ev.contact not in names:
+            err(f"motion.contacts[{i}].contact", f"unknown contact '{ev.contact}': the scenario's contacts "
+                f"are {names}")
+        if ev.action not in ACTIONS:
+            err(f"motion.contacts[{i}].action", f"unknown action '{ev.action}', allowed: {list(ACTIONS)}")
     path = motion_path(m, s.initial.com, {c.name: np.asarray(c.position, float) for c in s.contacts})
     free = initially_free_contacts(m)
     loaded = {c: c not in free for c in names}
