@@ -82,9 +82,11 @@ def test_distribution_is_none_when_no_split_fits():
     assert least_internal_distribution(F_m, FEET, FLAT, LIMITS, 15.0) is None
 
 
-def _regulator_context(config, wrenches):
+def _regulator_context(config, wrenches, anchor=None):
+    """The regulator on FEET, its inputs fixed; with `anchor`, a moving anchor read from its input."""
     builder = DiagramBuilder()
-    reg = builder.AddSystem(InternalForceRegulator(["RF", "LF"], {"RF": 1.0, "LF": 1.0}, 1e-3, config))
+    reg = builder.AddSystem(InternalForceRegulator(["RF", "LF"], {"RF": 1.0, "LF": 1.0}, 1e-3, config,
+                                                   anchor=anchor, moving_anchor=anchor is not None))
     diagram = builder.Build()
     ctx = diagram.CreateDefaultContext()
     rc = reg.GetMyMutableContextFromRoot(ctx)
@@ -94,6 +96,8 @@ def _regulator_context(config, wrenches):
         states[k * CONTACT_STATE_SIZE + 3:k * CONTACT_STATE_SIZE + 12] = np.eye(3).ravel()
     reg.GetInputPort("contact_states").FixValue(rc, states)
     reg.GetInputPort("measured_wrenches").FixValue(rc, wrenches)
+    if anchor is not None:
+        reg.GetInputPort("anchor_wrenches").FixValue(rc, np.asarray(anchor, float).reshape(-1))
     return diagram, ctx, reg, rc
 
 
@@ -205,19 +209,7 @@ def test_scenarios_b_c_with_regulation_meet_the_issue_targets(name):
 
 
 def _moving_anchor_regulator(wrenches, anchor):
-    builder = DiagramBuilder()
-    reg = builder.AddSystem(InternalForceRegulator(["RF", "LF"], {"RF": 1.0, "LF": 1.0}, 1e-3,
-                                                   InternalForceConfig(mode="regulated"), anchor=anchor,
-                                                   moving_anchor=True))
-    ctx = builder.Build().CreateDefaultContext()
-    rc = reg.GetMyMutableContextFromRoot(ctx)
-    states = np.zeros(2 * CONTACT_STATE_SIZE)
-    for k in range(2):
-        states[k * CONTACT_STATE_SIZE:k * CONTACT_STATE_SIZE + 3] = FEET[k]
-        states[k * CONTACT_STATE_SIZE + 3:k * CONTACT_STATE_SIZE + 12] = np.eye(3).ravel()
-    reg.GetInputPort("contact_states").FixValue(rc, states)
-    reg.GetInputPort("measured_wrenches").FixValue(rc, wrenches)
-    reg.GetInputPort("anchor_wrenches").FixValue(rc, np.asarray(anchor, float).reshape(-1))
+    _, _, reg, rc = _regulator_context(InternalForceConfig(mode="regulated"), wrenches, anchor)
     return reg.GetOutputPort("regulated_wrenches").Eval(rc).reshape(2, 6)
 
 
