@@ -170,7 +170,7 @@ def test_split_frames_rest_keeps_a_lightly_loaded_foot_from_rolling_away(gains):
     for frames in ("deflected", "rest"):
         ref = MotionReference.from_gains(g, path, wrench_weights=WEIGHTS, integration_step=0.001,
                                          split_frames=frames, settle_time=0.0)
-        rolls[frames] = float(np.abs(ref._deflection(path.end_time).reshape(2, 6)[:, 3:6]).max())
+        rolls[frames] = float(np.abs(ref.deflection(path.end_time).reshape(2, 6)[:, 3:6]).max())
     assert rolls["deflected"] > 0.05
     assert rolls["rest"] < 0.01
 

@@ -99,7 +99,7 @@ def check_feasibility(reference: MotionReference, times: Sequence[float] | None 
         wl, _, seg = reference.wrenches_at(t)
         if reference.split_frames == "rest":
             # The limits in the frames the split kept them in (the rest frames).
-            rot = reference._poses(reference._deflection(t), t)[1]
+            rot = reference.contact_poses(reference.deflection(t), t)[1]
             to_rest = np.swapaxes(reference.model.rest_rotations, 1, 2) @ rot
             wl = np.concatenate([np.einsum("nij,nj->ni", to_rest, wl[:, :3]),
                                  np.einsum("nij,nj->ni", to_rest, wl[:, 3:])], axis=1)

@@ -539,6 +539,15 @@ class MotionReference:
                              np.einsum("nij,nj->ni", rot, wl[:, 3:])], axis=1)
         return ReferenceSample(t, x, rate, u, wl, ww, ps.acceleration.copy(), ok, ps.segment, err)
 
+    def deflection(self, t: float) -> np.ndarray:
+        """The deflection state s(t) = (d_i, φ_i)_i (6n) the reference integrated."""
+        return self._deflection(float(t))
+
+    def contact_poses(self, s: np.ndarray, t: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """World contact positions (n, 3) and rotations (n, 3, 3) for the deflection state s
+        (at t, a free contact's frame displaced along its normal by the schedule)."""
+        return self._poses(s, t)
+
     def wrenches_at(self, t: float) -> tuple[np.ndarray, bool, int]:
         """(wrenches_local (n, 6), within_limits, segment) at t: one split, no differences."""
         _, _, _, wl, ok, ps = self._rates(float(t), self._deflection(float(t)))

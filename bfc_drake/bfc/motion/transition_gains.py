@@ -147,7 +147,7 @@ class TransitionGains:
         phases = ref.schedule.phases(t)
         com = ref.path.position(t)
         s, _ = ref.quasi_static_deflection(com, None, t=t)
-        pos, rot = ref._poses(s, t)
+        pos, rot = ref.contact_poses(s, t)
         in_model = [i for i in range(n) if phases[i].in_model]
         K = self._design(in_model, com, pos, rot)
         for j in range(n):
