@@ -138,15 +138,20 @@ def test_the_unloading_ramps_the_normal_force_to_the_floor(reference):
 
 @pytest.mark.parametrize("boundary", [LIFT.boundaries[1], LIFT.boundaries[2], PLACE.boundaries[2]])
 def test_x_star_and_u_star_are_continuous_at_the_switch(reference, boundary):
-    """The change across the boundary shrinks with the interval (a jump would keep it: ratio 1)."""
+    """x* and the wrenches: over a 100 times narrower interval the change is about 100 times
+    smaller (a jump would keep it). u* (central or one-sided differences of the contacts' rates,
+    `fd_step` 1 ms) keeps a step of a few mm/s² there: the ramps' minimum-jerk law has a jerk
+    that jumps at its ends, and the differences' truncation error differs on the two sides
+    (measured 2.4-3.2e-3 m/s², against 0.06-0.07 m/s² of change over ±1 ms)."""
     def change(h):
         a, b = reference.sample(boundary - h), reference.sample(boundary + h)
         return (np.abs(a.x_star.as_array() - b.x_star.as_array()).max(), np.abs(a.u_star - b.u_star).max(),
                 np.abs(a.wrenches_local - b.wrenches_local).max())
 
-    wide, narrow = change(1e-3), change(1e-4)
-    for w, n in zip(wide, narrow, strict=True):
-        assert n < 0.5 * w + 1e-9
+    (x_wide, _, w_wide), (x_narrow, u_narrow, w_narrow) = change(1e-3), change(1e-5)
+    assert x_narrow < 0.1 * x_wide + 1e-9
+    assert w_narrow < 0.1 * w_wide + 1e-9
+    assert u_narrow < 5e-3
 
 
 def test_the_reference_with_contact_events_is_feasible_and_the_foot_lands_on_its_site(reference):
