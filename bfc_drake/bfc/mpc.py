@@ -42,6 +42,12 @@ The QP in the condensed variables x = (V, s):
 
 H and A constant, b affine in (w_0, y_0); `sparse_form` gives the same problem with the
 states as variables and the dynamics as equalities, for the sparse solvers.
+
+Along a moving reference (issue 19, `systems.tracking_horizon_balance_force`) y^Δ is the
+error about x*(t), z*(t) and the wrenches predicted at the nodes add the reference's own
+change over the horizon, w_j = w_0 + Δw*_j + C_y (y_j − y_0), Δw*_j = w*(t + t_j) − w*(t):
+only b moves (`HorizonQp.rhs`'s `wrench_increments`, −D̂ Δw*_j on node j's rows); the
+prediction (Φ, Γ, C_y) stays the static design's.
 Pure numpy; solvers through `bfc_drake.math.qp_solvers`.
 """
 
@@ -247,16 +253,28 @@ class HorizonQp:
     def n_variables(self) -> int:
         return self.H.shape[0]
 
-    def rhs(self, w0, y0) -> np.ndarray:
-        """b(w_0, y_0): A x ≤ b."""
-        return self.d - self.Dw @ np.asarray(w0, float).reshape(-1) - self.DY @ np.asarray(y0, float)
+    def rhs(self, w0, y0, wrench_increments=None) -> np.ndarray:
+        """b(w_0, y_0): A x ≤ b. `wrench_increments`: (N, 6n) or None, a moving reference's
+        wrenches at the nodes less its wrenches now, w*(t + t_j) − w*(t): the predicted
+        wrenches become w_j = w_0 + Δw*_j + C_y (y_j − y_0) (`reference_increment_rows`)."""
+        b = self.d - self.Dw @ np.asarray(w0, float).reshape(-1) - self.DY @ np.asarray(y0, float)
+        if wrench_increments is not None:
+            b -= self.reference_increment_rows(wrench_increments)
+        return b
 
-    def problem(self, w0, y0) -> QpProblem:
+    def reference_increment_rows(self, wrench_increments) -> np.ndarray:
+        """(rows,) every node's rows applied to that node's reference increment Δw*_j."""
+        N = len(self.prediction.times)
+        dw = np.asarray(wrench_increments, float).reshape(N, -1)
+        rows = self.A.shape[0] // N
+        return np.einsum("jrk,jk->jr", self.Dw.reshape(N, rows, -1), dw).reshape(-1)
+
+    def problem(self, w0, y0, wrench_increments=None) -> QpProblem:
         """The condensed (dense) QP at (w_0, y_0)."""
         return QpProblem(H=self.H, f=self.f, A=self.A, lower=np.full(self.A.shape[0], -np.inf),
-                         upper=self.rhs(w0, y0), x_lower=self.lower, x_upper=self.upper)
+                         upper=self.rhs(w0, y0, wrench_increments), x_lower=self.lower, x_upper=self.upper)
 
-    def sparse_form(self, w0, y0) -> QpProblem:
+    def sparse_form(self, w0, y0, wrench_increments=None) -> QpProblem:
         """The same QP with the node states as variables, z = (V, s, y_1…y_N), and the
         dynamics y_j = Φ y_{j−1} + Γ v_{block(j)} as equalities (sparse matrices)."""
         pred = self.prediction
@@ -284,6 +302,8 @@ class HorizonQp:
             r = slice(j * rows_per_node, (j + 1) * rows_per_node)
             ineq[r, nV + ns + j * ny:nV + ns + (j + 1) * ny] = DC
         b = self.d - self.Dw @ np.asarray(w0, float).reshape(-1) + np.tile(DC @ y0, N)
+        if wrench_increments is not None:
+            b -= self.reference_increment_rows(wrench_increments)
         A = sp.vstack([dyn.tocsc(), ineq.tocsc()]).tocsc()
         H = sp.block_diag([sp.csc_matrix(self.H), sp.csc_matrix((N * ny, N * ny))]).tocsc()
         f = np.concatenate([self.f, np.zeros(N * ny)])
@@ -300,19 +320,20 @@ class HorizonQp:
         return self.Dw[:rows] @ self.prediction.C_y
 
     def solve(self, w0, y0, solver: str = "daqp", warm_start=None, always: bool = False,
-              **settings) -> MpcSolution:
+              wrench_increments=None, **settings) -> MpcSolution:
         """The plan at (w_0, y_0). "inactive" without solving when v = 0, s = 0 is feasible
-        (unless `always`); `warm_start`: a previous solution's x (condensed form)."""
+        (unless `always`); `warm_start`: a previous solution's x (condensed form);
+        `wrench_increments`: a moving reference's (`rhs`)."""
         pred = self.prediction
         N, m = len(pred.times), pred.Gamma.shape[1]
         nb = len(pred.layout.blocks)
-        b = self.rhs(w0, y0)
+        b = self.rhs(w0, y0, wrench_increments)
         slack0 = np.zeros((N, self.n_contacts, len(SLACK_KINDS)))
         zero = MpcSolution(np.zeros((N, m)), np.zeros((nb, m)), slack0, "inactive")
         if not always and np.all(b >= 0.0):
             return zero
         if solver.endswith("_sparse"):
-            problem = self.sparse_form(w0, y0)
+            problem = self.sparse_form(w0, y0, wrench_increments)
             result = solve_qp(problem, solver[:-len("_sparse")], **settings)
         else:
             problem = QpProblem(H=self.H, f=self.f, A=self.A, lower=np.full(b.size, -np.inf), upper=b,

@@ -16,6 +16,9 @@ Context). At every control tick, in between, u = u* − K y^Δ(t) + v(t − t_pl
 corrects at the control rate, on the plan's correction for the node the time falls in.
 A solver failure, a spent iteration budget or a non-finite input gives the plan v = 0
 (the paper's BFC) and an event; the run never waits on the MPC beyond its budget.
+
+`HorizonPlan` holds that plan for any balance-force controller: this module's static MPC
+and `tracking_horizon_balance_force`'s MPC along a moving reference.
 """
 
 import time
@@ -42,19 +45,17 @@ class MpcCounters:
                       "slack_max_n": 0.0}
 
 
-class HorizonBalanceForceController(BalanceForceController):
-    """u = u* − K y^Δ + v(t), v the MPC's plan (`bfc.mpc`), re-planned every solve_period."""
+class HorizonPlan:
+    """The MPC's plan in a balance-force controller's Context (a mixin before the BFC class).
 
-    EVENT_SOURCE = "HorizonBalanceForceController"
+    The subclass calls `declare_horizon_plan` after its BFC is built and gives the plan's
+    inputs (`plan_inputs`: the anchor wrenches, y^Δ and a moving reference's wrench
+    increments over the horizon) and the output's fallback (`fallback_u`).
+    """
 
-    def __init__(self, controller_plant, contact_names, q0, contact_stiffness, contact_friction,
-                 model_error, config, control_period, base_rpy_bias_deg=(0.0, 0.0, 0.0),
-                 split: str = "least_norm", split_cop_margin: float = 0.0,
-                 split_min_normal_force: float = 0.0):
-        """`config` is a `config.schema.HorizonBalanceForceConfig`; its `bfc` builds the LQR."""
-        super().__init__(controller_plant, contact_names, q0, contact_stiffness, contact_friction,
-                         model_error, config.bfc, base_rpy_bias_deg, split, split_cop_margin,
-                         split_min_normal_force)
+    def declare_horizon_plan(self, config, contact_friction, control_period) -> None:
+        """The limits, the horizon QP around `self.gains`, the plan's discrete state and
+        the `log_mpc` output (`config`: a `config.horizon.HorizonQpConfig` with a `bfc`)."""
         t0 = time.perf_counter()
         self.config = config
         self.limits = contact_wrench_limits(self._names, contact_friction, config)
@@ -76,13 +77,18 @@ class HorizonBalanceForceController(BalanceForceController):
         self.DeclareVectorOutputPort("log_mpc", LOG_MPC_SIZE, self._calc_log,
                                      prerequisites_of_calc={self.xd_ticket()})
 
+    def plan_inputs(self, context) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """(w_0 (n, 6), y^Δ, the reference's wrench increments (N, 6n) or None)."""
+        raise NotImplementedError
+
+    def fallback_u(self, context) -> np.ndarray:
+        """The output when u + v is not finite: the reference's u*."""
+        raise NotImplementedError
+
     # ------------------------------------------------------------------ plan
     def _replan(self, context, state):
         t = context.get_time()
-        wr = self._wrenches(context)
-        if not np.any(wr):
-            wr = self.gains.wrenches_local  # the reaction port reads zero before the first step
-        y = self.blended_error(self._com_in.Eval(context), self._contacts_in.Eval(context), wr.reshape(-1))
+        wr, y, increments = self.plan_inputs(context)
         counters = self._counters.get(context)
         counters.stats["solves"] += 1
         m = 6 * self._n
@@ -94,7 +100,7 @@ class HorizonBalanceForceController(BalanceForceController):
             if self.config.warm_start:
                 warm = self._previous_solution(context)
             sol = self.qp.solve(wr, y, solver=self.config.solver, warm_start=warm,
-                                max_iter=self.config.max_iterations)
+                                max_iter=self.config.max_iterations, wrench_increments=increments)
             status, plan, slack, iters = sol.status, sol.plan, float(sol.slack.max()), sol.iterations
             x = None if sol.status in ("inactive", "fallback") else np.concatenate(
                 [sol.V.reshape(-1), sol.slack.reshape(-1)])
@@ -138,9 +144,36 @@ class HorizonBalanceForceController(BalanceForceController):
 
     # ------------------------------------------------------------------ outputs
     def _calc_u(self, context, output):
-        super()._calc_u(context, output)  # u* − K y^Δ (and its NaN guard)
+        super()._calc_u(context, output)  # the BFC's u (and its NaN guard)
         u = np.asarray(output.get_value(), float) + self.plan_at(context)
-        output.SetFromVector(u if all_finite(u) else self.gains.u_star.copy())
+        output.SetFromVector(u if all_finite(u) else self.fallback_u(context))
 
     def _calc_log(self, context, output):
         output.SetFromVector(context.get_discrete_state(self._last_log).value())
+
+
+class HorizonBalanceForceController(HorizonPlan, BalanceForceController):
+    """u = u* − K y^Δ + v(t), v the MPC's plan (`bfc.mpc`), re-planned every solve_period."""
+
+    EVENT_SOURCE = "HorizonBalanceForceController"
+
+    def __init__(self, controller_plant, contact_names, q0, contact_stiffness, contact_friction,
+                 model_error, config, control_period, base_rpy_bias_deg=(0.0, 0.0, 0.0),
+                 split: str = "least_norm", split_cop_margin: float = 0.0,
+                 split_min_normal_force: float = 0.0, split_weights=None):
+        """`config` is a `config.schema.HorizonBalanceForceConfig`; its `bfc` builds the LQR;
+        the rest as `BalanceForceController`'s."""
+        super().__init__(controller_plant, contact_names, q0, contact_stiffness, contact_friction,
+                         model_error, config.bfc, base_rpy_bias_deg, split, split_cop_margin,
+                         split_min_normal_force, split_weights)
+        self.declare_horizon_plan(config, contact_friction, control_period)
+
+    def plan_inputs(self, context):
+        wr = self._wrenches(context)
+        if not np.any(wr):
+            wr = self.gains.wrenches_local  # the reaction port reads zero before the first step
+        y = self.blended_error(self._com_in.Eval(context), self._contacts_in.Eval(context), wr.reshape(-1))
+        return wr, y, None
+
+    def fallback_u(self, context):
+        return self.gains.u_star.copy()
