@@ -5,3 +5,24 @@ import os
 
 for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
+
+
+import json  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import pytest  # noqa: E402
+
+SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
+
+
+@pytest.fixture(scope="session")
+def weight_shift(tmp_path_factory):
+    """Scenario (d) run in full with its file's tracking BFC: (exit code, metrics, log)."""
+    import numpy as np  # noqa: PLC0415
+
+    from bfc_drake import cli  # noqa: PLC0415
+
+    out = tmp_path_factory.mktemp("d") / "run"
+    code = cli.main(["run", str(SCENARIOS / "d_weight_shift.yaml"), "--no-record", "--out", str(out)])
+    metrics = json.loads((out / "metrics.json").read_text())
+    return code, metrics, np.load(out / "log.npz")

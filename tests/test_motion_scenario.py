@@ -3,7 +3,6 @@ reference table and source, the tracking BFC, and scenario (d)'s weight shift cl
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
@@ -61,8 +60,9 @@ MOTION_CASES = [
      "field 'motion.profile': unknown profile 'cubic', allowed: ['minimum_jerk', 'minimum_snap']"),
     ("not_the_bfc", ["stabilizer=!FeetDampingConfig {}", "split_weights=[1.0e4, 1.0e4, 1.0, 1.0, 1.0, 1.0]"],
      "field 'motion': a moving reference is followed by the balance-force controller (stabilizer: "
-     "!BalanceForceConfig) only, not by !FeetDampingConfig: the MPC and the constrained BFC are "
-     "designed around one static equilibrium, the feet-damping baseline's DCM reference is static"),
+     "!BalanceForceConfig) or its MPC (!HorizonBalanceForceConfig) only, not by !FeetDampingConfig: "
+     "the constrained BFC is designed around one static equilibrium, the feet-damping baseline's DCM "
+     "reference is static"),
     ("split_weights_length", ["split_weights=[1.0, 2.0]"],
      "field 'split_weights': must have 6 entries (f_x, f_y, f_z, tau_x, tau_y, tau_z), got 2"),
     ("split_weights_sign", ["split_weights[3]=-1.0"],
@@ -205,12 +205,8 @@ def test_design_error_fields_name_the_keyframe():
 
 # --------------------------------------------------------------------------- scenario (d), closed loop
 
-@pytest.fixture(scope="module")
-def weight_shift(tmp_path_factory):
-    out = tmp_path_factory.mktemp("d") / "run"
-    code = cli.main(["run", D, "--no-record", "--out", str(out)])
-    metrics = json.loads((out / "metrics.json").read_text())
-    return code, metrics, np.load(out / "log.npz")
+# `weight_shift`: scenario (d)'s run, a session fixture in conftest.py (test_tracking_mpc.py
+# compares the MPC's run with it).
 
 
 def test_d_stands_and_tracks_the_moving_com(weight_shift):
@@ -260,19 +256,24 @@ def test_controllers_that_cannot_follow_a_motion_are_refused_by_name(command, tm
     err = capsys.readouterr().err
     assert code == 2, err
     assert [x for x in err.splitlines() if x.startswith("error:")] == [
-        f"error: {D}: field '--controllers': feet_damping cannot follow the scenario's motion (a static "
-        "reference: the constrained and the MPC BFC are designed around one equilibrium, the baseline's "
-        "DCM reference is fixed); with a motion: bfc, regulated"], err
+        f"error: {D}: field '--controllers': feet_damping cannot follow the scenario's motion (the "
+        "constrained BFC is designed around one equilibrium, the baseline's DCM reference is fixed, the "
+        "MPC's prediction is one contact set's); with this motion: bfc, regulated, mpc"], err
     assert "Traceback" not in err
 
 
-def test_the_two_bfcs_follow_a_motion():
+def test_the_two_bfcs_and_the_mpc_follow_a_motion():
+    from bfc_drake.config.schema import HorizonBalanceForceConfig
     from bfc_drake.experiments.compare import MOTION_CONTROLLERS, controller_variants
 
     s = load_scenario(D)
     variants = controller_variants(s, MOTION_CONTROLLERS)
     assert variants["regulated"].internal_forces.mode == "regulated"
     assert variants["bfc"].motion == s.motion
+    mpc = variants["mpc"]  # tuned by d_weight_shift_mpc.yaml, around (d)'s own BFC
+    assert isinstance(mpc.stabilizer, HorizonBalanceForceConfig) and mpc.motion == s.motion
+    assert mpc.stabilizer.bfc == s.stabilizer and not mpc.stabilizer.reference_inside_constraints
+    assert mpc.stabilizer == load_scenario(str(ROOT / "scenarios" / "d_weight_shift_mpc.yaml")).stabilizer
 
 
 def test_the_monitors_reference_is_the_tables():

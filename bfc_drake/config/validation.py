@@ -190,12 +190,23 @@ def validate(s: Scenario, label: str = "<scenario>") -> None:
 
 
 def _check_motion_controller(s: Scenario, err) -> None:
-    """A moving reference is followed by the paper's BFC (with either internal-force mode)."""
-    if type(s.stabilizer) is not BalanceForceConfig:
+    """A moving reference is followed by the paper's BFC (with either internal-force mode), or
+    by the MPC BFC without contact events (its prediction is one contact set's)."""
+    st = s.stabilizer
+    if type(st) is HorizonBalanceForceConfig:
+        if s.motion.contacts:
+            err("motion.contacts", "the MPC BFC (!HorizonBalanceForceConfig) follows a moving CoM but "
+                "takes no contact events: its prediction over the horizon is one contact set's; use "
+                "!BalanceForceConfig for contacts added and removed")
+        if st.reference_inside_constraints:
+            err("stabilizer.reference_inside_constraints", "along a motion the reference is the "
+                "motion's (its wrenches checked against the contacts' limits at build): set it to false")
+        return
+    if type(st) is not BalanceForceConfig:
         err("motion", f"a moving reference is followed by the balance-force controller "
-            f"(stabilizer: !BalanceForceConfig) only, not by !{type(s.stabilizer).__name__}: the MPC and "
-            "the constrained BFC are designed around one static equilibrium, the feet-damping "
-            "baseline's DCM reference is static")
+            f"(stabilizer: !BalanceForceConfig) or its MPC (!HorizonBalanceForceConfig) only, not by "
+            f"!{type(st).__name__}: the constrained BFC is designed around one static equilibrium, "
+            "the feet-damping baseline's DCM reference is static")
 
 
 def _validate_stabilizer(s: Scenario, err) -> None:
@@ -367,9 +378,13 @@ def _check_split_weights(s: Scenario, err) -> None:
         if not 0.0 < v <= MAX_SPLIT_WEIGHT:
             err(f"split_weights[{i}]", f"must lie in (0, {MAX_SPLIT_WEIGHT:g}], got {v}")
     default = [1.0e4, 1.0e4, 1.0, 1.0, 1.0, 1.0]
-    if list(w) != default and (s.split != "least_norm" or type(s.stabilizer) is not BalanceForceConfig):
+    # The MPC along a motion splits as the tracking BFC (its regulator anchors on the reference).
+    takes = (type(s.stabilizer) is BalanceForceConfig
+             or (type(s.stabilizer) is HorizonBalanceForceConfig and s.motion is not None))
+    if list(w) != default and (s.split != "least_norm" or not takes):
         err("split_weights", "applies to the least_norm split of the balance-force controller "
-            "(stabilizer: !BalanceForceConfig, split: least_norm) only")
+            "(stabilizer: !BalanceForceConfig, or !HorizonBalanceForceConfig along a motion; "
+            "split: least_norm) only")
 
 
 def _check_split(s: Scenario, err) -> None:

@@ -107,6 +107,8 @@ def mpc_variant(scenario: Scenario, tuned_by: str | None = None) -> Scenario:
         variant.stabilizer = HorizonBalanceForceConfig()
         variant.internal_forces.mode = "regulated"
     variant.stabilizer.bfc = copy.deepcopy(paper.stabilizer)
+    if variant.motion is not None:  # the reference is the motion's
+        variant.stabilizer.reference_inside_constraints = False
     variant.name = f"{paper.name}_mpc"
     return variant
 
@@ -129,8 +131,18 @@ def bfc_variant(scenario: Scenario) -> Scenario:
     return variant
 
 
-# The controllers that follow a scenario's `motion:` (the others' references are static).
-MOTION_CONTROLLERS = ("bfc", "regulated")
+# The controllers that follow a scenario's `motion:` (the others' references are static);
+# the MPC follows a moving CoM but takes no contact events (its prediction is one contact set's).
+MOTION_CONTROLLERS = ("bfc", "regulated", "mpc")
+
+
+def motion_controllers(scenario: Scenario) -> tuple[str, ...]:
+    """The controllers that can follow `scenario`'s motion (all of them without one)."""
+    if scenario.motion is None:
+        return tuple(CONTROLLERS)
+    if scenario.motion.contacts:
+        return tuple(c for c in MOTION_CONTROLLERS if c != "mpc")
+    return MOTION_CONTROLLERS
 
 
 class MotionControllerError(ValueError):
@@ -148,12 +160,13 @@ def controller_variants(scenario: Scenario, controllers=DEFAULT_CONTROLLERS,
     if unknown or not controllers or len(set(controllers)) != len(controllers):
         raise ValueError(f"controllers must be distinct names from {list(CONTROLLERS)}, "
                          f"got {list(controllers)}")
-    static = [c for c in controllers if c not in MOTION_CONTROLLERS]
-    if scenario.motion is not None and static:
+    able = motion_controllers(scenario)
+    static = [c for c in controllers if c not in able]
+    if static:
         raise MotionControllerError(
-            f"{', '.join(static)} cannot follow the scenario's motion (a static reference: the "
-            f"constrained and the MPC BFC are designed around one equilibrium, the baseline's DCM "
-            f"reference is fixed); with a motion: {', '.join(MOTION_CONTROLLERS)}")
+            f"{', '.join(static)} cannot follow the scenario's motion (the constrained BFC is designed "
+            f"around one equilibrium, the baseline's DCM reference is fixed, the MPC's prediction is "
+            f"one contact set's); with this motion: {', '.join(able)}")
     make = {"bfc": bfc_variant, "regulated": regulated_variant,
             "constrained": lambda s: constrained_variant(s, tuned_by),
             "mpc": lambda s: mpc_variant(s, tuned_by),

@@ -70,6 +70,7 @@ from bfc_drake.systems.tracking_balance_force import (
     TrackingBalanceForceController,
     reference_input_sizes,
 )
+from bfc_drake.systems.tracking_horizon_balance_force import TrackingHorizonBalanceForceController
 from bfc_drake.systems.whole_body_qp import WholeBodyQP
 
 SOURCES = ("contact_states", "com_state", "estimated_state", "measured_wrenches")
@@ -78,7 +79,8 @@ LOG_PREFIX = "log_"
 
 def make_stabilizer(scenario: Scenario, controller_plant, q0, contacts: dict[str, Contact]):
     """The scenario's stabilizer: hold, balance-force (constrained or not, or along the
-    scenario's `motion`: `TrackingBalanceForceController`) or feet damping.
+    scenario's `motion`: `TrackingBalanceForceController`, and the MPC's
+    `TrackingHorizonBalanceForceController`) or feet damping.
 
     `contacts`: the station's records (`Station.contacts`); each stabilizer's
     arguments (names, stiffness, friction, CoP box) are built from them.
@@ -92,12 +94,10 @@ def make_stabilizer(scenario: Scenario, controller_plant, q0, contacts: dict[str
     # The scenario's one split (x*, the preload, the regulator), with the regulator's limits.
     split = dict(split=scenario.split, split_cop_margin=scenario.internal_forces.split_region_margin,
                  split_min_normal_force=scenario.internal_forces.min_normal_force)
-    if isinstance(st, BalanceForceConfig) and scenario.motion is not None:
+    if isinstance(st, (BalanceForceConfig, HorizonBalanceForceConfig)) and scenario.motion is not None:
         from bfc_drake.config.motion import contact_schedule  # noqa: PLC0415
 
-        return TrackingBalanceForceController(
-            controller_plant, names, q0, contact_stiffness=stiffness, contact_friction=friction,
-            model_error=scenario.model_error, config=st,
+        tracking = dict(
             path=tracking_path(scenario.motion, controller_plant, q0, contacts,
                                scenario.estimation.base_rpy_bias_deg),
             gain_fraction_step=scenario.motion.gain_fraction_step, table_step=scenario.motion.table_step,
@@ -107,6 +107,14 @@ def make_stabilizer(scenario: Scenario, controller_plant, q0, contacts: dict[str
             gain_time_step=scenario.motion.gain_time_step,
             **split,
         )
+        if isinstance(st, HorizonBalanceForceConfig):
+            return TrackingHorizonBalanceForceController(
+                controller_plant, names, q0, contact_stiffness=stiffness, contact_friction=friction,
+                model_error=scenario.model_error, config=st, control_period=scenario.control_period,
+                **tracking)
+        return TrackingBalanceForceController(
+            controller_plant, names, q0, contact_stiffness=stiffness, contact_friction=friction,
+            model_error=scenario.model_error, config=st, **tracking)
     if isinstance(st, BalanceForceConfig):
         return BalanceForceController(
             controller_plant, names, q0, contact_stiffness=stiffness, contact_friction=friction,
@@ -269,7 +277,7 @@ def add_controller(builder: DiagramBuilder, station: Station, scenario: Scenario
         sizes = {"contact_states": CONTACT_STATE_SIZE * n, "com_state": COM_STATE_SIZE,
                  "estimated_state": controller_plant.num_multibody_states(), "measured_wrenches": 6 * n}
         if scenario.motion is not None:
-            sizes.update(reference_input_sizes(n))
+            sizes.update(reference_input_sizes(n), reference_time=1)
         check_stabilizer(stabilizer, sizes, stabilizer_outputs(n, force_mode))
 
     estimator = builder.AddNamedSystem(
@@ -312,7 +320,9 @@ def add_controller(builder: DiagramBuilder, station: Station, scenario: Scenario
     }
     touch_down = None
     if reference is not None:
-        sources.update({name: reference.GetOutputPort(name) for name in REFERENCE_INPUTS})
+        # reference_time: the MPC's horizon reads the reference ahead of it.
+        for name in (*REFERENCE_INPUTS, "reference_time"):
+            sources[name] = reference.GetOutputPort(name)
         if reference.waits_for_touch_down:
             touch_down = add_touch_down_detector(builder, scenario, contacts, estimator, measured, reference)
     for i in range(stabilizer.num_input_ports()):

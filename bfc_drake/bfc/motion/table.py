@@ -144,6 +144,18 @@ class ReferenceTable:
         p = self._data["p_com"]
         return (1.0 - a) * p[k] + a * p[k + 1]
 
+    def field_at(self, name: str, times) -> np.ndarray:
+        """One field (`_FIELDS`) at each of `times`, as ``at(t)`` gives it: (len(times), ...)."""
+        d = self._data[name]
+        ts = np.asarray(times, float)
+        k = np.clip((ts / self.step).astype(int), 0, len(self.times) - 2)
+        a = np.where(ts > 0.0, (ts - self.times[k]) / self.step, 0.0)
+        last = ts / self.step >= len(self.times) - 1
+        k = np.where(last, len(self.times) - 2, k)
+        a = np.where(last, 1.0, a)
+        a = a.reshape((-1,) + (1,) * (d.ndim - 1))
+        return (1.0 - a) * d[k] + a * d[k + 1]
+
     def column(self, name: str) -> np.ndarray:
         """All samples of one field (``_FIELDS``), a copy."""
         return self._data[name].copy()

@@ -1,0 +1,70 @@
+"""`TrackingHorizonBalanceForceController`: the MPC BFC along a moving reference (issue 19 §1).
+
+The tracking BFC (`tracking_balance_force`, u = u*(t) − K(t) y^Δ(t) about the reference)
+with the horizon MPC of `horizon_balance_force` correcting it:
+
+    u = u*(t) − K(t) y^Δ(t) + v(t),
+
+v planned every `solve_period` over the horizon by `bfc.mpc`'s QP. Over the horizon the
+predicted wrenches follow the reference's: anchored on the F/T reading w_0 at the
+reference time τ (the `MotionReferenceSource`'s `reference_time`, which waits with a
+touch-down), w_j = w_0 + (w*(τ + t_j) − w*(τ)) + C_y (y_j − y_0), the constraints' right
+sides shifted by the reference's wrench increments (`HorizonQp.rhs`). On a still
+reference the increments are zero and the plan is the static MPC's.
+
+The prediction of y^Δ (Φ, Γ, C_y) is the static design's at the initial posture, as the
+static MPC's: along the path K(t) and the linearization move, the prediction does not
+(docs/results.md, "The MPC BFC along a moving reference", measures what that costs).
+Contact events are not supported: the reduced model's contact set changes at a switch and
+a prediction across it would need the designs of both sets (refused by the scenario's
+validation, by name).
+
+Inputs: `TrackingBalanceForceController`'s and `reference_time` (1). Outputs: as the
+tracking BFC's plus `log_mpc`.
+"""
+
+import numpy as np
+
+from bfc_drake.systems.horizon_balance_force import HorizonPlan
+from bfc_drake.systems.tracking_balance_force import TrackingBalanceForceController
+
+
+class TrackingHorizonBalanceForceController(HorizonPlan, TrackingBalanceForceController):
+    """u = u*(t) − K(t) y^Δ(t) + v(t), the plan's wrenches along the reference's (module docstring)."""
+
+    EVENT_SOURCE = "TrackingHorizonBalanceForceController"
+
+    def __init__(self, controller_plant, contact_names, q0, contact_stiffness, contact_friction,
+                 model_error, config, control_period, path, **tracking):
+        """`config`: a `config.schema.HorizonBalanceForceConfig` (its `bfc` builds the LQR and
+        the reference's gains); `path` and `tracking`: as `TrackingBalanceForceController`'s
+        (a `schedule` with events is refused: module docstring)."""
+        schedule = tracking.get("schedule")
+        if schedule is not None and schedule.events:
+            raise ValueError("the MPC BFC along a motion does not take contact events (its prediction "
+                             "is one contact set's)")
+        if config.reference_inside_constraints:
+            raise ValueError("the MPC BFC along a motion takes its reference from the motion, not "
+                             "reference_inside_constraints")
+        super().__init__(controller_plant, contact_names, q0, contact_stiffness, contact_friction,
+                         model_error, config.bfc, path, **tracking)
+        self.declare_horizon_plan(config, contact_friction, control_period)
+        self._time_in = self.DeclareVectorInputPort("reference_time", 1)
+        self._node_times = self.layout.node_period * np.arange(1, self.layout.nodes + 1)
+
+    def wrench_increments(self, tau: float) -> np.ndarray:
+        """(N, 6n): w*(τ + t_j) − w*(τ) at the horizon's nodes, from the reference's table."""
+        w = self.table.field_at("wrenches_local", np.concatenate([[tau], tau + self._node_times]))
+        w = w.reshape(len(w), -1)
+        return w[1:] - w[0]
+
+    def plan_inputs(self, context):
+        wr = self._wrenches(context)
+        if not np.any(wr):
+            wr = self._ref_in["reference_wrenches"].Eval(context).reshape(self._n, 6)
+        y = self._tracking_error(context, wr.reshape(-1))
+        tau = float(self._time_in.Eval(context)[0])
+        return wr, y, self.wrench_increments(tau)
+
+    def fallback_u(self, context):
+        return np.array(self._ref_in["reference_contact_accelerations"].Eval(context))
