@@ -3,7 +3,6 @@ loaded, pushed, unloaded and lifted; its posture, its checks and its closed loop
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
@@ -57,10 +56,9 @@ def test_a_bad_free_contact_is_refused_by_name(case, tmp_path, capsys):
 
 
 @pytest.fixture(scope="module")
-def hand_on_table(tmp_path_factory):
-    out = tmp_path_factory.mktemp("e") / "run"
-    cli.main(["run", E, "--no-record", "--out", str(out)])
-    return json.loads((out / "metrics.json").read_text()), np.load(out / "log.npz")
+def hand_on_table(scenario_run):
+    _, metrics, log = scenario_run(E, "e")
+    return metrics, log
 
 
 def test_e_the_hand_comes_down_touches_takes_its_load_and_leaves(hand_on_table):

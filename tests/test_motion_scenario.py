@@ -257,8 +257,8 @@ def test_controllers_that_cannot_follow_a_motion_are_refused_by_name(command, tm
     assert code == 2, err
     assert [x for x in err.splitlines() if x.startswith("error:")] == [
         f"error: {D}: field '--controllers': feet_damping cannot follow the scenario's motion (the "
-        "constrained BFC is designed around one equilibrium, the baseline's DCM reference is fixed, the "
-        "MPC's prediction is one contact set's); with this motion: bfc, regulated, mpc"], err
+        "constrained BFC is designed around one equilibrium, the baseline's DCM reference is fixed); "
+        "with a motion: bfc, regulated, mpc"], err
     assert "Traceback" not in err
 
 

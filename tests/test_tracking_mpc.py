@@ -137,11 +137,6 @@ def test_on_a_still_reference_its_plans_are_the_static_mpcs(still):
 
 
 @pytest.mark.parametrize(("scenario", "overrides", "words"), [
-    (F, ["stabilizer=!HorizonBalanceForceConfig {reference_inside_constraints: false}",
-         "split_weights=[1.0e4, 1.0e4, 1.0, 1.0, 1.0, 1.0]"],
-     "field 'motion.contacts': the MPC BFC (!HorizonBalanceForceConfig) follows a moving CoM but takes no "
-     "contact events: its prediction over the horizon is one contact set's; use !BalanceForceConfig for "
-     "contacts added and removed"),
     (D_MPC, ["stabilizer.reference_inside_constraints=true"],
      "field 'stabilizer.reference_inside_constraints': along a motion the reference is the motion's (its "
      "wrenches checked against the contacts' limits at build): set it to false"),
@@ -157,24 +152,25 @@ def test_what_the_mpc_cannot_follow_is_refused_by_name(scenario, overrides, word
     assert "Traceback" not in err and not (tmp_path / "out").exists()
 
 
-def test_compare_refuses_the_mpc_on_a_motion_with_contact_events(tmp_path, capsys):
-    code = cli.main(["compare", F, "--controllers", "bfc,mpc", "--out", str(tmp_path / "out")])
-    err = capsys.readouterr().err
-    assert code == 2, err
-    assert "mpc cannot follow the scenario's motion" in err and "with this motion: bfc, regulated" in err
-    assert "Traceback" not in err
+def test_compare_takes_the_mpc_on_a_motion_with_contact_events():
+    from bfc_drake.config.schema import HorizonBalanceForceConfig
+    from bfc_drake.experiments.compare import controller_variants
+
+    s = load_scenario(F)
+    mpc = controller_variants(s, ("bfc", "mpc"))["mpc"]  # tuned by f_single_support_mpc.yaml
+    assert isinstance(mpc.stabilizer, HorizonBalanceForceConfig) and mpc.motion == s.motion
+    assert mpc.stabilizer.bfc == s.stabilizer
+    assert mpc.stabilizer == load_scenario(str(ROOT / "scenarios" / "f_single_support_mpc.yaml")).stabilizer
 
 
 # --------------------------------------------------------------------------- scenario (d) with the MPC
 
 
 @pytest.fixture(scope="module")
-def weight_shift_mpc(tmp_path_factory):
-    out = tmp_path_factory.mktemp("d_mpc")
-    assert cli.main(["run", D_MPC, "--no-record", "--out", str(out)]) == 0
-    m = json.loads((out / "metrics.json").read_text())
-    log = np.load(out / "log.npz")
-    return m, log
+def weight_shift_mpc(scenario_run):
+    code, metrics, log = scenario_run(D_MPC, "d_mpc")
+    assert code == 0
+    return metrics, log
 
 
 def test_d_mpc_stands_and_tracks(weight_shift_mpc):
@@ -211,7 +207,8 @@ def test_d_mpc_lowers_the_light_foots_friction_in_the_hold(weight_shift_mpc, wei
 
 @pytest.mark.xfail(strict=True, reason="measured 0.79 (RF, at 3.34 s): the reference itself asks 0.57 "
                    "of the right foot at the return's onset (19 N normal, 11 N lateral from the least-norm "
-                   "split), and the light foot keeps a 17 N fore-aft force the reduced model does not predict")
+                   "split), and the light foot keeps a 17 N fore-aft force the reduced model does not "
+                   "predict")
 def test_d_mpc_friction(weight_shift_mpc):
     m, _ = weight_shift_mpc
     for name, c in m["contacts"].items():
@@ -232,3 +229,134 @@ def test_d_mpc_normal_forces_follow_the_static_share(weight_shift_mpc):
     m, _ = weight_shift_mpc
     for name, c in m["motion"]["contacts"].items():
         assert c["normal_force_share_error_max_fraction"] <= 0.10, (name, c)
+
+
+# --------------------------------------------------------------------------- contact events
+
+
+F_MPC = str(ROOT / "scenarios" / "f_single_support_mpc.yaml")
+
+
+@pytest.fixture(scope="module")
+def single_support():
+    s = load_scenario(F_MPC)
+    return s, build_diagram(s)
+
+
+def test_one_horizon_qp_per_contact_set_each_the_transition_gains_design(single_support):
+    """(f)'s sets: both feet, then the left foot alone. Each QP's design is the static design of
+    that sub-model where the set first holds: its K is the transition gains' K there on the
+    set's rows and columns (the gains the tracking BFC runs)."""
+    from bfc_drake.bfc.motion.horizon_phases import sub_model_design
+    from bfc_drake.bfc.motion.transition_gains import _input_rows, _state_columns
+
+    _, h = single_support
+    st = h.stabilizer
+    names = h.contact_names
+    assert [tuple(names[i] for i in k) for k in st.sets.phases] == [("RF", "LF"), ("LF",)]
+    for idx, phase in st.sets.phases.items():
+        ny = 12 + 12 * len(idx)
+        assert phase.qp.n_contacts == len(idx) and phase.qp.prediction.Phi.shape == (ny, ny)
+        K = st.gain_schedule.gain(phase.design_time)
+        K_set = K[np.ix_(_input_rows(idx), _state_columns(idx))]
+        design = sub_model_design(st.reference, st.sets._weights, idx, phase.design_time)
+        np.testing.assert_allclose(design.K, K_set, rtol=1e-6, atol=1e-6 * np.abs(K_set).max())
+
+
+def test_the_rows_follow_the_schedule_over_the_horizon(single_support):
+    """From 0.5 s before the right foot's switch: its normal row relaxed to half its reference
+    load where that is below f_min, all its rows dropped where its gains blend out or it is
+    out of the model; the left foot's rows untouched."""
+    from bfc_drake.bfc.mpc import BIG
+
+    s, h = single_support
+    st = h.stabilizer
+    sched = st.reference.schedule
+    lift = next(e for e in sched.events if e.action == "remove")
+    unloaded = lift.boundaries[1]  # the switch begins
+    tau = unloaded - 0.5
+    both = st.sets.phase_for(st.sets.in_model(tau))
+    assert both.contacts == (0, 1)
+    times = tau + st.layout.node_period * np.arange(1, st.layout.nodes + 1)
+    fz = st.table.field_at("wrenches_local", times)[:, :, 2]
+    off = st.sets.schedule_rhs_offset(both, tau, fz)
+    f_min = s.stabilizer.min_normal_force
+    dropped = relaxed = 0
+    for j, t in enumerate(times):
+        ph = sched.phases(t)[0]
+        rf_rows, lf_rows = both.contact_rows[0][j], both.contact_rows[1][j]
+        assert not np.any(off[lf_rows])
+        if ph.beta > 0 or not ph.in_model:
+            assert np.all(off[rf_rows] >= BIG)
+            dropped += 1
+            continue
+        normal = both.normal_rows[0][j]
+        expect = both.normal_scale[0] * max(0.0, f_min - 0.5 * fz[j, 0])
+        assert off[normal] == pytest.approx(expect, abs=1e-9)
+        relaxed += expect > 0
+        assert not np.any(np.delete(off[rf_rows], np.flatnonzero(rf_rows == normal)))
+    assert dropped >= 5 and relaxed >= 3, (dropped, relaxed)
+
+
+def test_in_single_support_the_plan_is_the_stance_foots_and_zero_on_the_free_one(single_support):
+    _, h = single_support
+    st = h.stabilizer
+    lift = next(e for e in st.reference.schedule.events if e.action == "remove")
+    tau = lift.boundaries[3] + 0.2  # risen: the left foot alone
+    n = len(h.contact_names)
+    w = st.table.at(tau).wrenches_local.copy()
+    w[1, 0] += 0.6 * w[1, 2]  # the stance foot past its 0.4 μ pyramid: the MPC acts
+    y = np.zeros(12 + 12 * n)
+    p = st.phase_problem(tau, w, y)
+    assert p.qp is st.sets.phases[(1,)].qp and p.wrenches.shape == (1, 6) and p.y.shape == (24,)
+    sol = p.qp.solve(p.wrenches, p.y, wrench_increments=p.increments, rhs_offset=p.rhs_offset)
+    assert sol.status in ("active", "relaxed") and np.abs(sol.plan).max() > 1e-3
+    full = p.to_full(sol.plan)
+    assert full.shape == (st.layout.nodes, 6 * n)
+    assert not np.any(full[:, 0:6])  # the free right foot: its free-contact task alone
+    np.testing.assert_array_equal(full[:, 6:12], sol.plan)
+
+
+@pytest.mark.xfail(strict=True, reason="measured: falls at 9.85 s. After the touch-down (8.38 s) the right "
+                   "foot's rows bind at 64 N with 52 N of fore-aft force (0.81 of its normal against the "
+                   "0.4 mu pyramid), no plan within |v| <= 10 meets them (slacks of kilonewtons), the plan "
+                   "stays at its bound and the CoM leaves; the tracking BFC alone stands")
+def test_f_mpc_stands(tmp_path):
+    out = tmp_path / "f_mpc"
+    cli.main(["run", F_MPC, "--no-record", "--out", str(out)])
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["completed"] and not m["fell"], m["fall_reason"]
+
+
+E_MPC = str(ROOT / "scenarios" / "e_hand_on_table_mpc.yaml")
+
+
+@pytest.fixture(scope="module")
+def hand_on_table_mpc(scenario_run):
+    _, metrics, log = scenario_run(E_MPC, "e_mpc")
+    return metrics, log
+
+
+def test_e_mpc_puts_the_hand_down_loads_it_and_holds_the_com(hand_on_table_mpc):
+    """(e) with the MPC: the issue's targets for the hand (peak ≤ 1.5 × load + 20 N, slip ≤ 1 mm),
+    its 20 % load, and the CoM within 10 mm outside the push, which the tracking BFC alone
+    misses (10.9 mm, tests/test_hand_on_table_scenario.py)."""
+    m, log = hand_on_table_mpc
+    assert not m["fell"] and m["completed"], m["fall_reason"]
+    add, remove = m["motion"]["contact_events"]
+    assert add["joined_s"] is not None and remove["end_s"] is not None
+    assert add["load_at_ramp_end_n"] == pytest.approx(0.2 * m["motion"]["weight_n"], rel=0.15)
+    assert add["touch_down_peak_n"] <= 1.5 * add["load_at_ramp_end_n"] + 20.0
+    assert add["slip_since_join_max_m"] <= 0.001
+    t = log["t"]
+    push = (t >= 4.8) & (t <= 5.8)
+    assert np.linalg.norm(log["com_error"][~push], axis=1).max() <= 0.010
+    stats = m["stabilizer_stats"]
+    assert stats["mpc_fallbacks"] == 0 and stats["mpc_active"] > 0
+
+
+@pytest.mark.xfail(strict=True, reason="measured: friction 1.14 of mu (0.5 asked), the right hand's (the "
+                   "tracking BFC alone: 1.06)")
+def test_e_mpc_friction_within_half_mu(hand_on_table_mpc):
+    m, _ = hand_on_table_mpc
+    assert all(c["friction_ratio_max"] <= 0.5 * c["friction"] for c in m["contacts"].values())

@@ -320,20 +320,26 @@ class HorizonQp:
         return self.Dw[:rows] @ self.prediction.C_y
 
     def solve(self, w0, y0, solver: str = "daqp", warm_start=None, always: bool = False,
-              wrench_increments=None, **settings) -> MpcSolution:
+              wrench_increments=None, rhs_offset=None, **settings) -> MpcSolution:
         """The plan at (w_0, y_0). "inactive" without solving when v = 0, s = 0 is feasible
         (unless `always`); `warm_start`: a previous solution's x (condensed form);
-        `wrench_increments`: a moving reference's (`rhs`)."""
+        `wrench_increments`: a moving reference's (`rhs`); `rhs_offset`: (rows,) added to
+        b (a row's bound moved, or ≥ BIG: dropped)."""
         pred = self.prediction
         N, m = len(pred.times), pred.Gamma.shape[1]
         nb = len(pred.layout.blocks)
         b = self.rhs(w0, y0, wrench_increments)
+        if rhs_offset is not None:
+            b = np.minimum(b + rhs_offset, BIG)
         slack0 = np.zeros((N, self.n_contacts, len(SLACK_KINDS)))
         zero = MpcSolution(np.zeros((N, m)), np.zeros((nb, m)), slack0, "inactive")
         if not always and np.all(b >= 0.0):
             return zero
         if solver.endswith("_sparse"):
             problem = self.sparse_form(w0, y0, wrench_increments)
+            if rhs_offset is not None:
+                rows = self.A.shape[0]
+                problem.upper[-rows:] = np.minimum(problem.upper[-rows:] + rhs_offset, BIG)
             result = solve_qp(problem, solver[:-len("_sparse")], **settings)
         else:
             problem = QpProblem(H=self.H, f=self.f, A=self.A, lower=np.full(b.size, -np.inf), upper=b,

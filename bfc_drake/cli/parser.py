@@ -65,7 +65,7 @@ def make_parser() -> argparse.ArgumentParser:
     comp.add_argument("--controllers", default=None,
                       help="comma-separated, from bfc, regulated, constrained, mpc, feet_damping (default: "
                       "bfc,feet_damping; bfc alone for a scenario with a motion, which bfc, regulated "
-                      "and, without contact events, mpc follow)")
+                      "and mpc follow)")
     comp.set_defaults(func=cmd_compare)
 
     tune = sub.add_parser("tune", help="grid over the baseline's gains (k_p, A_cop, ω_z) on a scenario")

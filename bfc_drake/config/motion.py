@@ -317,10 +317,12 @@ def _validate_contact_events(s, err, rotation_of, keyframe_names) -> None:
     if s.split != "least_norm":
         err("split", f"contact events need the least_norm split (a prescribed wrench and the rest by "
             f"least norm), got '{s.split}'")
-    w = list(s.stabilizer.w_f) + list(s.stabilizer.w_t)
+    nested = hasattr(s.stabilizer, "bfc")  # the MPC's BFC block
+    bfc = s.stabilizer.bfc if nested else s.stabilizer
+    w = list(bfc.w_f) + list(bfc.w_t)
     if any(not v < 1.0 for v in w):
-        err("stabilizer.w_f", f"contact events need blend weights below 1 (a free contact tracks its "
-            f"pose), got {w}")
+        err("stabilizer.bfc.w_f" if nested else "stabilizer.w_f", f"contact events need blend weights "
+            f"below 1 (a free contact tracks its pose), got {w}")
     if not 1.0 <= m.free_contact_frequency <= 100.0:
         err("motion.free_contact_frequency", f"must lie in [1, 100] rad/s, got {m.free_contact_frequency}")
     if not 0.005 <= m.gain_time_step <= 0.5:

@@ -190,14 +190,10 @@ def validate(s: Scenario, label: str = "<scenario>") -> None:
 
 
 def _check_motion_controller(s: Scenario, err) -> None:
-    """A moving reference is followed by the paper's BFC (with either internal-force mode), or
-    by the MPC BFC without contact events (its prediction is one contact set's)."""
+    """A moving reference is followed by the paper's BFC (with either internal-force mode) or
+    by the MPC BFC."""
     st = s.stabilizer
     if type(st) is HorizonBalanceForceConfig:
-        if s.motion.contacts:
-            err("motion.contacts", "the MPC BFC (!HorizonBalanceForceConfig) follows a moving CoM but "
-                "takes no contact events: its prediction over the horizon is one contact set's; use "
-                "!BalanceForceConfig for contacts added and removed")
         if st.reference_inside_constraints:
             err("stabilizer.reference_inside_constraints", "along a motion the reference is the "
                 "motion's (its wrenches checked against the contacts' limits at build): set it to false")

@@ -131,18 +131,13 @@ def bfc_variant(scenario: Scenario) -> Scenario:
     return variant
 
 
-# The controllers that follow a scenario's `motion:` (the others' references are static);
-# the MPC follows a moving CoM but takes no contact events (its prediction is one contact set's).
+# The controllers that follow a scenario's `motion:` (the others' references are static).
 MOTION_CONTROLLERS = ("bfc", "regulated", "mpc")
 
 
 def motion_controllers(scenario: Scenario) -> tuple[str, ...]:
     """The controllers that can follow `scenario`'s motion (all of them without one)."""
-    if scenario.motion is None:
-        return tuple(CONTROLLERS)
-    if scenario.motion.contacts:
-        return tuple(c for c in MOTION_CONTROLLERS if c != "mpc")
-    return MOTION_CONTROLLERS
+    return tuple(CONTROLLERS) if scenario.motion is None else MOTION_CONTROLLERS
 
 
 class MotionControllerError(ValueError):
@@ -165,8 +160,8 @@ def controller_variants(scenario: Scenario, controllers=DEFAULT_CONTROLLERS,
     if static:
         raise MotionControllerError(
             f"{', '.join(static)} cannot follow the scenario's motion (the constrained BFC is designed "
-            f"around one equilibrium, the baseline's DCM reference is fixed, the MPC's prediction is "
-            f"one contact set's); with this motion: {', '.join(able)}")
+            f"around one equilibrium, the baseline's DCM reference is fixed); with a motion: "
+            f"{', '.join(able)}")
     make = {"bfc": bfc_variant, "regulated": regulated_variant,
             "constrained": lambda s: constrained_variant(s, tuned_by),
             "mpc": lambda s: mpc_variant(s, tuned_by),

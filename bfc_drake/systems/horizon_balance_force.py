@@ -22,6 +22,7 @@ and `tracking_horizon_balance_force`'s MPC along a moving reference.
 """
 
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -45,40 +46,66 @@ class MpcCounters:
                       "slack_max_n": 0.0}
 
 
+@dataclass
+class PlanProblem:
+    """One plan's QP and its data: `qp` (a `bfc.mpc.HorizonQp`), the anchor wrenches and y^Δ
+    in that QP's layout, a moving reference's wrench increments (N, 6k) and a right-hand
+    side offset (rows,) or None, `key` (which of the controller's QPs: the warm start is
+    kept only on the same one) and `to_full` (the plan (N, 6k) in the full layout, 6n; None
+    when the QP's layout is the full one)."""
+
+    qp: object
+    wrenches: np.ndarray
+    y: np.ndarray
+    increments: np.ndarray | None = None
+    rhs_offset: np.ndarray | None = None
+    key: int = 0
+    to_full: object = None
+
+
 class HorizonPlan:
     """The MPC's plan in a balance-force controller's Context (a mixin before the BFC class).
 
-    The subclass calls `declare_horizon_plan` after its BFC is built and gives the plan's
-    inputs (`plan_inputs`: the anchor wrenches, y^Δ and a moving reference's wrench
+    The subclass calls `declare_horizon_plan` after its BFC is built and gives each plan's
+    problem (`plan_problem`: the QP, the anchor wrenches, y^Δ and a moving reference's wrench
     increments over the horizon) and the output's fallback (`fallback_u`).
     """
 
-    def declare_horizon_plan(self, config, contact_friction, control_period) -> None:
+    def declare_horizon_plan(self, config, contact_friction, control_period, qps=None) -> None:
         """The limits, the horizon QP around `self.gains`, the plan's discrete state and
-        the `log_mpc` output (`config`: a `config.horizon.HorizonQpConfig` with a `bfc`)."""
+        the `log_mpc` output (`config`: a `config.horizon.HorizonQpConfig` with a `bfc`);
+        `qps`: a function of (limits, layout) giving the QPs the subclass plans on instead
+        (a list; the first is `self.qp`)."""
         t0 = time.perf_counter()
         self.config = config
         self.limits = contact_wrench_limits(self._names, contact_friction, config)
         if config.reference_inside_constraints:
             redesign_inside_limits(self, config.bfc)
         self.layout = MpcLayout.uniform(config.node_period, config.nodes, config.moves)
-        self.qp = build_horizon_qp(self.gains, self.limits, self.layout, config.max_correction,
-                                   config.slack_linear, config.slack_quadratic)
+        if qps is None:
+            all_qps = [build_horizon_qp(self.gains, self.limits, self.layout, config.max_correction,
+                                        config.slack_linear, config.slack_quadratic)]
+        else:
+            all_qps = list(qps(self.limits, self.layout))
+        self.qp = all_qps[0]
+        max_variables = max(q.n_variables for q in all_qps)
         self.build_time_s += time.perf_counter() - t0
         self._control_period = float(control_period)
         m = 6 * self._n
         nodes = self.layout.nodes
+        size = max_variables
         self._plan = self.DeclareDiscreteState(nodes * m)       # v per node, row-major
         self._plan_time = self.DeclareDiscreteState(1)          # when it was made
-        self._last_x = self.DeclareDiscreteState(self.qp.n_variables)  # the last solution (warm start)
+        self._last_x = self.DeclareDiscreteState(size)          # the last solution (warm start)
+        self._last_key = self.DeclareDiscreteState(1)           # ... and which QP gave it
         self._last_log = self.DeclareDiscreteState(LOG_MPC_SIZE)
         self._counters = ContextStore(self, "mpc_counters", MpcCounters())
         self.DeclarePeriodicUnrestrictedUpdateEvent(config.solve_period, 0.0, self._replan)
         self.DeclareVectorOutputPort("log_mpc", LOG_MPC_SIZE, self._calc_log,
                                      prerequisites_of_calc={self.xd_ticket()})
 
-    def plan_inputs(self, context) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-        """(w_0 (n, 6), y^Δ, the reference's wrench increments (N, 6n) or None)."""
+    def plan_problem(self, context) -> PlanProblem:
+        """The QP to plan on now and its data (`PlanProblem`)."""
         raise NotImplementedError
 
     def fallback_u(self, context) -> np.ndarray:
@@ -88,20 +115,22 @@ class HorizonPlan:
     # ------------------------------------------------------------------ plan
     def _replan(self, context, state):
         t = context.get_time()
-        wr, y, increments = self.plan_inputs(context)
+        p = self.plan_problem(context)
         counters = self._counters.get(context)
         counters.stats["solves"] += 1
         m = 6 * self._n
-        if not (all_finite(y) and all_finite(wr)):
+        if not (all_finite(p.y) and all_finite(p.wrenches)):
             status, plan, x, slack, iters = "nan_guard", np.zeros((self.layout.nodes, m)), None, 0.0, 0
             self._log.record(context, "nan_guard", "non-finite state or wrench; plan v = 0")
         else:
             warm = None
             if self.config.warm_start:
-                warm = self._previous_solution(context)
-            sol = self.qp.solve(wr, y, solver=self.config.solver, warm_start=warm,
-                                max_iter=self.config.max_iterations, wrench_increments=increments)
-            status, plan, slack, iters = sol.status, sol.plan, float(sol.slack.max()), sol.iterations
+                warm = self._previous_solution(context, p.key, p.qp.n_variables)
+            sol = p.qp.solve(p.wrenches, p.y, solver=self.config.solver, warm_start=warm,
+                             max_iter=self.config.max_iterations, wrench_increments=p.increments,
+                             rhs_offset=p.rhs_offset)
+            status, slack, iters = sol.status, float(sol.slack.max()), sol.iterations
+            plan = sol.plan if p.to_full is None else p.to_full(sol.plan)
             x = None if sol.status in ("inactive", "fallback") else np.concatenate(
                 [sol.V.reshape(-1), sol.slack.reshape(-1)])
             if sol.status == "fallback":
@@ -112,8 +141,11 @@ class HorizonPlan:
         counters.stats["slack_max_n"] = max(counters.stats["slack_max_n"], slack)
         state.get_mutable_discrete_state(self._plan).SetFromVector(plan.reshape(-1))
         state.get_mutable_discrete_state(self._plan_time).SetFromVector([t])
-        state.get_mutable_discrete_state(self._last_x).SetFromVector(
-            np.zeros(self.qp.n_variables) if x is None else x)
+        last = np.zeros(state.get_mutable_discrete_state(self._last_x).size())
+        if x is not None:
+            last[:x.size] = x
+        state.get_mutable_discrete_state(self._last_x).SetFromVector(last)
+        state.get_mutable_discrete_state(self._last_key).SetFromVector([float(p.key)])
         state.get_mutable_discrete_state(self._last_log).SetFromVector(
             [STATUS_CODE[status], float(np.abs(plan[0]).max()), slack, float(iters),
              float(counters.stats["solves"])])
@@ -122,10 +154,13 @@ class HorizonPlan:
         """u reads the plan (discrete state) and the time besides the inputs."""
         return {self.xd_ticket(), self.time_ticket()}
 
-    def _previous_solution(self, context):
-        """The last solve's x (moves and slacks) as the next solve's start; None before any
-        or after a plan v = 0."""
+    def _previous_solution(self, context, key: int = 0, size: int | None = None):
+        """The last solve's x (moves and slacks) as the next solve's start; None before any,
+        after a plan v = 0 or when it came from another of the controller's QPs."""
+        if context.get_discrete_state(self._last_key).value()[0] != key:
+            return None
         x = context.get_discrete_state(self._last_x).value()
+        x = x if size is None else x[:size]
         if not np.any(x):
             return None
         return x.copy()
@@ -168,12 +203,12 @@ class HorizonBalanceForceController(HorizonPlan, BalanceForceController):
                          split_min_normal_force, split_weights)
         self.declare_horizon_plan(config, contact_friction, control_period)
 
-    def plan_inputs(self, context):
+    def plan_problem(self, context):
         wr = self._wrenches(context)
         if not np.any(wr):
             wr = self.gains.wrenches_local  # the reaction port reads zero before the first step
         y = self.blended_error(self._com_in.Eval(context), self._contacts_in.Eval(context), wr.reshape(-1))
-        return wr, y, None
+        return PlanProblem(self.qp, wr, y)
 
     def fallback_u(self, context):
         return self.gains.u_star.copy()

@@ -1,0 +1,26 @@
+# Scenario (f) with the MPC BFC along the moving reference and its contact events (issue 19
+# §1: "the MPC BFC ... takes the same reference over its horizon"): the tracking BFC of
+# f_single_support.yaml corrected by d_weight_shift_mpc.yaml's MPC, planned on the contacts
+# in the model at each plan with that set's own horizon QP (bfc/motion/horizon_phases.py).
+# Everything else is (f)'s.
+base: f_single_support.yaml
+name: f_single_support_mpc
+description: Scenario (f) - the MPC BFC along single support, the right foot lifted and put back.
+stabilizer: !HorizonBalanceForceConfig
+  bfc:
+    q_com: [3.0e5, 1.0, 3.0e4, 1.0]
+    q_contact: [3.0e4, 1.0, 3.0e4, 1.0]
+    p_contact: 1.0
+    w_f: [0.0, 0.0, 0.5]
+    w_t: [0.5, 0.5, 0.0]
+  node_period: 0.04
+  nodes: 25
+  moves: 8
+  solve_period: 0.01
+  friction_margin: 0.6
+  min_normal_force: 20.0
+  cop_margin: 0.01
+  max_correction: 10.0
+  slack_linear: 1.0
+  slack_quadratic: 0.1
+  reference_inside_constraints: false  # the reference is the motion's
