@@ -4,7 +4,6 @@ reference, the refusals, and scenario (d) with it closed-loop (`d_weight_shift_m
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
@@ -14,6 +13,7 @@ from pydrake.systems.analysis import Simulator
 from bfc_drake import cli
 from bfc_drake.config.loading import load_scenario
 from bfc_drake.loop.diagram import build_diagram, set_initial_state
+from bfc_drake.loop.simulate import run
 from bfc_drake.systems.horizon_balance_force import HorizonBalanceForceController
 from bfc_drake.systems.tracking_balance_force import REFERENCE_INPUTS
 from bfc_drake.systems.tracking_horizon_balance_force import TrackingHorizonBalanceForceController
@@ -61,9 +61,8 @@ def test_the_increments_shift_each_nodes_rows_by_the_reference_wrenches_there(st
     np.testing.assert_array_equal(qp.rhs(w0, y0, np.zeros((N, n6))), qp.rhs(w0, y0))
 
 
-def test_a_moving_reference_gives_increments_where_it_moves():
-    s = load_scenario(D_MPC)
-    h = build_diagram(s)
+def test_a_moving_reference_gives_increments_where_it_moves(weight_shift_mpc):
+    _, _, h = weight_shift_mpc
     st = h.stabilizer
     assert isinstance(st, TrackingHorizonBalanceForceController)
     # The increments read the table vectorized (`field_at`): the same as `at` time by time,
@@ -167,14 +166,14 @@ def test_compare_takes_the_mpc_on_a_motion_with_contact_events():
 
 
 @pytest.fixture(scope="module")
-def weight_shift_mpc(scenario_run):
-    code, metrics, log = scenario_run(D_MPC, "d_mpc")
-    assert code == 0
-    return metrics, log
+def weight_shift_mpc():
+    """(d) with the MPC in full: (metrics, log, the diagram's handles)."""
+    r = run(load_scenario(D_MPC), out_dir=None, record=False, progress=False)
+    return r.metrics, r.log, r.handles
 
 
 def test_d_mpc_stands_and_tracks(weight_shift_mpc):
-    m, _ = weight_shift_mpc
+    m, _, _ = weight_shift_mpc
     assert m["completed"] and not m["fell"]
     assert m["motion"]["com_error_rms_m"] <= 0.005 and m["motion"]["com_error_max_m"] <= 0.010
     for name, c in m["contacts"].items():
@@ -182,7 +181,7 @@ def test_d_mpc_stands_and_tracks(weight_shift_mpc):
 
 
 def test_d_mpc_plans_along_the_reference_and_never_falls_back(weight_shift_mpc):
-    m, log = weight_shift_mpc
+    m, log, _ = weight_shift_mpc
     stats = m["stabilizer_stats"]
     assert stats["solves"] == 600 and stats["mpc_fallbacks"] == 0 and stats["nan_guards"] == 0
     assert stats["mpc_active"] > 100  # the moving reference's rows bind
@@ -194,7 +193,7 @@ def test_d_mpc_lowers_the_light_foots_friction_in_the_hold(weight_shift_mpc, wei
     """In the hold at 80 % (2.0–3.0 s) the right foot carries 79 N. The MPC, its wrenches kept
     inside 0.4 μ over the horizon, keeps the foot's friction ratio a quarter below the tracking
     BFC's or more (measured 0.37 against 0.54, docs/results.md)."""
-    _, log = weight_shift_mpc
+    _, log, _ = weight_shift_mpc
     _, _, bfc_log = weight_shift
 
     def hold_max(lg):
@@ -210,7 +209,7 @@ def test_d_mpc_lowers_the_light_foots_friction_in_the_hold(weight_shift_mpc, wei
                    "split), and the light foot keeps a 17 N fore-aft force the reduced model does not "
                    "predict")
 def test_d_mpc_friction(weight_shift_mpc):
-    m, _ = weight_shift_mpc
+    m, _, _ = weight_shift_mpc
     for name, c in m["contacts"].items():
         assert c["friction_ratio_max"] <= 0.3, (name, c["friction_ratio_max"])
 
@@ -218,7 +217,7 @@ def test_d_mpc_friction(weight_shift_mpc):
 @pytest.mark.xfail(strict=True, reason="measured -0.6 mm (RF): the light foot's CoP reaches its edge at "
                    "the return's onset (the tracking BFC alone: 5.3 mm)")
 def test_d_mpc_cop_margins(weight_shift_mpc):
-    m, _ = weight_shift_mpc
+    m, _, _ = weight_shift_mpc
     for name, c in m["contacts"].items():
         assert c["cop_margin_min_m"] >= 0.010, (name, c["cop_margin_min_m"])
 
@@ -226,7 +225,7 @@ def test_d_mpc_cop_margins(weight_shift_mpc):
 @pytest.mark.xfail(strict=True, reason="measured 0.125 of the weight (LF): the share's error is the "
                    "tracking BFC's (0.124)")
 def test_d_mpc_normal_forces_follow_the_static_share(weight_shift_mpc):
-    m, _ = weight_shift_mpc
+    m, _, _ = weight_shift_mpc
     for name, c in m["motion"]["contacts"].items():
         assert c["normal_force_share_error_max_fraction"] <= 0.10, (name, c)
 
@@ -239,8 +238,10 @@ F_MPC = str(ROOT / "scenarios" / "f_single_support_mpc.yaml")
 
 @pytest.fixture(scope="module")
 def single_support():
+    """(f) with the MPC (it falls at 9.85 s, where the run stops): (scenario, handles, metrics)."""
     s = load_scenario(F_MPC)
-    return s, build_diagram(s)
+    r = run(s, out_dir=None, record=False, progress=False)
+    return s, r.handles, r.metrics
 
 
 def test_one_horizon_qp_per_contact_set_each_the_transition_gains_design(single_support):
@@ -250,7 +251,7 @@ def test_one_horizon_qp_per_contact_set_each_the_transition_gains_design(single_
     from bfc_drake.bfc.motion.horizon_phases import sub_model_design
     from bfc_drake.bfc.motion.transition_gains import _input_rows, _state_columns
 
-    _, h = single_support
+    _, h, _ = single_support
     st = h.stabilizer
     names = h.contact_names
     assert [tuple(names[i] for i in k) for k in st.sets.phases] == [("RF", "LF"), ("LF",)]
@@ -269,7 +270,7 @@ def test_the_rows_follow_the_schedule_over_the_horizon(single_support):
     out of the model; the left foot's rows untouched."""
     from bfc_drake.bfc.mpc import BIG
 
-    s, h = single_support
+    s, h, _ = single_support
     st = h.stabilizer
     sched = st.reference.schedule
     lift = next(e for e in sched.events if e.action == "remove")
@@ -299,7 +300,7 @@ def test_the_rows_follow_the_schedule_over_the_horizon(single_support):
 
 
 def test_in_single_support_the_plan_is_the_stance_foots_and_zero_on_the_free_one(single_support):
-    _, h = single_support
+    _, h, _ = single_support
     st = h.stabilizer
     lift = next(e for e in st.reference.schedule.events if e.action == "remove")
     tau = lift.boundaries[3] + 0.2  # risen: the left foot alone
@@ -321,11 +322,9 @@ def test_in_single_support_the_plan_is_the_stance_foots_and_zero_on_the_free_one
                    "foot's rows bind at 64 N with 52 N of fore-aft force (0.81 of its normal against the "
                    "0.4 mu pyramid), no plan within |v| <= 10 meets them (slacks of kilonewtons), the plan "
                    "stays at its bound and the CoM leaves; the tracking BFC alone stands")
-def test_f_mpc_stands(tmp_path):
-    out = tmp_path / "f_mpc"
-    cli.main(["run", F_MPC, "--no-record", "--out", str(out)])
-    m = json.loads((out / "metrics.json").read_text())
-    assert m["completed"] and not m["fell"], m["fall_reason"]
+def test_f_mpc_stands(single_support):
+    _, _, m = single_support
+    assert not m["fell"], m["fall_reason"]
 
 
 E_MPC = str(ROOT / "scenarios" / "e_hand_on_table_mpc.yaml")
