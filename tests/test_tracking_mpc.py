@@ -248,7 +248,7 @@ def test_one_horizon_qp_per_contact_set_each_the_transition_gains_design(single_
     """(f)'s sets: both feet, then the left foot alone. Each QP's design is the static design of
     that sub-model where the set first holds: its K is the transition gains' K there on the
     set's rows and columns (the gains the tracking BFC runs)."""
-    from bfc_drake.bfc.motion.horizon_phases import sub_model_design
+    from bfc_drake.bfc.motion.horizon_phases import sub_model_design_at
     from bfc_drake.bfc.motion.transition_gains import _input_rows, _state_columns
 
     _, h, _ = single_support
@@ -260,7 +260,7 @@ def test_one_horizon_qp_per_contact_set_each_the_transition_gains_design(single_
         assert phase.qp.n_contacts == len(idx) and phase.qp.prediction.Phi.shape == (ny, ny)
         K = st.gain_schedule.gain(phase.design_time)
         K_set = K[np.ix_(_input_rows(idx), _state_columns(idx))]
-        design = sub_model_design(st.reference, st.sets._weights, idx, phase.design_time)
+        design = sub_model_design_at(st.reference, st.sets._weights, idx, phase.design_time)
         np.testing.assert_allclose(design.K, K_set, rtol=1e-6, atol=1e-6 * np.abs(K_set).max())
 
 

@@ -71,22 +71,17 @@ class HorizonPlan:
     increments over the horizon) and the output's fallback (`fallback_u`).
     """
 
-    def declare_horizon_plan(self, config, contact_friction, control_period, qps=None) -> None:
-        """The limits, the horizon QP around `self.gains`, the plan's discrete state and
-        the `log_mpc` output (`config`: a `config.horizon.HorizonQpConfig` with a `bfc`);
-        `qps`: a function of (limits, layout) giving the QPs the subclass plans on instead
-        (a list; the first is `self.qp`)."""
+    def declare_horizon_plan(self, config, contact_friction, control_period) -> None:
+        """The limits, the horizon QPs (`horizon_qps`; the first is `self.qp`), the plan's
+        discrete state and the `log_mpc` output (`config`: a `config.horizon.HorizonQpConfig`
+        with a `bfc`)."""
         t0 = time.perf_counter()
         self.config = config
         self.limits = contact_wrench_limits(self._names, contact_friction, config)
         if config.reference_inside_constraints:
             redesign_inside_limits(self, config.bfc)
         self.layout = MpcLayout.uniform(config.node_period, config.nodes, config.moves)
-        if qps is None:
-            all_qps = [build_horizon_qp(self.gains, self.limits, self.layout, config.max_correction,
-                                        config.slack_linear, config.slack_quadratic)]
-        else:
-            all_qps = list(qps(self.limits, self.layout))
+        all_qps = self.horizon_qps(config)
         self.qp = all_qps[0]
         max_variables = max(q.n_variables for q in all_qps)
         self.build_time_s += time.perf_counter() - t0
@@ -103,6 +98,12 @@ class HorizonPlan:
         self.DeclarePeriodicUnrestrictedUpdateEvent(config.solve_period, 0.0, self._replan)
         self.DeclareVectorOutputPort("log_mpc", LOG_MPC_SIZE, self._calc_log,
                                      prerequisites_of_calc={self.xd_ticket()})
+
+    def horizon_qps(self, config) -> list:
+        """The QPs the controller plans on (built once, in `declare_horizon_plan`, after
+        `self.limits` and `self.layout`): the one around `self.gains`."""
+        return [build_horizon_qp(self.gains, self.limits, self.layout, config.max_correction,
+                                 config.slack_linear, config.slack_quadratic)]
 
     def plan_problem(self, context) -> PlanProblem:
         """The QP to plan on now and its data (`PlanProblem`)."""

@@ -50,17 +50,19 @@ class TrackingHorizonBalanceForceController(HorizonPlan, TrackingBalanceForceCon
         super().__init__(controller_plant, contact_names, q0, contact_stiffness, contact_friction,
                          model_error, config.bfc, path, **tracking)
         self.sets = None
-        qps = None
-        if self.reference.schedule is not None:
-            def qps(limits, layout):
-                self.sets = SetHorizonQps(self.reference, BlendedLqrWeights.from_gains(self.gains), limits,
-                                          layout, config.max_correction, config.slack_linear,
-                                          config.slack_quadratic)
-                return [p.qp for p in self.sets.phases.values()]
-        self.declare_horizon_plan(config, contact_friction, control_period, qps)
+        self.declare_horizon_plan(config, contact_friction, control_period)
         self._phase_keys = {} if self.sets is None else {k: i + 1 for i, k in enumerate(self.sets.phases)}
         self._time_in = self.DeclareVectorInputPort("reference_time", 1)
         self._node_times = self.layout.node_period * np.arange(1, self.layout.nodes + 1)
+
+    def horizon_qps(self, config) -> list:
+        """With contact events, one QP per contact set (`self.sets`); else the static design's."""
+        if self.reference.schedule is None:
+            return super().horizon_qps(config)
+        self.sets = SetHorizonQps(self.reference, BlendedLqrWeights.from_gains(self.gains), self.limits,
+                                  self.layout, config.max_correction, config.slack_linear,
+                                  config.slack_quadratic)
+        return [p.qp for p in self.sets.phases.values()]
 
     def wrench_increments(self, tau: float) -> np.ndarray:
         """(N, 6n): w*(τ + t_j) − w*(τ) at the horizon's nodes, from the reference's table."""

@@ -4,8 +4,9 @@ A contact schedule (``bfc.motion.contact_schedule``) changes the reduced model's
 set. The MPC's prediction (``bfc.mpc``: Φ, Γ, C_y) is one contact set's, so this module
 builds one horizon QP per contact set the motion passes through: the static design
 (eqs. 14–22) of the sub-model of the contacts in the model, at the quasi-static
-equilibrium where that set first holds (as ``transition_gains.TransitionGains`` designs
-it), and ``bfc.mpc.build_horizon_qp`` on it with those contacts' limits.
+equilibrium where that set first holds (``transition_gains.sub_model_design``, the design
+``TransitionGains`` embeds), and ``bfc.mpc.build_horizon_qp`` on it with those contacts'
+limits.
 
 Along the horizon, from the reference time τ, the rows move with the schedule
 (`schedule_rhs_offset`):
@@ -29,38 +30,24 @@ from types import SimpleNamespace
 import numpy as np
 
 from bfc_drake.bfc.constrained import WrenchLimits
-from bfc_drake.bfc.design import blended_system
-from bfc_drake.bfc.linearization import blend_jacobian_analytic, linearize_analytic
-from bfc_drake.bfc.model import ReducedModel, state_from_world
 from bfc_drake.bfc.motion.reference import MotionReference
-from bfc_drake.bfc.motion.transition_gains import _input_rows, _state_columns
+from bfc_drake.bfc.motion.transition_gains import _input_rows, _state_columns, sub_model_design
 from bfc_drake.bfc.motion.tvlqr import BlendedLqrWeights
 from bfc_drake.bfc.mpc import BIG, HorizonQp, MpcLayout, build_horizon_qp, scaled_constraint_rows
-from bfc_drake.math.lqr import continuous_lqr
 
-__all__ = ["PhaseQp", "SetHorizonQps", "sub_model_design"]
+__all__ = ["PhaseQp", "SetHorizonQps", "sub_model_design_at"]
 
 
-def sub_model_design(reference: MotionReference, weights: BlendedLqrWeights, idx,
-                     t: float) -> SimpleNamespace:
-    """The static design (eqs. 14–22) of the contacts `idx` at the quasi-static equilibrium of
-    the reference at time t (its CoM p(t), the schedule's prescribed wrenches): what
-    ``bfc.mpc.horizon_prediction`` reads (A_y, B_y, K, N, x_star, model, P, Q)."""
-    m = reference.model
-    idx = list(idx)
+def sub_model_design_at(reference: MotionReference, weights: BlendedLqrWeights, idx,
+                        t: float) -> SimpleNamespace:
+    """``transition_gains.sub_model_design`` of the contacts `idx` at the reference's
+    quasi-static equilibrium at time t (its CoM p(t), the schedule's prescribed wrenches)."""
     com = reference.path.position(t)
     s, _ = reference.quasi_static_deflection(com, None, t=t)
     pos, rot = reference.contact_poses(s, t)
-    sub = ReducedModel(m.mass, m.inertia, [m.contacts[i] for i in idx], m.rest_positions[idx],
-                       m.rest_rotations[idx], m.gravity)
-    xs = state_from_world(com, np.zeros(3), reference.base_rotation, np.zeros(3), pos[idx], rot[idx])
-    cols, rows = _state_columns(idx), _input_rows(idx)
-    A, B = linearize_analytic(sub, xs)
-    M = blend_jacobian_analytic(sub, xs)
-    N, A_y, B_y = blended_system(A, B, M, weights.w_diag[cols])
-    Q, P = weights.Q[np.ix_(cols, cols)], weights.P[np.ix_(rows, rows)]
-    K, _ = continuous_lqr(A_y, B_y, Q, P)
-    return SimpleNamespace(A_y=A_y, B_y=B_y, K=K, N=N, x_star=xs, model=sub, P=P, Q=Q, time=t)
+    design = sub_model_design(reference, weights, idx, com, pos, rot)
+    design.time = t
+    return design
 
 
 @dataclass
@@ -91,7 +78,6 @@ class SetHorizonQps:
         t0 = time.perf_counter()
         self.reference = reference
         self.layout = layout
-        self._n = reference.model.n_contacts
         self._node_times = layout.node_period * np.arange(1, layout.nodes + 1)
         limits = tuple(limits)
         first: dict[tuple, float] = {}
@@ -107,7 +93,7 @@ class SetHorizonQps:
         self.build_time_s = time.perf_counter() - t0
 
     def _build(self, idx, t: float) -> PhaseQp:
-        design = sub_model_design(self.reference, self._weights, idx, t)
+        design = sub_model_design_at(self.reference, self._weights, idx, t)
         lims = [self._limits[i] for i in idx]
         qp = build_horizon_qp(design, lims, self.layout, *self._settings)
         return self._phase(idx, qp, lims, t)
@@ -124,10 +110,6 @@ class SetHorizonQps:
     def in_model(self, t: float) -> tuple[int, ...]:
         """The contacts in the reduced model at t (the schedule's phases)."""
         return tuple(i for i, ph in enumerate(self.reference.schedule.phases(t)) if ph.in_model)
-
-    @property
-    def max_variables(self) -> int:
-        return max(p.qp.n_variables for p in self.phases.values())
 
     def _phase(self, idx, qp: HorizonQp, lims: list[WrenchLimits], t: float) -> PhaseQp:
         N = self.layout.nodes

@@ -34,6 +34,7 @@ without the orientation columns the base's tilt in single support (a few mrad, o
 from __future__ import annotations
 
 import time
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -45,7 +46,7 @@ from bfc_drake.bfc.motion.tvlqr import BlendedLqrWeights
 from bfc_drake.math.lqr import continuous_lqr
 from bfc_drake.math.so3 import skew
 
-__all__ = ["TransitionGains", "free_contact_gain", "embed_gain", "FREE_CONTACT_FREQUENCY"]
+__all__ = ["TransitionGains", "free_contact_gain", "embed_gain", "sub_model_design", "FREE_CONTACT_FREQUENCY"]
 
 FREE_CONTACT_FREQUENCY = 10.0  # rad/s: the free-contact task's natural frequency (critically damped)
 
@@ -57,6 +58,26 @@ def _state_columns(idx) -> np.ndarray:
 
 def _input_rows(idx) -> np.ndarray:
     return np.concatenate([np.arange(6 * i, 6 * i + 6) for i in idx])
+
+
+def sub_model_design(reference: MotionReference, weights: BlendedLqrWeights, idx, com, positions,
+                     rotations) -> SimpleNamespace:
+    """The static design (eqs. 14–22) of the sub-model of contacts `idx` at rest with the CoM at
+    `com` and the contacts at (positions, rotations) (all n of them, (n, 3) and (n, 3, 3)):
+    A_y, B_y, K, N, x_star, model, P and Q (what ``bfc.mpc.horizon_prediction`` reads)."""
+    m = reference.model
+    idx = list(idx)
+    sub = ReducedModel(m.mass, m.inertia, [m.contacts[i] for i in idx], m.rest_positions[idx],
+                       m.rest_rotations[idx], m.gravity)
+    xs = state_from_world(com, np.zeros(3), reference.base_rotation, np.zeros(3), positions[idx],
+                          rotations[idx])
+    cols, rows = _state_columns(idx), _input_rows(idx)
+    A, B = linearize_analytic(sub, xs)
+    M = blend_jacobian_analytic(sub, xs)
+    N, A_y, B_y = blended_system(A, B, M, weights.w_diag[cols])
+    Q, P = weights.Q[np.ix_(cols, cols)], weights.P[np.ix_(rows, rows)]
+    K, _ = continuous_lqr(A_y, B_y, Q, P)
+    return SimpleNamespace(A_y=A_y, B_y=B_y, K=K, N=N, x_star=xs, model=sub, P=P, Q=Q)
 
 
 def embed_gain(K_sub: np.ndarray, idx, n: int) -> np.ndarray:
@@ -124,20 +145,8 @@ class TransitionGains:
                                                           rotations[idx].ravel()]), 10)))
         if key in self._cache:
             return self._cache[key]
-        m = self.reference.model
-        idx = list(idx)
-        sub = ReducedModel(m.mass, m.inertia, [m.contacts[i] for i in idx], m.rest_positions[idx],
-                           m.rest_rotations[idx], m.gravity)
-        xs = state_from_world(com, np.zeros(3), self.reference.base_rotation, np.zeros(3),
-                              positions[idx], rotations[idx])
-        cols = _state_columns(idx)
-        rows = _input_rows(idx)
-        A, B = linearize_analytic(sub, xs)
-        M = blend_jacobian_analytic(sub, xs)
-        _, A_y, B_y = blended_system(A, B, M, self.weights.w_diag[cols])
-        K_sub, _ = continuous_lqr(A_y, B_y, self.weights.Q[np.ix_(cols, cols)],
-                                  self.weights.P[np.ix_(rows, rows)])
-        K = embed_gain(K_sub, idx, self._n)
+        design = sub_model_design(self.reference, self.weights, idx, com, positions, rotations)
+        K = embed_gain(design.K, idx, self._n)
         self._cache[key] = K
         return K
 
