@@ -5,6 +5,7 @@ The public API (README "Composing a diagram"), imported on first use so that
 before pydrake is imported, `bfc_drake.loop.interrupt`):
 
     scenario = bfc_drake.load_scenario("scenarios/a_two_feet_push.yaml")
+    bfc_drake.validate(scenario)      # a Scenario built or edited in Python: the file's checks
     handles = bfc_drake.build_diagram(scenario)          # or, composed:
     builder = DiagramBuilder()
     station = bfc_drake.add_station(builder, scenario)    # plant, F/T, pushes, Meshcat
@@ -28,6 +29,8 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 # name -> (module, attribute)
 _EXPORTS = {
     "load_scenario": ("bfc_drake.config.loading", "load_scenario"),
+    "validate": ("bfc_drake.config.api_checks", "validate_scenario"),
+    "ScenarioError": ("bfc_drake.config.errors", "ScenarioError"),
     "Scenario": ("bfc_drake.config.schema", "Scenario"),
     "add_station": ("bfc_drake.loop.station", "add_station"),
     "assemble_plant": ("bfc_drake.plant.assembly", "assemble_plant"),

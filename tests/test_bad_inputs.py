@@ -416,8 +416,42 @@ def test_first_signal_is_recorded_second_raises_outside_a_run():
     assert signal.getsignal(signal.SIGINT) is not interrupt._handler
 
 
-def test_signal_before_the_simulation_writes_an_interrupted_folder(tmp_path):
-    """A signal during the build: the run stops at t = 0, and its folder says so."""
+def test_interruptible_raises_at_the_first_signal_even_inside_a_run():
+    import os
+    import threading
+
+    from bfc_drake.loop import interrupt
+
+    restore = interrupt.install()
+    try:
+        with interrupt.protected(), pytest.raises(interrupt.Interrupted):
+            with interrupt.interruptible():
+                os.kill(os.getpid(), signal.SIGINT)  # the first one: at once
+                time.sleep(1.0)
+                raise AssertionError("not interrupted")
+    finally:
+        restore()
+    restore = interrupt.install()
+    try:  # a thread's block is no interruptible one: the handler runs in the main thread
+        seen = []
+
+        def build():
+            with interrupt.interruptible():
+                os.kill(os.getpid(), signal.SIGINT)
+                time.sleep(0.05)
+                seen.append(interrupt.requested())
+
+        with interrupt.protected():
+            worker = threading.Thread(target=build)
+            worker.start()
+            worker.join()
+        assert seen == [signal.SIGINT]
+    finally:
+        restore()
+
+
+def test_signal_before_the_build_writes_an_interrupted_folder(tmp_path):
+    """A signal before the build: nothing is built, and the folder says interrupted at t = 0."""
     import os
 
     from bfc_drake.config.loading import load_scenario
@@ -431,9 +465,55 @@ def test_signal_before_the_simulation_writes_an_interrupted_folder(tmp_path):
         result = simulate.run(scenario, tmp_path / "out", progress=False)
     finally:
         restore()
-    m = _check_truthful(tmp_path / "out")
-    assert m["interrupted"] and not m["completed"] and m["duration_s"] == 0.0
-    assert result.metrics["verdict"] == "interrupted"
+    m = json.loads((tmp_path / "out" / "metrics.json").read_text())
+    assert m["interrupted"] and m["build_interrupted"] and not m["completed"]
+    assert m["duration_s"] == 0.0 and m["signal"] == "SIGINT"
+    assert m["verdict"] == result.metrics["verdict"] == "interrupted"
+    assert (tmp_path / "out" / "scenario.yaml").is_file()
+    assert not (tmp_path / "out" / "log.npz").exists(), "no diagram, no log"
+    assert result.handles is None
+
+
+def _signal_during_build(tmp_path, scenario, signals, after_s):
+    """Start `run scenario`, wait for its build to start (its progress line) and `after_s`
+    more, send `signals` (10 ms apart): (exit code, seconds from the first signal to the
+    exit, stdout, stderr, metrics)."""
+    out = tmp_path / "out"
+    p = _start(tmp_path, "run", scenario, "--no-record", "--out", out)
+    try:
+        for line in p.stderr:
+            if line.startswith("  building the diagram"):
+                break
+        time.sleep(after_s)
+        assert p.poll() is None, "the build ended before the signal"
+        t0 = time.monotonic()
+        for sig in signals:
+            p.send_signal(sig)
+            time.sleep(0.01)
+        stdout, rest = p.communicate(timeout=120)
+        elapsed = time.monotonic() - t0
+    finally:
+        p.kill()
+    return p.returncode, elapsed, stdout, rest, json.loads((out / "metrics.json").read_text())
+
+
+@pytest.mark.parametrize("signals, after_s", [((signal.SIGINT,), 0.5), ((signal.SIGINT,), 6.0),
+                                              ((signal.SIGINT, signal.SIGINT), 3.0)],
+                         ids=["early", "reference", "twice"])
+def test_signal_during_a_motion_build_exits_within_2s(tmp_path, signals, after_s):
+    """Scenario (e)'s build (IK, designs, its reference's integration and tables: 30-60 s)
+    stops within 2 s of a signal, and its folder says so."""
+    code, elapsed, stdout, err, m = _signal_during_build(
+        tmp_path, ROOT / "scenarios" / "e_hand_on_table.yaml", signals, after_s)
+    assert code == 130, err
+    assert elapsed < 2.0, f"exited {elapsed:.2f} s after the signal"
+    assert "Traceback" not in err, err
+    assert [line for line in err.splitlines() if line.startswith("error:")] == [
+        "error: interrupted by SIGINT; the run folder holds the run up to then "
+        "(metrics.json: interrupted: true)"], err
+    assert m["interrupted"] and m["build_interrupted"] and m["verdict"] == "interrupted"
+    assert m["duration_s"] == 0.0 and m["wall_time_s"] >= after_s
+    assert "INTERRUPTED (SIGINT) at 0.00 s" in stdout
 
 
 def test_slid_and_lost_contact_from_the_log():

@@ -96,4 +96,4 @@ def test_compare_refuses_unknown_controllers_by_name(capsys):
 
     assert main(["compare", "--controllers", "bfc,bogus"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and err[0].startswith("error: <command line>: field '--controllers'")
+    assert len(err) == 1 and err[0].startswith("error: bfc-drake compare: field '--controllers'")

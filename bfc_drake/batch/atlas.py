@@ -251,6 +251,7 @@ def plan_atlas(scenario_path: Path, controllers, directions=8, stiffness_errors=
     steps per cell (at most `limits.MAX_BISECTION_STEPS`) and the runs it may take (at most
     `limits.MAX_PLANNED_RUNS`). Raises `ScenarioError`."""
     from bfc_drake.batch.limits import MAX_BISECTION_STEPS, bisection_steps, check_planned_runs
+    from bfc_drake.config.command_line import check_motion_fits
     from bfc_drake.config.errors import ScenarioError
 
     label = label or str(scenario_path)
@@ -258,6 +259,8 @@ def plan_atlas(scenario_path: Path, controllers, directions=8, stiffness_errors=
     overrides = list(overrides)
     base = controller_scenarios(scenario_path, controllers, overrides, label)  # --set's own fields
     if duration is not None:
+        for variant in base.values():  # a motion cut short is --duration's, not the file's
+            check_motion_fits(variant, duration, label, "--duration")
         overrides.append(f"duration={duration!r}")
         try:
             base = controller_scenarios(scenario_path, controllers, overrides, label)

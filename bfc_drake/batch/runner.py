@@ -19,6 +19,11 @@ finished are results as usual, the runs in progress stop at their next step (the
 workers are told, as the signal would; their folders are written as interrupted),
 the others are cancelled, and a cancelled task whose folder holds a run of this batch
 (its `metrics.json` written since the batch started) is reported as that run.
+
+Before any run starts, each task's folder that exists is cleared of what a run owns
+(`plan_tasks`): an earlier batch's run there (another duration, another `--set`) would
+otherwise still say `completed: true` in a folder this batch's summary calls cancelled.
+A folder a cancelled task names thus holds no run at all.
 """
 
 import asyncio
@@ -237,6 +242,33 @@ def _failed(task: ScenarioTask, status: str, error: str) -> TaskResult:
     return TaskResult(task.key, status, None, task.out_dir, error, info=dict(task.info))
 
 
+def clear_earlier_run(folder) -> None:
+    """Remove from `folder`, if it exists, what a run owns (`loop.simulate.prepare_run_folder`:
+    `scenario.yaml`, `metrics.json`, `log.npz`, `recording.html`, `plots/`; anything else
+    stays). A folder that cannot be cleared is left to its run, whose write then fails and
+    says why."""
+    folder = Path(folder)
+    try:
+        if not folder.exists():
+            return  # nothing to clear; the run creates it
+        from bfc_drake.loop.simulate import prepare_run_folder  # noqa: PLC0415 - pydrake: only to clear
+
+        prepare_run_folder(folder)
+    except OSError:
+        pass
+
+
+def plan_tasks(tasks, planned: set | None = None) -> None:
+    """Before any of `tasks` runs: clear each one's folder of an earlier run (`clear_earlier_run`),
+    so that none looks finished unless this batch finishes it. `planned`, if given, holds the
+    folders already cleared (each is cleared once, before its run) and collects these."""
+    for task in tasks:
+        if task.out_dir and (planned is None or task.out_dir not in planned):
+            clear_earlier_run(task.out_dir)
+            if planned is not None:
+                planned.add(task.out_dir)
+
+
 def result_on_disk(task: ScenarioTask, since: float) -> TaskResult | None:
     """The run of `task` in its folder, if it is one of this batch: its `metrics.json`
     written at or after `since` (the batch's start, `time.time()`; `CLOCK_SLACK_S`
@@ -324,11 +356,19 @@ class Batch:
         self._tasks = {}
         self._completed = as_completed([], loop=self.client.loop, with_results=False)
         self._held = []  # submitted after a signal: not run
+        self._planned = set()  # the run folders cleared of earlier runs (`plan`)
         self.interrupted = False
         self.started_at = time.time()  # the wall clock's: a run folder's files are dated by it
 
+    def plan(self, tasks) -> None:
+        """Clear the folders of `tasks` of earlier runs (`plan_tasks`) before any is submitted;
+        `submit` plans a task not planned here (an atlas's probe, when it is asked for)."""
+        plan_tasks(tasks, self._planned)
+
     def submit(self, task: ScenarioTask, count_in_total: bool = False) -> None:
-        """Run `task` on the cluster; after a signal it is not run (its result: cancelled)."""
+        """Run `task` on the cluster (its folder cleared of an earlier run first, if `plan` did
+        not); after a signal it is not run (its result: cancelled)."""
+        self.plan([task])
         if self.interrupted:
             self._held.append(task)
             if count_in_total:
@@ -403,6 +443,7 @@ def run_tasks(tasks: list[ScenarioTask], cluster: BatchCluster, task_function=ru
               progress: bool = True, desc: str = "runs") -> list[TaskResult]:
     """Run `tasks` on `cluster`; their results in the order of `tasks`."""
     batch = Batch(cluster, task_function, total=len(tasks), desc=desc, progress=progress)
+    batch.plan(tasks)
     for task in tasks:
         batch.submit(task)
     by_key = {r.key: r for r in batch.results()}
@@ -411,7 +452,9 @@ def run_tasks(tasks: list[ScenarioTask], cluster: BatchCluster, task_function=ru
 
 def run_serially(tasks: list[ScenarioTask], task_function=run_scenario_task,
                  progress: bool = True, desc: str = "serial") -> list[TaskResult]:
-    """The same tasks one after the other in this process (the speed-up's reference)."""
+    """The same tasks one after the other in this process (the speed-up's reference), their
+    folders cleared of earlier runs first (`plan_tasks`)."""
+    plan_tasks(tasks)
     bar = Progress(len(tasks), desc, progress)
     results = []
     try:

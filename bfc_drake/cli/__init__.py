@@ -38,4 +38,18 @@ if sys.argv[0].endswith("bfc-drake") or sys.argv[0] == "-m":
 
 from bfc_drake.cli.main import main  # noqa: E402
 
-__all__ = ["main"]
+
+def entry() -> int:
+    """The console script: `main()`, then the exit with its code. The work is done and the
+    code decided: a further SIGINT or SIGTERM during the interpreter's teardown (pydrake's and
+    numba's, about 0.4 s) is ignored, where Python's own handler, back by then, would end the
+    process with -2 instead of 130."""
+    import signal
+
+    code = main()
+    for s in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(s, signal.SIG_IGN)
+    return code
+
+
+__all__ = ["main", "entry"]

@@ -3,7 +3,7 @@ handlers)."""
 
 import sys
 
-from bfc_drake.cli import main
+from bfc_drake.cli import entry
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(entry())

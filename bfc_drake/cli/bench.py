@@ -27,9 +27,13 @@ MPC_SUMMARY = ("solver", "count", "median", "p99", "max", "fallback_fraction", "
 def cmd_bench(args) -> int:
     import dataclasses as dc
 
-    from bfc_drake.config.command_line import check_bench_options, check_cli_number, check_json
+    from bfc_drake.config.command_line import (
+        check_bench_options,
+        check_cli_number,
+        check_json,
+        validate_with_duration,
+    )
     from bfc_drake.config.errors import ScenarioError
-    from bfc_drake.config.validation import validate
     from bfc_drake.experiments import bench
 
     check_bench_options(args)
@@ -56,10 +60,7 @@ def cmd_bench(args) -> int:
                          maximum=100_000)
         for label, variant in controller_scenarios(loaded, controllers, args.label).items():
             scenario = dc.replace(variant, duration=args.duration, record=False)
-            try:
-                validate(scenario, args.label)
-            except ScenarioError as e:  # the duration is --duration's
-                raise ScenarioError(str(e).replace("field 'duration'", "field '--duration'")) from None
+            validate_with_duration(scenario, args.label)  # the duration is --duration's
             runs.append((loaded.name, label, scenario))
     json_path = check_json(args, DEFAULT_BENCH_JSON)
     reports = []
@@ -161,18 +162,13 @@ def _bench_batch_command(loaded, args) -> int:
 
     from bfc_drake.batch import commands as bc
     from bfc_drake.batch.tasks import ScenarioTask
-    from bfc_drake.config.command_line import check_cli_number
-    from bfc_drake.config.errors import ScenarioError
+    from bfc_drake.config.command_line import check_cli_number, validate_with_duration
     from bfc_drake.config.loading import dump_scenario
-    from bfc_drake.config.validation import validate
 
     check_cli_number(args.label, "--batch", args.batch, minimum=1, integer=True, maximum=1000)
     bc.check_batch_options(args)
     scenario = dc.replace(loaded, duration=args.duration, record=False)
-    try:
-        validate(scenario, args.label)
-    except ScenarioError as e:
-        raise ScenarioError(str(e).replace("field 'duration'", "field '--duration'")) from None
+    validate_with_duration(scenario, args.label)  # the duration is --duration's
     args.out = None
     last = f"run{args.batch - 1}"
     out = prepare_out_dir(args, Path("runs") / f"bench_batch_{scenario.name}", option="--batch",

@@ -32,7 +32,7 @@ def _main(argv, state: dict) -> int:
         args = make_parser().parse_args(argv)
     except SystemExit as e:  # --help (0) or a bad argument (2, one line already printed)
         return e.code if isinstance(e.code, int) else EXIT_BAD_INPUT
-    args.label, args.created = "<command line>", []
+    args.label, args.created = f"bfc-drake {args.command}", []  # until a scenario file names it
     state["args"] = args
     from bfc_drake.config.errors import DesignError, ScenarioError
 

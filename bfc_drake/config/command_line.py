@@ -9,6 +9,8 @@
 - `check_port_free`: `run --live --port P` with P free on localhost.
 - `refuse_set`: a `--set` of a field the command sets itself (it would be ignored).
 - `check_bench_options`, `check_json`: bench's option combinations and its report file.
+- `check_motion_fits`, `validate_with_duration`: a scenario whose duration an option gives
+  (`bench --duration`, the atlas's `--duration`), its failures named by the option.
 """
 
 import errno
@@ -215,3 +217,28 @@ def check_out_file(path: Path, label: str, option: str) -> None:
         bad(f"its folder {parent} does not exist")
     if not os.access(parent, os.W_OK) or (path.exists() and not os.access(path, os.W_OK)):
         bad("not writable")
+
+
+def check_motion_fits(scenario, duration: float, label: str, option: str = "--duration") -> None:
+    """Refuse a run duration, given by `option`, that ends before the (checked) scenario's
+    motion does: the option cut it short, not the file's `motion:` block."""
+    from bfc_drake.config.motion import motion_end  # noqa: PLC0415 - only with a motion
+
+    if scenario.motion is None:
+        return
+    end, what = motion_end(scenario.motion, [c.name for c in scenario.contacts])
+    if end > duration + 1e-9:
+        raise ScenarioError(f"{label}: field '{option}': {duration:g} s ends before the scenario's motion "
+                            f"({what} at {end:g} s)")
+
+
+def validate_with_duration(scenario, label: str, option: str = "--duration") -> None:
+    """Check `scenario`, whose `duration` the option `option` set: the motion it would cut
+    short (`check_motion_fits`) and every field, with `duration`'s failures named `option`."""
+    from bfc_drake.config.validation import validate  # noqa: PLC0415 - needs Drake
+
+    check_motion_fits(scenario, scenario.duration, label, option)
+    try:
+        validate(scenario, label)
+    except ScenarioError as e:
+        raise ScenarioError(str(e).replace("field 'duration'", f"field '{option}'")) from None

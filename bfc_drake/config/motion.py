@@ -32,6 +32,15 @@ remaining contacts' support polygon, if two transitions overlap, if the CoM move
 a transition runs (a transition needs a keyframe's hold), or if an approach comes down
 faster than `MAX_APPROACH_SPEED`.
 
+The touch-down detector's thresholds (`touch_down`) are checked with or without contact
+events, each bounded by what it means: `touch_force` at most the robot's weight (before it
+joins, a landing contact carries no reference load and cannot press harder without lifting
+the robot off the others), `release_force` below `touch_force`, `height_tolerance` at most
+the highest lift `MAX_LIFT_HEIGHT`, `lateral_tolerance` at most the half-length of the
+scenario's largest sole or palm (farther, the frame lands beside its site), `timeout` at
+most a keyframe's longest duration and `debounce` shorter than `timeout` (else the
+reference reports the touch-down missed before the detector could declare it).
+
 `validate_motion` refuses, naming the field, before any simulation: unknown or repeated
 names, a `toward` that is no contact of the scenario, durations out of their bounds, a
 path that ends after the run, a target outside the support polygon (the convex hull of
@@ -50,9 +59,10 @@ import numpy as np
 
 from bfc_drake.bfc.motion.contact_schedule import ACTIONS, ContactEvent, ContactSchedule
 from bfc_drake.bfc.motion.path import PROFILES, CoMKeyframePath, CoMMove
+from bfc_drake.math.constants import GRAVITY
 
 __all__ = ["CoMKeyframeConfig", "MotionConfig", "keyframe_targets", "motion_path", "validate_motion",
-           "keyframe_field", "MAX_KEYFRAMES", "MAX_HEIGHT_CHANGE", "MIN_SEGMENT_DURATION"]
+           "keyframe_field", "motion_end", "MAX_KEYFRAMES", "MAX_HEIGHT_CHANGE", "MIN_SEGMENT_DURATION"]
 
 MAX_KEYFRAMES = 100
 # s: a move shorter than this is faster than the contacts' viscoelastic lag (33 ms for
@@ -303,8 +313,59 @@ def validate_motion(s, err, rotation_of) -> None:
             if dist > reach.com[c.name]:
                 err(f, f"keyframe '{kf.name}': the CoM target is {dist:.3f} m from contact {c.name} "
                     f"(contacts[{j}]), beyond the {reach.com[c.name]:.3f} m the robot reaches from it")
+    _validate_touch_down(s, err)
     if m.contacts:
         _validate_contact_events(s, err, rotation_of, seen)
+
+
+def _validate_touch_down(s, err) -> None:
+    """`motion.touch_down` of scenario `s`, with or without contact events: each field
+    finite and positive (`release_force` may be 0), and within what it can mean (module
+    docstring)."""
+    from bfc_drake.robot.humanoid import CONTACTS, kinematic_reach  # noqa: PLC0415 - needs Drake
+
+    td = s.motion.touch_down
+    f = "motion.touch_down"
+    for k in ("touch_force", "release_force", "height_tolerance", "lateral_tolerance", "debounce", "timeout"):
+        v = getattr(td, k)
+        zero = k == "release_force"
+        if not np.isfinite(v) or v < 0 or (v == 0 and not zero):
+            err(f"{f}.{k}", f"must be a positive number{' or 0' if zero else ''}, got {v}")
+    weight = kinematic_reach().mass * GRAVITY
+    if td.touch_force > weight:
+        err(f"{f}.touch_force", f"must be at most the robot's weight, {weight:.0f} N (a landing contact "
+            "carries no reference load before it joins, and cannot press harder than the weight without "
+            "lifting the robot off its other contacts: the touch-down would never be seen), got "
+            f"{td.touch_force:g}")
+    if not td.release_force < td.touch_force:
+        err(f"{f}.release_force", f"must lie in [0, touch_force = {td.touch_force}), got {td.release_force}")
+    if td.height_tolerance > MAX_LIFT_HEIGHT:
+        err(f"{f}.height_tolerance", f"must be at most {MAX_LIFT_HEIGHT} m, the highest lift (a wider "
+            f"tolerance accepts the frame anywhere along its approach), got {td.height_tolerance:g}")
+    lateral, widest = max((max(CONTACTS[c.name].half_size), c.name) for c in s.contacts)
+    if td.lateral_tolerance > lateral:
+        err(f"{f}.lateral_tolerance", f"must be at most {lateral:g} m, the half-length of the scenario's "
+            f"largest sole or palm ({widest}'s: a frame farther from its site lands beside it, not on it), "
+            f"got {td.lateral_tolerance:g}")
+    if td.timeout > MAX_SEGMENT_DURATION:
+        err(f"{f}.timeout", f"must be at most {MAX_SEGMENT_DURATION:g} s, a keyframe's longest duration, "
+            f"got {td.timeout:g}")
+    if not td.debounce < td.timeout:
+        err(f"{f}.debounce", f"must be shorter than touch_down.timeout = {td.timeout:g} s (the reference "
+            "reports the touch-down missed at the timeout, before a longer debounce could declare it), "
+            f"got {td.debounce:g}")
+
+
+def motion_end(motion: MotionConfig, contact_names) -> tuple[float, str]:
+    """(s, what): when the motion ends, its path's last hold or its last contact event,
+    whichever is later, and which one it is; a run shorter than this cuts the motion short.
+    `contact_names`: the scenario's contacts (the events name theirs)."""
+    end = motion.start + sum(kf.duration + kf.hold for kf in motion.keyframes)
+    what = "its path ends"
+    for config, event in zip(motion.contacts, contact_events(motion, contact_names), strict=True):
+        if event.end > end:
+            end, what = event.end, f"its contact event '{config.name}' ends"
+    return end, what
 
 
 def _validate_contact_events(s, err, rotation_of, keyframe_names) -> None:
@@ -327,14 +388,6 @@ def _validate_contact_events(s, err, rotation_of, keyframe_names) -> None:
         err("motion.free_contact_frequency", f"must lie in [1, 100] rad/s, got {m.free_contact_frequency}")
     if not 0.005 <= m.gain_time_step <= 0.5:
         err("motion.gain_time_step", f"must lie in [0.005, 0.5] s, got {m.gain_time_step}")
-    td = m.touch_down
-    for k in ("touch_force", "height_tolerance", "lateral_tolerance", "debounce", "timeout"):
-        v = getattr(td, k)
-        if not (np.isfinite(v) and v > 0):
-            err(f"motion.touch_down.{k}", f"must be a positive number, got {v}")
-    if not 0.0 <= td.release_force < td.touch_force:
-        err("motion.touch_down.release_force", f"must lie in [0, touch_force = {td.touch_force}), "
-            f"got {td.release_force}")
     for i, ev in enumerate(m.contacts):  # the names first: the checks below read them
         if ev.contact not in names:
             err(f"motion.contacts[{i}].contact", f"unknown contact '{ev.contact}': the scenario's contacts "

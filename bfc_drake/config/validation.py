@@ -383,10 +383,20 @@ def _check_split_weights(s: Scenario, err) -> None:
             "split: least_norm) only")
 
 
+def _check_split_cop_margin(s: Scenario, err) -> None:
+    """`internal_forces.split_cop_margin`: the margin of the min_friction split's CoP regions;
+    the least_norm split has no CoP regions, so a margin set beside it would be ignored."""
+    if s.internal_forces.split_cop_margin is not None and s.split != "min_friction":
+        err("internal_forces.split_cop_margin", f"applies to the min_friction split only (the margin of its "
+            f"CoP regions; the {s.split} split has none), got {s.internal_forces.split_cop_margin:g} with "
+            f"split: {s.split}; leave it null or set split: min_friction")
+
+
 def _check_split(s: Scenario, err) -> None:
     """With `split: min_friction`, refuse a stance that has no such split at rest (the
     preload, x* and the regulator need it), naming the limits that decide it."""
     _check_split_weights(s, err)
+    _check_split_cop_margin(s, err)
     if s.split != "min_friction":
         return
     from bfc_drake.bfc.errors import InfeasibleWrenchError  # noqa: PLC0415

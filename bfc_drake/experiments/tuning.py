@@ -17,7 +17,7 @@ import itertools
 import json
 from pathlib import Path
 
-from bfc_drake.experiments.compare import baseline_variant
+from bfc_drake.experiments.compare import MotionControllerError, baseline_variant
 from bfc_drake.loop import interrupt
 from bfc_drake.loop.simulate import run
 
@@ -39,8 +39,33 @@ def _score(m: dict):
             m.get("com_error_max_m") or 1e9)
 
 
+def check_tunable(scenario) -> None:
+    """Raise `MotionControllerError` for a scenario the grid cannot run on: the baseline runs in
+    place of the scenario's stabilizer, and its DCM reference is fixed, so it cannot follow a
+    `motion:` block (each grid point would be refused)."""
+    if scenario.motion is not None:
+        raise MotionControllerError(
+            "tune runs the feet-damping baseline in place of the scenario's stabilizer, and its DCM "
+            "reference is fixed: it cannot follow the scenario's motion; tune the baseline on a scenario "
+            "without a motion: block")
+
+
+def grid_scenarios(scenario, grid: list[dict] | None = None) -> list:
+    """[(grid point, its config, its scenario)]: the scenario with the baseline of each point
+    in its stabilizer's place (`compare.baseline_variant`), recording nothing."""
+    out = []
+    for point in grid or default_grid():
+        cfg = dc.replace(copy.deepcopy(scenario.baseline), **point)
+        variant = baseline_variant(scenario, cfg)
+        variant.record = False
+        out.append((point, cfg, variant))
+    return out
+
+
 def tune_baseline(scenario, out_dir: Path, grid: list[dict] | None = None, progress=False) -> dict:
-    """Run the grid; write `tuning.json` and `tuning.md`; return the best config and table."""
+    """Run the grid; write `tuning.json` and `tuning.md`; return the best config and table.
+    Raises `MotionControllerError` before any work for a scenario with a motion (`check_tunable`)."""
+    check_tunable(scenario)
     grid = grid or default_grid()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -50,12 +75,9 @@ def tune_baseline(scenario, out_dir: Path, grid: list[dict] | None = None, progr
     keys = sorted({k for point in grid for k in point})
     rows = []
     best = None
-    for point in grid:
+    for point, cfg, variant in grid_scenarios(scenario, grid):
         if interrupt.requested() is not None:
             break  # SIGINT/SIGTERM: keep the table of the points done so far
-        cfg = dc.replace(copy.deepcopy(scenario.baseline), **point)
-        variant = baseline_variant(scenario, cfg)
-        variant.record = False
         r = run(variant, None, progress=progress, controller_label="feet damping")
         m = r.metrics
         row = {**{k: point.get(k, "-") for k in keys}, "fell": m["fell"], "fall_time_s": m["fall_time_s"],

@@ -42,6 +42,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import DiagramBuilder, OutputPort, PortDataType, System
 
 from bfc_drake.bfc.friction_split import min_friction_wrenches
+from bfc_drake.config.api_checks import validate_scenario
 from bfc_drake.config.motion import MotionConfig
 from bfc_drake.config.schema import (
     BalanceForceConfig,
@@ -226,6 +227,20 @@ def log_outputs(system) -> list[str]:
     ]
 
 
+def check_station_free(builder: DiagramBuilder, station: Station) -> None:
+    """Raise `ValueError` unless `station` is a system of `builder` with its `actuation`
+    input not yet connected: otherwise Drake would refuse the wiring only halfway through
+    adding a controller (a second one on the same station ends the process from
+    `ThrowIfInputAlreadyWired`, as a `SystemExit`)."""
+    if not any(system is station.diagram for system in builder.GetSystems()):
+        raise ValueError(f"station '{station.diagram.get_name()}' is not in this builder: add the "
+                         "controller to the builder the station was added to (`add_station`)")
+    if builder.IsConnectedOrExported(station.actuation_input):
+        raise ValueError(f"station '{station.diagram.get_name()}': its 'actuation' input already has a "
+                         "controller (or another source) connected; add_controller wires one controller "
+                         "per station")
+
+
 @dc.dataclass
 class Controller:
     """Handles of the controller `add_controller` added (systems in the outer builder)."""
@@ -265,7 +280,13 @@ def add_controller(builder: DiagramBuilder, station: Station, scenario: Scenario
     torque layer assumes (the feet-damping baseline); None = when the scenario's
     stabilizer is `FeetDampingConfig`. The systems' contact arguments come from the
     station's records (`Station.contacts`, in the scenario's order).
+
+    Raises, before adding anything: `ScenarioError` for a scenario a file would be
+    refused for (`config.api_checks.validate_scenario`); `ValueError` for a station that
+    is not in `builder` or whose `actuation` input is already driven (a second
+    controller on one station).
     """
+    validate_scenario(scenario)
     contacts = station.contacts
     names = list(contacts)
     n = len(names)
@@ -279,6 +300,7 @@ def add_controller(builder: DiagramBuilder, station: Station, scenario: Scenario
         if scenario.motion is not None:
             sizes.update(reference_input_sizes(n), reference_time=1)
         check_stabilizer(stabilizer, sizes, stabilizer_outputs(n, force_mode))
+    check_station_free(builder, station)
 
     estimator = builder.AddNamedSystem(
         "state_estimator",

@@ -9,15 +9,26 @@ Raising from the handler instead would surface inside whatever runs at that mome
 raises `Interrupted` at once, except inside a `protected()` block (a run, which the
 first signal already stops). The exit code is 128 + the signal number (130 for
 SIGINT, 143 for SIGTERM), the shell's convention.
+
+A run's build (the initial posture's IK, the designs, a moving reference's tables, the
+MPC's phases: up to a minute) is pure Python between short library calls and has no
+step at which a monitor could look, so within an `interruptible()` block every signal
+raises `Interrupted` at once, even inside a `protected()` one: the run catches it
+and writes its folder as interrupted. Should the exception be lost on its way (raised
+inside a `__del__`, or caught by a library), the block raises it when it ends. Python
+runs the handlers in the main thread, so the block has this effect there only: a batch
+worker's task thread builds on, and its run stops at its first step.
 """
 
 import contextlib
 import signal
+import threading
 
 _received: int | None = None
 _count = 0
 _depth = 0
 _runs = 0  # protected blocks entered since install()
+_immediate = 0  # interruptible() blocks entered and not left
 
 
 class Interrupted(BaseException):
@@ -33,8 +44,8 @@ def _handler(signum, frame):
     _count += 1
     if _received is None:
         _received = signum
-    if _count > 1 and _depth == 0:
-        raise Interrupted(signum)
+    if _immediate or (_count > 1 and _depth == 0):
+        raise Interrupted(_received)
 
 
 def install():
@@ -92,3 +103,21 @@ def protected():
         yield
     finally:
         _depth -= 1
+
+
+@contextlib.contextmanager
+def interruptible():
+    """Within this block every signal raises `Interrupted` at once (see the module
+    docstring); a signal received before it, or whose exception was lost inside it,
+    raises at its end."""
+    global _immediate
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    check()
+    _immediate += 1
+    try:
+        yield
+    finally:
+        _immediate -= 1
+    check()

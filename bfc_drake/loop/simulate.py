@@ -181,7 +181,13 @@ def run(
     Meshcat on `port` (default: Drake's, the first free port from 7000; 0: any
     free port), prints its URL on stderr and simulates at real time where the
     machine allows; the Meshcat stays up as long as the returned run's handles.
+
+    A scenario a file would be refused for raises `ScenarioError` first, before
+    anything is built or written (`config.api_checks.validate_scenario`).
     """
+    from bfc_drake.config.api_checks import validate_scenario  # noqa: PLC0415 - run's own check
+
+    validate_scenario(scenario)
     with interrupt.protected():
         return _run(scenario, out_dir, record, progress, controller_label, camera, live, port,
                     profiler, wall_time_limit)
@@ -209,20 +215,31 @@ def _run(scenario, out_dir, record, progress, controller_label, camera="three_qu
     error = None
     wall0 = time.perf_counter()
     build_s = None
+    if progress:  # a motion's reference can take a minute to build: say what is going on
+        what = "posture, designs and reference" if scenario.motion is not None else "posture and designs"
+        print(f"  building the diagram ({what}); Ctrl-C stops it", file=sys.stderr, flush=True)
     try:
-        if profiler is not None:
-            with profiler.install():
+        # A signal stops the build at once (`interrupt.interruptible`): the folder then
+        # says interrupted at t = 0, with no diagram to log.
+        with interrupt.interruptible():
+            if profiler is not None:
+                with profiler.install():
+                    handles = build_diagram(scenario, meshcat, camera=camera)
+            else:
                 handles = build_diagram(scenario, meshcat, camera=camera)
-        else:
-            handles = build_diagram(scenario, meshcat, camera=camera)
         build_s = time.perf_counter() - wall0
+    except interrupt.Interrupted:
+        handles = None
     except Exception as e:  # noqa: BLE001 - a design failure is bad input; others are reported
-        fields = design_error_fields(e, scenario.stabilizer, scenario.motion)
-        if fields is not None:
-            raise DesignError(fields, one_line(e)) from None
-        error = f"{type(e).__name__}: {e}"
-        events.append({"time": 0.0, "system": "build_diagram", "kind": "exception", "detail": error,
-                       "traceback": traceback.format_exc(limit=5)})
+        if interrupt.requested() is not None:  # the signal's exception, changed on its way
+            handles = None
+        else:
+            fields = design_error_fields(e, scenario.stabilizer, scenario.motion)
+            if fields is not None:
+                raise DesignError(fields, one_line(e)) from None
+            error = f"{type(e).__name__}: {e}"
+            events.append({"time": 0.0, "system": "build_diagram", "kind": "exception",
+                           "detail": error, "traceback": traceback.format_exc(limit=5)})
     failures = []  # writes that failed: in metrics.json's error, and exit 1
     if out is not None:
         prepare_run_folder(out)
@@ -231,8 +248,8 @@ def _run(scenario, out_dir, record, progress, controller_label, camera="three_qu
         except OSError as e:
             failures.append(f"writing scenario.yaml: {type(e).__name__}: {e}")
     if handles is None:
-        metrics = {"scenario": scenario.name, "completed": False, "interrupted": False,
-                   "verdict": "error", "error": "; ".join([error, *failures]), "events": events}
+        metrics = _unbuilt_metrics(scenario, controller_label, error, failures, events,
+                                   time.perf_counter() - wall0)
         if out is not None:
             _write_metrics_last(out, metrics)
         return Run(scenario, out, metrics, {}, None)
@@ -309,6 +326,26 @@ def _run(scenario, out_dir, record, progress, controller_label, camera="three_qu
         _write_run_folder(out, scenario, handles, metrics, log, meshcat if record else None, failures)
     metrics["verdict"] = metrics_mod.verdict_key(metrics)
     return Run(scenario, out, metrics, log, handles)
+
+
+def _unbuilt_metrics(scenario, controller_label, error, failures, events, wall) -> dict:
+    """metrics.json of a run whose diagram was not built: an internal error, or a signal
+    during the build (`interrupted` at t = 0, `build_interrupted`; `wall_time_s` the
+    time until the signal)."""
+    if error is not None:
+        return {"scenario": scenario.name, "completed": False, "interrupted": False,
+                "verdict": "error", "error": "; ".join([error, *failures]), "events": events}
+    signum = interrupt.requested()
+    metrics = {"scenario": scenario.name,
+               "controller": controller_label or type(scenario.stabilizer).__name__,
+               "duration_s": 0.0, "completed": False, "interrupted": True,
+               "signal": interrupt.name(signum), "build_interrupted": True, "timed_out": False,
+               "fell": False, "fall_time_s": None, "fall_reason": None,
+               "wall_time_s": wall, "build_time_s": None,
+               "events": events, "num_events": len(events)}
+    if failures:
+        metrics["error"] = "; ".join(failures)
+    return metrics
 
 
 def _write_run_folder(out, scenario, handles, metrics, log, meshcat, failures) -> None:

@@ -37,6 +37,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import ModelInstanceIndex
 from pydrake.systems.framework import Diagram, DiagramBuilder, InputPort, OutputPort
 
+from bfc_drake.config.api_checks import validate_scenario
 from bfc_drake.config.schema import Scenario
 from bfc_drake.plant import compliant_shear
 from bfc_drake.plant.assembly import assemble_plant
@@ -97,7 +98,16 @@ def add_station(builder: DiagramBuilder, scenario: Scenario, meshcat: Meshcat | 
     With a `meshcat`: a `MeshcatVisualizer` (robot, supports) at the recording rate,
     and the camera set to `camera` (`three_quarter`, `side` or `front`,
     `replay_markers.camera_pose`).
+
+    Raises, before any work: `ScenarioError` for a scenario a file would be refused for
+    (`config.api_checks.validate_scenario`), naming the field; `ValueError` when
+    `builder` already has a system named `station` (Drake would end the process at
+    `Build`, as a `SystemExit`).
     """
+    validate_scenario(scenario)
+    if any(system.get_name() == STATION_NAME for system in builder.GetSystems()):
+        raise ValueError(f"this builder already has a system named '{STATION_NAME}': one station per "
+                         "builder (build another diagram for another scenario)")
     inner = DiagramBuilder()
     parts = assemble_plant(inner, scenario)
     plant, robot = parts.plant, parts.robot
