@@ -1,10 +1,35 @@
 """One BLAS thread before numpy is imported, as `bfc_drake/__init__.py` sets for the
-command line (test modules import numpy before the package)."""
+command line (test modules import numpy before the package).
+
+The design cache (`bfc_drake.design_cache`) of a test session is a fresh folder of its
+own, made by the controlling process and inherited by the xdist workers and the
+processes the tests start: a reference built by one test is loaded by the others (the
+suite's scenarios (d), (e) and (f) are each built by several modules, with the BFC and
+the MPC), and nothing is read from an earlier session or the user's cache."""
 
 import os
+import shutil
+import tempfile
 
 for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
+
+_SESSION_CACHE = "BFC_DRAKE_TEST_SESSION_CACHE"
+
+
+def pytest_configure(config):
+    if hasattr(config, "workerinput"):  # an xdist worker: the controller's folder, inherited
+        return
+    folder = tempfile.mkdtemp(prefix="bfc_drake_test_cache_")
+    os.environ["BFC_DRAKE_CACHE_DIR"] = os.environ[_SESSION_CACHE] = folder
+
+
+def pytest_unconfigure(config):
+    if hasattr(config, "workerinput"):
+        return
+    folder = os.environ.pop(_SESSION_CACHE, None)
+    if folder:
+        shutil.rmtree(folder, ignore_errors=True)
 
 
 import json  # noqa: E402

@@ -479,7 +479,8 @@ def _signal_during_build(tmp_path, scenario, signals, after_s):
     more, send `signals` (10 ms apart): (exit code, seconds from the first signal to the
     exit, stdout, stderr, metrics)."""
     out = tmp_path / "out"
-    p = _start(tmp_path, "run", scenario, "--no-record", "--out", out)
+    # --no-cache: the session's design cache would load the reference in a second
+    p = _start(tmp_path, "run", scenario, "--no-record", "--no-cache", "--out", out)
     try:
         for line in p.stderr:
             if line.startswith("  building the diagram"):

@@ -115,6 +115,11 @@ class BalanceForceGains:
     RT_star: np.ndarray = field(repr=False, default=None)
     RcbT_star: np.ndarray = field(repr=False, default=None)
 
+    def design_values(self) -> dict:
+        """Every field but the wall times: what a design computed from it depends on (the
+        design cache's key, `bfc_drake.design_cache`)."""
+        return {k: v for k, v in vars(self).items() if k != "build_time_s"}
+
 
 def design_balance_force_controller(mass: float, inertia, com_position, base_rotation,
                                     contacts: Sequence[ReducedContact],

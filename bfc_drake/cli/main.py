@@ -1,6 +1,8 @@
 """`main`: the command line's entry point, its error handling and exit codes (README
 "Exit codes"; `bfc_drake.cli`)."""
 
+import contextlib
+import os
 import sys
 import traceback
 
@@ -27,6 +29,24 @@ def main(argv=None) -> int:
         restore()
 
 
+@contextlib.contextmanager
+def _cache_setting(no_cache: bool):
+    """`--no-cache`: the design cache off for the command (and the batch workers it starts,
+    which inherit the environment), then as it was (`main` also runs in-process)."""
+    from bfc_drake import design_cache
+
+    before = os.environ.get(design_cache.ENV_VAR)
+    if no_cache:
+        design_cache.disable()
+    try:
+        yield
+    finally:
+        if before is None:
+            os.environ.pop(design_cache.ENV_VAR, None)
+        else:
+            os.environ[design_cache.ENV_VAR] = before
+
+
 def _main(argv, state: dict) -> int:
     try:
         args = make_parser().parse_args(argv)
@@ -37,7 +57,8 @@ def _main(argv, state: dict) -> int:
     from bfc_drake.config.errors import DesignError, ScenarioError
 
     try:
-        return args.func(args)
+        with _cache_setting(getattr(args, "no_cache", False)):
+            return args.func(args)
     except DesignError as e:
         remove_created(args)
         print(f"error: {one_line(e.with_label(args.label, getattr(e, 'prefix', None)))}",

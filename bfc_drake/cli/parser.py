@@ -42,6 +42,11 @@ def make_parser() -> argparse.ArgumentParser:
                        help="override a scenario field, e.g. --set duration=0.5 "
                             "--set contacts[0].stiffness=2e4 (repeatable; values are YAML)")
 
+    def cache_argument(p):  # --no-cache
+        p.add_argument("--no-cache", action="store_true",
+                       help="build every design afresh and store none (the design cache: "
+                            "$BFC_DRAKE_CACHE_DIR, else $XDG_CACHE_HOME/bfc_drake or ~/.cache/bfc_drake)")
+
     run = sub.add_parser("run", help="simulate a scenario and write its run folder")
     scenario_arguments(run)
     run.add_argument("--out", default=None,
@@ -55,6 +60,7 @@ def make_parser() -> argparse.ArgumentParser:
                           "open after the run until Ctrl-C")
     run.add_argument("--port", type=int, default=None,
                      help="Meshcat's port with --live (default: the first free one from 7000; 0: any)")
+    cache_argument(run)
     run.set_defaults(func=cmd_run)
 
     comp = sub.add_parser("compare", help="run the BFC, the constrained BFC and/or the feet-damping "
@@ -66,11 +72,13 @@ def make_parser() -> argparse.ArgumentParser:
                       help="comma-separated, from bfc, regulated, constrained, mpc, feet_damping (default: "
                       "bfc,feet_damping; bfc alone for a scenario with a motion, which bfc, regulated "
                       "and mpc follow)")
+    cache_argument(comp)
     comp.set_defaults(func=cmd_compare)
 
     tune = sub.add_parser("tune", help="grid over the baseline's gains (k_p, A_cop, ω_z) on a scenario")
     scenario_arguments(tune)
     tune.add_argument("--out", default=None, help="output folder (default: runs/tune_<scenario>)")
+    cache_argument(tune)
     tune.set_defaults(func=cmd_tune)
 
     bench = sub.add_parser("bench", help="time a scenario's closed loop and attribute its time "
@@ -99,6 +107,7 @@ def make_parser() -> argparse.ArgumentParser:
                        help="instead: the batch speed-up, N runs of the scenario for --duration, "
                             "serially and then on the cluster (--workers, --scheduler)")
     batch_options(bench)
+    cache_argument(bench)
     bench.set_defaults(func=cmd_bench)
 
     batch = sub.add_parser("batch", help="run scenarios as a batch on Dask (local cluster or --scheduler)")
@@ -110,6 +119,7 @@ def make_parser() -> argparse.ArgumentParser:
     batch.add_argument("--bench", action="store_true",
                        help="also run the same runs serially first: speed-up and metric check")
     batch_options(batch)
+    cache_argument(batch)
     batch.set_defaults(func=cmd_batch)
 
     rep = sub.add_parser("reproduce", help="every experiment of the paper's §V, and report.md")
@@ -123,6 +133,7 @@ def make_parser() -> argparse.ArgumentParser:
                      help="comma-separated, from bfc, regulated, constrained, mpc, feet_damping: the "
                           "judged controllers, the report's columns (default: all five)")
     batch_options(rep)
+    cache_argument(rep)
     rep.set_defaults(func=cmd_reproduce)
 
     atl = sub.add_parser("atlas", help="largest push survived per direction, controller and model error")
@@ -153,6 +164,7 @@ def make_parser() -> argparse.ArgumentParser:
                      help="instead: write atlas.md and the plots again from this atlas.json, with "
                           "the capture-point limit, running no probe")
     batch_options(atl)
+    cache_argument(atl)
     atl.set_defaults(func=cmd_atlas)
     return parser
 

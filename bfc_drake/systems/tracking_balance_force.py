@@ -40,6 +40,7 @@ from bfc_drake.bfc.motion.reference import InfeasibleMotionError, MotionReferenc
 from bfc_drake.bfc.motion.table import ReferenceTable
 from bfc_drake.bfc.motion.transition_gains import FREE_CONTACT_FREQUENCY, TransitionGains
 from bfc_drake.bfc.motion.tvlqr import BlendedLqrWeights, scheduled_gains
+from bfc_drake.design_cache import cached
 from bfc_drake.math.compiled_kernels import all_finite
 from bfc_drake.math.compiled_kernels import blended_error as compiled_blended_error
 from bfc_drake.systems.balance_force import BalanceForceController
@@ -58,6 +59,30 @@ def reference_input_sizes(n: int) -> dict[str, int]:
     """The sizes of the reference inputs for n contacts."""
     return {"reference_state": 18 + 18 * n, "reference_contact_accelerations": 6 * n,
             "reference_wrenches": 6 * n, "reference_gain": 6 * n * (12 + 12 * n)}
+
+
+def _motion_design(gains, split_weights, path, split, split_cop_margin, split_min_normal_force, schedule,
+                   gain_fraction_step, gain_time_step, free_contact_frequency, table_step):
+    """(reference, its gains K(t), their table) about the static design `gains`: x*(t) and u*(t)
+    along `path` (`MotionReference`), checked against every contact's limits, K(t)
+    (`scheduled_gains`, or `TransitionGains` with contact events) and `ReferenceTable`."""
+    try:
+        reference = MotionReference.from_gains(
+            gains, path, split=split, cop_margin=split_cop_margin, min_normal_force=split_min_normal_force,
+            wrench_weights=split_weights, integration_step=REFERENCE_INTEGRATION_STEP, schedule=schedule,
+            split_frames="deflected" if schedule is None else "rest")
+        check_feasibility(reference).raise_if_infeasible()
+        weights = BlendedLqrWeights.from_gains(gains)
+        if schedule is None:
+            gain_schedule = scheduled_gains(reference, weights, gain_fraction_step)
+        else:
+            gain_schedule = TransitionGains(reference, weights, gain_time_step, free_contact_frequency)
+    except (EquilibriumError, InfeasibleWrenchError) as e:
+        # No equilibrium at a point of the path (the static design there): the motion's fault.
+        exc = InfeasibleMotionError(f"the reference along the motion has no equilibrium: {e}")
+        exc.keyframes = []
+        raise exc from None
+    return reference, gain_schedule, ReferenceTable(reference, gain_schedule, table_step)
 
 
 class TrackingBalanceForceController(BalanceForceController):
@@ -80,25 +105,16 @@ class TrackingBalanceForceController(BalanceForceController):
                          model_error, config, base_rpy_bias_deg, split, split_cop_margin,
                          split_min_normal_force, split_weights, free_contacts=free)
         t0 = time.perf_counter()
-        try:
-            self.reference = MotionReference.from_gains(
-                self.gains, path, split=split, cop_margin=split_cop_margin,
-                min_normal_force=split_min_normal_force, wrench_weights=self.split_weights,
-                integration_step=REFERENCE_INTEGRATION_STEP, schedule=schedule,
-                split_frames="deflected" if schedule is None else "rest")
-            check_feasibility(self.reference).raise_if_infeasible()
-            weights = BlendedLqrWeights.from_gains(self.gains)
-            if schedule is None:
-                self.gain_schedule = scheduled_gains(self.reference, weights, gain_fraction_step)
-            else:
-                self.gain_schedule = TransitionGains(self.reference, weights, gain_time_step,
-                                                     free_contact_frequency)
-        except (EquilibriumError, InfeasibleWrenchError) as e:
-            # No equilibrium at a point of the path (the static design there): the motion's fault.
-            exc = InfeasibleMotionError(f"the reference along the motion has no equilibrium: {e}")
-            exc.keyframes = []
-            raise exc from None
-        self.table = ReferenceTable(self.reference, self.gain_schedule, table_step)
+        # The reference, its gains and its table depend on these alone (and the package's
+        # code): built once, then loaded from the design cache.
+        inputs = (self.gains.design_values(), path, split, split_cop_margin, split_min_normal_force,
+                  self.split_weights, schedule, gain_fraction_step, gain_time_step, free_contact_frequency,
+                  table_step, REFERENCE_INTEGRATION_STEP)
+        self.reference, self.gain_schedule, self.table = cached(
+            "motion_reference", inputs,
+            lambda: _motion_design(self.gains, self.split_weights, path, split, split_cop_margin,
+                                   split_min_normal_force, schedule, gain_fraction_step, gain_time_step,
+                                   free_contact_frequency, table_step))
         self.motion_build_time_s = time.perf_counter() - t0
         n = self._n
         sizes = reference_input_sizes(n)
