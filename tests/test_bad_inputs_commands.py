@@ -43,7 +43,7 @@ def assert_refused(code, lines, field, *fragments):
     assert lines[0].startswith("error: ") and f"field '{field}'" in lines[0], lines[0]
     for fragment in fragments:
         assert fragment in lines[0], (fragment, lines[0])
-    assert "Traceback" not in lines[0]
+    assert "Traceback" not in lines[0] and "<command line>" not in lines[0], lines[0]
 
 
 def folder_contents(folder: Path) -> list[str]:

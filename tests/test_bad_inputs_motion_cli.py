@@ -16,8 +16,8 @@ import signal
 from pathlib import Path
 
 import pytest
+from test_bad_inputs_commands import assert_refused, folder_contents, run_cli  # the shared refusal checks
 
-from bfc_drake import cli
 from bfc_drake.batch import runner
 from bfc_drake.batch.tasks import STATUS_CANCELLED, ScenarioTask
 from bfc_drake.config.loading import load_scenario
@@ -33,27 +33,6 @@ SHIFT = str(SCENARIOS / "d_weight_shift.yaml")  # a motion without contact event
 HAND = str(SCENARIOS / "e_hand_on_table.yaml")  # a motion with contact events and a push
 SINGLE = str(SCENARIOS / "f_single_support.yaml")  # a motion with contact events
 TD = "motion.touch_down"
-
-
-def run_cli(capsys, *argv) -> tuple[int, list[str]]:
-    """The command line in this process: (exit code, the non-empty lines of stderr)."""
-    code = cli.main([str(a) for a in argv])
-    err = capsys.readouterr().err
-    return code, [line for line in err.splitlines() if line.strip()]
-
-
-def assert_refused(code, lines, field, *fragments):
-    """Exit 2 and one `error:` line naming `field`, with each of `fragments`, no traceback."""
-    assert code == 2, lines
-    assert len(lines) == 1, lines
-    assert lines[0].startswith("error: ") and f"field '{field}'" in lines[0], lines[0]
-    for fragment in fragments:
-        assert fragment in lines[0], (fragment, lines[0])
-    assert "Traceback" not in lines[0] and "<command line>" not in lines[0], lines[0]
-
-
-def folder_contents(folder: Path) -> list[str]:
-    return sorted(str(p.relative_to(folder)) for p in folder.rglob("*"))
 
 
 def _run(scenario, *sets):
