@@ -17,8 +17,8 @@ one returns, so the workers stay busy. Writes `atlas.json`, `atlas.md`,
 per stiffness error) and `atlas_heatmap.png` (max push against stiffness error and
 direction, one panel per controller).
 
-The reference of every cell is the capture-point limit of its direction (issue 18 §4,
-`capture_limit`): the largest push the ankle strategy of the linear inverted pendulum can
+The reference of every cell is the capture-point limit of its direction
+(`capture_limit`): the largest push the ankle strategy of the linear inverted pendulum can
 stop, and the friction limit where that is smaller. atlas.json's `capture_limit` holds
 them per direction; atlas.md gives each cell as its fraction of the limit; the polar plot
 draws the limit as a dashed ring. `render_atlas` writes atlas.md and the plots again from

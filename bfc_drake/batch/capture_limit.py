@@ -1,9 +1,9 @@
 """The capture-point limit of a push, per horizontal direction: the atlas's reference ring.
 
-Issue 18 §4: "`atlas` draws the capture-point limit of each direction as a reference
-ring, and its table gives each cell as a fraction of that limit. The limit is the ankle
-strategy's: J ≤ m·ω·d(θ), with d(θ) the distance from the CoM's ground projection to
-the support polygon's edge along θ. Where friction binds first, draw that limit as well."
+`atlas` draws the capture-point limit of each direction as a reference ring, and its
+table gives each cell as a fraction of that limit. The limit is the ankle strategy's:
+J ≤ m·ω·d(θ), with d(θ) the distance from the CoM's ground projection to the support
+polygon's edge along θ; where friction binds first, that limit is drawn as well.
 
 The model is the linear inverted pendulum (LIP) of the whole robot: mass m, CoM c at a
 constant height z above the support, ω = √(g/z), the contact forces summed into one
@@ -270,8 +270,8 @@ class CaptureLimits:
         """What the limit is, in a paragraph (atlas.md; the module docstring in short)."""
         first = self.directions[0]
         bound = [f"{d.direction_deg:g}°" for d in self.directions if d.binding == BINDING_FRICTION]
-        return (f"In brackets: the fraction of the direction's capture-point limit (`capture_limit`, "
-                f"issue 18 §4), the largest force held for the push's T = {self.push_duration_s:g} s "
+        return (f"In brackets: the fraction of the direction's capture-point limit (`capture_limit`), "
+                f"the largest force held for the push's T = {self.push_duration_s:g} s "
                 f"that the ankle strategy of the linear inverted pendulum can stop: "
                 f"F = m·ω²·d(θ) / (1 − e^(−ωT)), with m = {self.mass_kg:.1f} kg, ω = √(g/z) = "
                 f"{self.omega_per_s:.2f} 1/s (the CoM z = {self.com_height_m:.2f} m above the lowest "

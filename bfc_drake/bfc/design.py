@@ -207,7 +207,7 @@ def control(gains: BalanceForceGains, x: ReducedState, measured_wrenches) -> np.
 def with_free_contacts(gains: BalanceForceGains, contacts: Sequence[ReducedContact],
                        free: dict[int, float], Q_com=(1e4, 1.0, 3e4, 1.0), Q_c=(3e4, 1.0, 3e4, 1.0), P=1.0,
                        w_f=(0.0, 0.0, 0.5), w_t=(0.5, 0.5, 0.0)) -> BalanceForceGains:
-    """The design `gains` of the loaded contacts, in the layout of all `contacts` (issue 19 §2).
+    """The design `gains` of the loaded contacts, in the layout of all `contacts`.
 
     `free`: {index in `contacts`: height (m)}, contacts that start free (a motion adds them
     later), each posed `height` above its site along its normal: its rest pose, the site,

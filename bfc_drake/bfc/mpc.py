@@ -1,4 +1,4 @@
-"""A balance-force controller constrained over a horizon (issue 18 §2; paper §VI, its [24]).
+"""A balance-force controller constrained over a horizon (paper §VI, its [24]).
 
 The paper's BFC is the LQR u = u* − K y^Δ on the blended model ẏ = A_y y + B_y u^Δ
 (eqs. 20–22), with the cost J = ∫₀^∞ yᵀQy + u^Δᵀ P u^Δ dt. This module is the linear
@@ -43,7 +43,7 @@ The QP in the condensed variables x = (V, s):
 H and A constant, b affine in (w_0, y_0); `sparse_form` gives the same problem with the
 states as variables and the dynamics as equalities, for the sparse solvers.
 
-Along a moving reference (issue 19, `systems.tracking_horizon_balance_force`) y^Δ is the
+Along a moving reference (`systems.tracking_horizon_balance_force`) y^Δ is the
 error about x*(t), z*(t) and the wrenches predicted at the nodes add the reference's own
 change over the horizon, w_j = w_0 + Δw*_j + C_y (y_j − y_0), Δw*_j = w*(t + t_j) − w*(t):
 only b moves (`HorizonQp.rhs`'s `wrench_increments`, −D̂ Δw*_j on node j's rows); the

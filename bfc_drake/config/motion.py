@@ -75,7 +75,7 @@ MAX_HEIGHT_CHANGE = 0.05
 MAX_OFFSET = 0.3  # m: an offset beyond this is outside every stance the robot can take
 # s: the reference is tabulated every `table_step` (one sample costs about 1 ms to build).
 TABLE_STEP_RANGE = (1.0e-3, 0.05)
-# m/s: an approach's peak speed (a contact lands at most this fast; issue 19 (e): 0.1 m/s).
+# m/s: an approach's peak speed (a contact lands at most this fast; scenario (e): 0.1 m/s).
 MAX_APPROACH_SPEED = 0.1
 MAX_LIFT_HEIGHT = 0.15  # m
 EVENT_BOUNDS = {"ramp": (0.2, 60.0), "switch": (0.02, 2.0), "travel": (0.1, 60.0),

@@ -347,7 +347,7 @@ def compute_metrics(scenario, handles, log, fell, fall_time, fall_reason, comple
 
 
 def motion_metrics(scenario, handles, log) -> dict:
-    """Tracking of the moving reference (issue 19): the CoM error's RMS and maximum over the
+    """Tracking of the moving reference: the CoM error's RMS and maximum over the
     run, and each contact's normal force against its static share along the path (the split
     holding the CoM still at p(t)), in N and as a fraction of the robot's weight."""
     t = log["t"]
@@ -380,7 +380,7 @@ def motion_metrics(scenario, handles, log) -> dict:
 
 
 def contact_event_metrics(handles, log) -> list[dict]:
-    """Each contact event of the motion (issue 19 §2), on the reference's time τ (log
+    """Each contact event of the motion, on the reference's time τ (log
     `reference_time`): when it ran; for an addition, when its touch-down was planned and
     when the reference saw it (its join), the contact's peak normal force from the approach
     to 0.3 s after the join (the touch-down's), its normal force at the end of its load

@@ -1,4 +1,4 @@
-# Scenario (a) with the BFC constrained over a horizon (issue 18 §2, the paper's §VI and its
+# Scenario (a) with the BFC constrained over a horizon (the paper's §VI and its
 # [24]): the paper's LQR in the loop and a linear MPC correcting it, the predicted wrenches
 # kept inside a friction pyramid of (1 - 0.8) μ = 0.2 at every 40 ms node of a 1 s horizon,
 # the CoP 1 cm inside the soles, f_z >= 20 N (soft: every slack is logged), |v| <= 10 m/s².

@@ -1,4 +1,4 @@
-# Scenario (b) with the BFC constrained over a horizon (issue 18 §2): the paper's LQR of
+# Scenario (b) with the BFC constrained over a horizon: the paper's LQR of
 # b_four_table_push.yaml in the loop and a linear MPC correcting it, the predicted
 # wrenches kept inside a friction pyramid of (1 - 0.6) μ = 0.4 at every 40 ms node of a
 # 1 s horizon, the CoP 1 cm inside the soles and palms, f_z >= 20 N (soft: every slack is

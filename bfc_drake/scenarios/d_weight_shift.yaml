@@ -1,4 +1,4 @@
-# Scenario (d), issue 19: a weight shift on (a)'s stance, the BFC along a moving reference
+# Scenario (d): a weight shift on (a)'s stance, the BFC along a moving reference
 # (paper §VI). The CoM moves 80 % of the horizontal way toward the left foot in 1.5 s,
 # holds 1 s there, and returns in 1.5 s; no push. The paper's noise (σ = 1 N, 0.1 N·m) and
 # model error (stiffness −20 %, damping −10 %), as in (a); everything else is (a)'s.

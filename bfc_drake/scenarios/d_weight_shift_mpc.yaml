@@ -1,5 +1,5 @@
-# Scenario (d) with the MPC BFC along the moving reference (issue 19 §1: "the MPC BFC ...
-# takes the same reference over its horizon"). The tracking BFC of d_weight_shift.yaml
+# Scenario (d) with the MPC BFC along the moving reference (its horizon
+# takes the same reference). The tracking BFC of d_weight_shift.yaml
 # (u = u*(t) - K(t) y(t), gains scheduled along the path) corrected by (a)'s MPC
 # (a_two_feet_push_mpc.yaml: 25 nodes of 40 ms, 8 moves, re-planned every 10 ms, f_z >= 20 N,
 # the CoP 1 cm inside, |v| <= 10), whose predicted wrenches follow the reference's over the

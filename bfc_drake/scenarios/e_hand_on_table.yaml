@@ -1,4 +1,4 @@
-# Scenario (e), issue 19: (b)'s table and contacts, but the right hand starts 5 cm above
+# Scenario (e): (b)'s table and contacts, but the right hand starts 5 cm above
 # the table. It comes down at most 0.1 m/s, its touch-down is detected from its F/T reading
 # and its position, it joins the reduced model where it was measured and takes 20 % of the
 # weight over 1 s; a 200 N push along +x; then the hand is unloaded over 1 s, leaves the

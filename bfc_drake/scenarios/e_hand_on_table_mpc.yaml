@@ -1,5 +1,5 @@
-# Scenario (e) with the MPC BFC along the moving reference and its contact events (issue 19
-# §1: "the MPC BFC ... takes the same reference over its horizon"): the tracking BFC of
+# Scenario (e) with the MPC BFC along the moving reference and its contact events
+# (its horizon takes the same reference): the tracking BFC of
 # e_hand_on_table.yaml corrected by d_weight_shift_mpc.yaml's MPC, planned on the contacts
 # in the model at each plan with that set's own horizon QP (bfc/motion/horizon_phases.py).
 # Everything else is (e)'s.

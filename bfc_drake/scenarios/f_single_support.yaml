@@ -1,4 +1,4 @@
-# Scenario (f), issue 19: single support on (a)'s stance, with the BFC along a moving
+# Scenario (f): single support on (a)'s stance, with the BFC along a moving
 # reference whose contact set changes (paper §VI: "adding or removing a contact in a
 # statically stable trajectory is possible using this method"). The CoM moves over the
 # left foot in 1.5 s; the right foot is unloaded over 1 s, leaves the reduced model,

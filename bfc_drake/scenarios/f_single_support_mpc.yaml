@@ -1,5 +1,5 @@
-# Scenario (f) with the MPC BFC along the moving reference and its contact events (issue 19
-# §1: "the MPC BFC ... takes the same reference over its horizon"): the tracking BFC of
+# Scenario (f) with the MPC BFC along the moving reference and its contact events
+# (its horizon takes the same reference): the tracking BFC of
 # f_single_support.yaml corrected by d_weight_shift_mpc.yaml's MPC, planned on the contacts
 # in the model at each plan with that set's own horizon QP (bfc/motion/horizon_phases.py).
 # Everything else is (f)'s.

@@ -1,5 +1,5 @@
 """`HorizonBalanceForceController`: the paper's BFC with a linear MPC over a horizon
-(issue 18 §2; the paper's §VI remedy, "an explicit constraint using a QP, similar to [24]").
+(the paper's §VI remedy, "an explicit constraint using a QP, similar to [24]").
 
 Same ports as `BalanceForceController` (inputs com_state, contact_states,
 measured_wrenches; outputs desired_contact_accelerations, log_y_delta), plus the log

@@ -1,4 +1,4 @@
-"""`MotionReferenceSource`: the BFC's moving reference as a System (issue 19, paper §VI).
+"""`MotionReferenceSource`: the BFC's moving reference as a System (paper §VI).
 
 Outputs, for n contacts in the scenario's order, all read from a `ReferenceTable` built
 with the controller (`bfc.motion.table`) at the reference's time τ:

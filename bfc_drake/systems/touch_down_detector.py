@@ -1,4 +1,4 @@
-"""`TouchDownDetector`: when a contact lands on its site and when it leaves it (issue 19 §2).
+"""`TouchDownDetector`: when a contact lands on its site and when it leaves it (for the contact transitions).
 
 A contact that is added comes down along an approach path to its site. Its touch-down
 has to be detected from what the robot measures, the F/T reading and where the contact

@@ -1,4 +1,4 @@
-"""`TrackingBalanceForceController`: the paper's BFC along a moving reference (§VI, issue 19).
+"""`TrackingBalanceForceController`: the paper's BFC along a moving reference (§VI).
 
 §VI: "more dynamic cases require an adaptation through a linearization around a
 time-dependent reference trajectory, using the same architecture". The architecture is

@@ -1,4 +1,4 @@
-"""`TrackingHorizonBalanceForceController`: the MPC BFC along a moving reference (issue 19 §1).
+"""`TrackingHorizonBalanceForceController`: the MPC BFC along a moving reference.
 
 The tracking BFC (`tracking_balance_force`, u = u*(t) − K(t) y^Δ(t) about the reference)
 with the horizon MPC of `horizon_balance_force` correcting it:

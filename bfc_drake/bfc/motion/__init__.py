@@ -1,4 +1,4 @@
-"""Moving references for the BFC (paper §VI, issue 19), pure numpy and scipy.
+"""Moving references for the BFC (paper §VI), pure numpy and scipy.
 
 `path` (CoM keyframes and their time laws), `reference` (x*(t), u*(t) and the contact
 wrenches along a path, its feasibility check), `tvlqr` (K(t): the time-varying LQR or gains

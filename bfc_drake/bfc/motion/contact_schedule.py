@@ -1,4 +1,4 @@
-"""Contacts removed and added along a motion: each contact's phase at time t (issue 19 §2, paper §VI).
+"""Contacts removed and added along a motion: each contact's phase at time t (paper §VI).
 
 §VI: "adding or removing a contact in a statically stable trajectory is possible using
 this method". This module says, for each contact and time, what the reduced model does

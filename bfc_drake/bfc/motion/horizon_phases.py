@@ -1,4 +1,4 @@
-"""The MPC's horizon QPs along a motion whose contacts are removed and added (issue 19).
+"""The MPC's horizon QPs along a motion whose contacts are removed and added.
 
 A contact schedule (``bfc.motion.contact_schedule``) changes the reduced model's contact
 set. The MPC's prediction (``bfc.mpc``: Φ, Γ, C_y) is one contact set's, so this module

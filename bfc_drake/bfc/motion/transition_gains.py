@@ -1,4 +1,4 @@
-"""The BFC's gains K(t) along a motion whose contacts are removed and added (issue 19 §2).
+"""The BFC's gains K(t) along a motion whose contacts are removed and added.
 
 A motion with contact events (``bfc.motion.contact_schedule``) changes the reduced model's
 contact set: x* and u* stay continuous (``bfc.motion.reference``), and so must the gains.
