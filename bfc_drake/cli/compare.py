@@ -32,7 +32,7 @@ def cmd_compare(args) -> int:
         controllers = tuple(c.strip() for c in args.controllers.split(","))
         bad = [c for c in controllers if c not in CONTROLLERS]
         if bad or len(set(controllers)) != len(controllers):
-            raise ScenarioError(f"bfc-drake compare: field '--controllers': expected distinct names from "
+            raise ScenarioError(f"{args.label}: field '--controllers': expected distinct names from "
                                 f"{', '.join(CONTROLLERS)}, got {args.controllers!r}")
     scenario = load_scenario_arg(args)
     if controllers is None:  # the paper's pair; with a motion, the scenario's BFC (the baseline's is static)

@@ -26,7 +26,6 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import ModelInstanceIndex
 from pydrake.systems.framework import Diagram, DiagramBuilder, System
 
-from bfc_drake.config.api_checks import validate_scenario
 from bfc_drake.config.schema import Scenario
 from bfc_drake.loop.controller import Controller, add_controller
 from bfc_drake.loop.station import Station, add_station
@@ -150,9 +149,8 @@ def build_diagram(scenario: Scenario, meshcat: Meshcat | None = None,
     `replay_markers.camera_pose`). `stabilizer`: see `add_controller`.
 
     Raises `ScenarioError` before any work for a scenario a file would be refused for
-    (`config.api_checks.validate_scenario`).
+    (`config.api_checks.validate_scenario`, which `add_station` runs first thing).
     """
-    validate_scenario(scenario)
     builder = DiagramBuilder()
     station = add_station(builder, scenario, meshcat, camera=camera)
     controller = add_controller(builder, station, scenario, stabilizer)
