@@ -22,6 +22,9 @@ before numpy is imported (the command line imports this package first).
 
 import importlib
 import os
+import time
+
+IMPORTED_AT = time.perf_counter()  # the command line's start, for its estimates of wall time
 
 for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")

@@ -48,6 +48,7 @@ _PACKAGE = Path(__file__).resolve().parent
 
 # What this process did (`stats()`): loads, stores, misses, rebuilt corrupt entries.
 _stats = {"hits": 0, "misses": 0, "stores": 0, "corrupt": 0, "load_s": 0.0, "build_s": 0.0}
+_entries_used: list[str] = []  # the entries' file names this process loaded or stored, in order
 
 
 def cache_dir() -> Path | None:
@@ -70,6 +71,12 @@ def stats() -> dict:
     """This process's cache counts and times (`hits`, `misses`, `stores`, `corrupt`,
     `load_s`, `build_s`)."""
     return dict(_stats)
+
+
+def entries_used() -> list[str]:
+    """The file names (in `cache_dir()`) of the entries this process loaded or stored, in
+    order (a run's cost record keeps those of its build: `run_costs`)."""
+    return list(_entries_used)
 
 
 @functools.cache
@@ -113,6 +120,7 @@ def cached(kind: str, inputs, build):
     path = folder / f"{kind}-{key.hex()[:40]}.pkl"
     t0 = time.perf_counter()
     value, found = _load(path, key)
+    _entries_used.append(path.name)
     if found:
         _stats["hits"] += 1
         _stats["load_s"] += time.perf_counter() - t0

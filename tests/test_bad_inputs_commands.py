@@ -149,13 +149,9 @@ def test_batch_scenarios_bounded(tmp_path, capsys):
     assert folder_contents(tmp_path) == []
 
 
-def test_plan_line_and_estimate():
+def test_plan_line():
     line = limits.plan_line("bfc-drake atlas", [5.0] * 48, 2, at_most=True)
-    assert line.startswith("bfc-drake atlas: up to 48 run(s), 240 s simulated; about ")
-    assert "\n" not in line
-    assert limits.estimated_wall_s([5.0] * 48, 2) == pytest.approx(
-        48 * (limits.RUN_OVERHEAD_S + 5.0 * limits.WALL_PER_SIMULATED_S) / 2)
-    assert "h on 1 worker(s)" in limits.plan_line("x", [3600.0] * 19, 1)
+    assert line == "bfc-drake atlas: up to 48 run(s), 240 s simulated on 2 worker(s)"
 
 
 # --------------------------------------------------------------------------- atlas probe folders

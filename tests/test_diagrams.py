@@ -18,7 +18,7 @@ SCRIPTS = {
     "render_diagram.py": ["--out", "{tmp}/diagram.dot", "--max-depth", "1"],
     "tessellation_study.py": ["--duration", "0.05", "--samples", "5"],
     "mpc_solver_study.py": ["--duration", "0.7", "--samples", "3", "--repeats", "1"],
-    "motion_gain_study.py": ["--method", "scipy"],
+    "motion_gain_study.py": ["--method", "scipy", "--dt", "0.004"],
 }
 
 

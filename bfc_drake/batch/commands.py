@@ -55,11 +55,38 @@ def start_cluster(args):
     return cluster
 
 
-def state_plan(command: str, durations, workers: int, at_most: bool = False) -> None:
-    """The planned work, one line on stderr (`limits.plan_line`)."""
-    from bfc_drake.batch.limits import plan_line
+def state_plan(command: str, runs, cluster, at_most: bool = False, tail_s: float = 0.0):
+    """The planned work and its estimated wall time, one line on stderr; returns (the line,
+    the `estimates.BatchEstimate`).
 
-    print(plan_line(command, durations, workers, at_most), file=sys.stderr, flush=True)
+    `runs`: (scenario, controller label or None, record or None) per run, in the order they
+    are submitted; `cluster`: the started `runner.BatchCluster`, or a number of workers (the
+    serial half of `bench_batch`: 1); `tail_s`: what the command does after the runs
+    (`estimates`)."""
+    from bfc_drake.batch.estimates import CostModel, command_elapsed_s, estimate
+    from bfc_drake.batch.limits import available_cores, plan_line
+
+    if isinstance(cluster, int):
+        workers, cores = cluster, None
+    else:
+        workers, cores = cluster.n_workers, (available_cores() if cluster.is_local else None)
+    model = CostModel()
+    costs = [model.run_cost(s, controller, record) for s, controller, record in runs]
+    planned = estimate(costs, workers, command_elapsed_s(), tail_s, cores)
+    line = plan_line(command, [s.duration for s, _, _ in runs], workers, at_most, planned)
+    print(line, file=sys.stderr, flush=True)
+    return line, planned
+
+
+def state_outcome(command: str, planned) -> None:
+    """The command's wall time so far against its estimate (`state_plan`'s), on stderr."""
+    from bfc_drake.batch.estimates import clock, command_elapsed_s
+
+    if planned is None or not planned.total_s > 0:
+        return
+    took = command_elapsed_s()
+    print(f"{command}: {clock(took)} in all, estimated {clock(planned.total_s)} "
+          f"({100 * (took / planned.total_s - 1):+.0f} %)", file=sys.stderr, flush=True)
 
 
 def command_line(argv=None) -> str:
@@ -71,7 +98,7 @@ def run_entries(folder: str) -> list[str]:
     return [f"{folder}/{e}" for e in RUN_FOLDER_ENTRIES]
 
 
-def bench_batch(tasks_in, out: Path, args, command: str, durations) -> dict:
+def bench_batch(tasks_in, out: Path, args, command: str, runs) -> dict:
     """The same runs serially in this process, then on the cluster: the speed-up, and
     whether their metrics agree (wall-time fields excluded)."""
     import os
@@ -81,7 +108,7 @@ def bench_batch(tasks_in, out: Path, args, command: str, durations) -> dict:
     from bfc_drake.batch.tasks import metrics_differences
     from bfc_drake.loop import simulate  # noqa: F401 - imported before the serial clock starts
 
-    state_plan(f"{command}, serially", durations, 1)
+    state_plan(f"{command}, serially", runs, 1)
     load_before = os.getloadavg()
     t0 = time.perf_counter()
     serial = runner.run_serially(tasks_in(out / "serial"), desc="serial")
@@ -89,7 +116,7 @@ def bench_batch(tasks_in, out: Path, args, command: str, durations) -> dict:
     if interrupt.requested() is not None:
         return {"serial": serial, "batch": [], "bench": None}
     with start_cluster(args) as cluster:
-        state_plan(f"{command}, on the cluster", durations, cluster.n_workers)
+        state_plan(f"{command}, on the cluster", runs, cluster)
         t0 = time.perf_counter()
         batch = runner.run_tasks(tasks_in(out / "batch"), cluster, desc="batch")
         batch_wall = time.perf_counter() - t0

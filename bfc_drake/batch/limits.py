@@ -10,10 +10,8 @@ average of about 2.5 from other work):
 - a local worker process (`runner.BatchCluster`: one thread, pydrake and the
   simulation imported) holds 245 MiB once started and 370-460 MiB after a run of
   the paper's scenarios, (c) recorded for 5 s the largest: `WORKER_MEMORY_BYTES`;
-- a run takes `RUN_OVERHEAD_S` besides its simulation (the diagram's build, its
-  folder: log, plots, metrics) and `WALL_PER_SIMULATED_S` per simulated second
-  ((a) 0.7-1.3, (b) 1.0, (c) 0.9 without a recording; the near-rigid pads of (a)
-  2.1 until they fall).
+- what a batch's runs take is estimated by `estimates` (from this machine's earlier
+  runs, else measured constants).
 """
 
 import math
@@ -22,8 +20,6 @@ import os
 MAX_WORKERS = 1024
 WORKERS_PER_CORE = 4  # single-threaded workers: more only share the cores (and each costs its memory)
 WORKER_MEMORY_BYTES = 500 * 2**20  # the measured 460 MiB peak, rounded up
-RUN_OVERHEAD_S = 1.2  # build and folder of one run (measured 1.1 s for (a))
-WALL_PER_SIMULATED_S = 1.3  # s of wall time per simulated s, one run on one worker
 MAX_PLANNED_RUNS = 10_000  # runs one command may plan (an atlas: cells x bisection steps)
 MAX_BISECTION_STEPS = 20  # probes per atlas cell: the bracket split 2^20 times, 1e-6 of it
 
@@ -105,27 +101,12 @@ def bisection_steps(max_push: float, resolution: float) -> int:
     return max(0, math.ceil(ratio_log2 - 1e-12))
 
 
-def estimated_wall_s(durations, workers: int) -> float:
-    """Wall time of runs of these simulated `durations` (s) on `workers` workers, by the
-    measured costs (module docstring)."""
-    cost = sum(RUN_OVERHEAD_S + WALL_PER_SIMULATED_S * d for d in durations)
-    return cost / max(1, workers)
-
-
-def _clock(seconds: float) -> str:
-    if seconds < 120:
-        return f"{seconds:.0f} s"
-    if seconds < 7200:
-        return f"{seconds / 60:.0f} min"
-    return f"{seconds / 3600:.1f} h"
-
-
-def plan_line(command: str, durations, workers: int, at_most: bool = False) -> str:
-    """One line: the runs planned, their simulated time and the estimated wall time."""
+def plan_line(command: str, durations, workers: int, at_most: bool = False, estimate=None) -> str:
+    """One line: the runs planned, their simulated time and, given one, the estimated wall
+    time (`estimates.BatchEstimate`)."""
     durations = list(durations)
     runs = len(durations)
     simulated = sum(durations)
     up_to = "up to " if at_most else ""
-    return (f"{command}: {up_to}{runs} run(s), {simulated:g} s simulated; about "
-            f"{_clock(estimated_wall_s(durations, workers))} on {workers} worker(s) "
-            f"({RUN_OVERHEAD_S:g} s + {WALL_PER_SIMULATED_S:g} s per simulated s per run, measured)")
+    line = f"{command}: {up_to}{runs} run(s), {simulated:g} s simulated on {workers} worker(s)"
+    return line if estimate is None else f"{line}; {estimate.describe()}"

@@ -36,6 +36,7 @@ from bfc_drake.batch.runner import run_tasks, summarize
 from bfc_drake.batch.tasks import STATUS_DONE, ScenarioTask
 
 QUICK_DURATION_S = 1.5
+REPORT_S = 4.0  # the figures and the report after the runs (measured 3-5 s, --quick)
 SCENARIO_A = "a_two_feet_push"  # (a): its tuned variants are those of its stiffness variants too
 
 
@@ -256,12 +257,17 @@ def _run_row(result, out: Path) -> dict:
 
 
 def reproduce(out: Path, cluster, scenarios_dir: Path, overrides=(), quick=False, record=None,
-              timeout=None, progress=True, command: str = "", controllers=claims_mod.CONTROLLERS) -> dict:
-    """Run every experiment on `cluster` (a started `runner.BatchCluster`); write the report."""
+              timeout=None, progress=True, command: str = "", controllers=claims_mod.CONTROLLERS,
+              planned: str | None = None) -> dict:
+    """Run every experiment on `cluster` (a started `runner.BatchCluster`); write the report.
+    `planned`: the plan's line as the command stated it (`commands.state_plan`), for the
+    report; None: the runs and their simulated time alone."""
     out = Path(out)
     controllers = check_controllers(controllers)
     tasks, scenarios = plan(scenarios_dir, out, overrides, quick, record, timeout, controllers)
-    planned = plan_line("bfc-drake reproduce", [s.duration for s in scenarios.values()], cluster.n_workers)
+    if planned is None:
+        planned = plan_line("bfc-drake reproduce", [s.duration for s in scenarios.values()],
+                            cluster.n_workers)
     for old in [out / "report.md", out / "report.json", *out.glob("fig*.png")]:
         if old.is_file():
             old.unlink()

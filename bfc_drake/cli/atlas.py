@@ -41,14 +41,16 @@ def cmd_atlas(args) -> int:
                           below=[*bc.run_entries(f"{longest.as_posix()}/{bc.LONGEST_MAGNITUDE}N"),
                                  *bc.ATLAS_FILES])
     with bc.start_cluster(args) as cluster:
-        bc.state_plan("bfc-drake atlas", [plan.first.duration] * (len(plan.cells) * plan.steps),
-                    cluster.n_workers, at_most=True)
+        # At most `steps` probes per cell, the first of every cell submitted first.
+        probes = [(plan.variants[(c, e)], None, False) for _ in range(plan.steps) for c, e, _ in plan.cells]
+        _, estimate = bc.state_plan("bfc-drake atlas", probes, cluster, at_most=True)
         result = atlas.atlas(path, out, cluster, controllers, args.directions, args.stiffness_errors,
                              args.resolution, args.max_push, args.duration, args.criterion, args.set,
                              args.timeout, command=bc.command_line(), label=args.label, plan=plan,
                              resume=bool(args.resume))
     print((out / "atlas.md").read_text(), flush=True)
     print(f"atlas: {out / 'atlas.json'}", flush=True)
+    bc.state_outcome(args.label, estimate)  # an atlas's estimate is its bound
     code = interrupted("the atlas of the finished probes is written")
     if code is not None:
         return code

@@ -61,11 +61,11 @@ def cmd_batch(args) -> int:
     report = {"command": bc.command_line(), "runs": len(scenarios)}
     if args.bench:
         measured = bc.bench_batch(tasks_in, out, args, "bfc-drake batch --bench",
-                                [s.duration for s in scenarios])
+                                  [(s, None, record) for s in scenarios])
         results, report["bench"] = measured["batch"] or measured["serial"], measured["bench"]
     else:
         with bc.start_cluster(args) as cluster:
-            bc.state_plan("bfc-drake batch", [s.duration for s in scenarios], cluster.n_workers)
+            _, estimate = bc.state_plan("bfc-drake batch", [(s, None, record) for s in scenarios], cluster)
             t0 = time.perf_counter()
             results = runner.run_tasks(tasks_in(out), cluster)
             report["wall_time_s"] = time.perf_counter() - t0
@@ -78,4 +78,6 @@ def cmd_batch(args) -> int:
               f"{r.key}: {r.status.upper()} ({one_line(r.error)})", flush=True)
     print("\n".join(runner.summary_lines(report["summary"])), flush=True)
     print(f"batch: {out / 'batch.json'}", flush=True)
+    if not args.bench:
+        bc.state_outcome(args.label, estimate)
     return batch_exit_code(results)

@@ -180,7 +180,7 @@ def _bench_batch_command(loaded, args) -> int:
                              wall_time_limit=args.timeout) for i in range(args.batch)]
 
     measured = bc.bench_batch(tasks_in, out, args, "bfc-drake bench --batch",
-                              [scenario.duration] * args.batch)
+                              [(scenario, None, False)] * args.batch)
     if args.json is not None and measured["bench"] is not None:
         try:
             Path(args.json).write_text(json.dumps({"batch_bench": measured["bench"]}, indent=2) + "\n")

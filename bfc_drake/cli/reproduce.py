@@ -37,16 +37,19 @@ def cmd_reproduce(args) -> int:
     out = prepare_out_dir(args, default, below=[*below, *bc.REPRODUCE_FILES])
     record = False if args.no_record else None
     with bc.start_cluster(args) as cluster:
-        bc.state_plan("bfc-drake reproduce", [s.duration for s in scenarios.values()], cluster.n_workers)
+        runs = [(scenarios[(t.info["experiment"], t.info["controller"])], t.controller_label, record)
+                for t in tasks]
+        planned, estimate = bc.state_plan("bfc-drake reproduce", runs, cluster, tail_s=reproduce.REPORT_S)
         report = reproduce.reproduce(out, cluster, SCENARIOS_DIR, args.set, args.quick,
                                      record, args.timeout, command=bc.command_line(),
-                                     controllers=controllers)
+                                     controllers=controllers, planned=planned)
     for c in report["claims"]:
         judged = "; ".join(f"{reproduce.CONTROLLER_LABELS[k]}: {v['verdict']}"
                            for k, v in c["judged"].items())
         print(f"{c['id']} \"{c['quote']}\": {judged}", flush=True)
     print("\n".join(runner.summary_lines(report["summary"])), flush=True)
     print(f"report: {out / 'report.md'}", flush=True)
+    bc.state_outcome(args.label, estimate)
     failed = [r for r in report["runs"] if r["status"] != "done" or r["verdict"] == "error"]
     code = interrupted("the finished and the stopped runs' folders, and the report of them, are written")
     if code is not None:

@@ -23,6 +23,7 @@ from pydrake.geometry import Meshcat, MeshcatParams
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import EventStatus
 
+from bfc_drake import design_cache, run_costs
 from bfc_drake.config.design_errors import design_error_fields
 from bfc_drake.config.errors import DesignError, one_line
 from bfc_drake.config.loading import dump_scenario
@@ -214,7 +215,9 @@ def _run(scenario, out_dir, record, progress, controller_label, camera="three_qu
     monitor = None
     error = None
     wall0 = time.perf_counter()
-    build_s = None
+    build_start = wall0
+    cache_before = (design_cache.stats(), len(design_cache.entries_used()))
+    build_s = start_s = None
     if progress:  # a motion's reference can take a minute to build: say what is going on
         what = "posture, designs and reference" if scenario.motion is not None else "posture and designs"
         print(f"  building the diagram ({what}); Ctrl-C stops it", file=sys.stderr, flush=True)
@@ -268,6 +271,7 @@ def _run(scenario, out_dir, record, progress, controller_label, camera="three_qu
         if profiler is not None:
             profiler.reset()  # the steps, not the initialization
         wall0 = time.perf_counter()
+        start_s = wall0 - build_start  # from the build's start to the first step
         step = max(scenario.duration / 10, 0.1)
         t = 0.0
         while (t < scenario.duration - 1e-9 and monitor.reason is None and not monitor.timed_out
@@ -296,6 +300,7 @@ def _run(scenario, out_dir, record, progress, controller_label, camera="three_qu
                        "kind": "exception", "detail": error,
                        "traceback": traceback.format_exc(limit=5)})
     wall = time.perf_counter() - wall0
+    loop_end = time.perf_counter()
     ctx = sim.get_context()
     log = metrics_mod.collect_log(handles, ctx)
     # The contact transitions' events first: metrics.json keeps the first 200 (a regulator
@@ -325,7 +330,36 @@ def _run(scenario, out_dir, record, progress, controller_label, camera="three_qu
     if out is not None:
         _write_run_folder(out, scenario, handles, metrics, log, meshcat if record else None, failures)
     metrics["verdict"] = metrics_mod.verdict_key(metrics)
+    if error is None and profiler is None and ctx.get_time() > 0.0:
+        _record_costs(scenario, metrics, cache_before, start_s, wall, ctx.get_time(),
+                      time.perf_counter() - loop_end, out is not None and record)
     return Run(scenario, out, metrics, log, handles)
+
+
+def _record_costs(scenario, metrics, cache_before, start_s, sim_wall_s, simulated_s, write_s,
+                  recorded) -> None:
+    """This run's line in the machine's cost history (`bfc_drake.run_costs`), which the
+    batch commands' estimates read: its build (and whether the design cache served it),
+    its simulation speed, its folder's writing."""
+    if start_s is None:
+        return
+    stats_before, used_before = cache_before
+    stats = design_cache.stats()
+    hits = stats["hits"] - stats_before["hits"]
+    misses = stats["misses"] - stats_before["misses"]
+    if design_cache.cache_dir() is None:
+        cache = "off"
+    else:
+        cache = "miss" if misses else ("hit" if hits else "none")
+    controller = metrics.get("controller") or type(scenario.stabilizer).__name__
+    run_costs.record({
+        "design": run_costs.design_digest(scenario),
+        "rate": f"{scenario.name}|{controller}",
+        "kind": run_costs.scenario_kind(scenario),
+        "cache": cache, "entries": design_cache.entries_used()[used_before:],
+        "build_s": start_s, "simulated_s": simulated_s, "sim_wall_s": sim_wall_s,
+        "write_s": write_s, "recorded": bool(recorded),
+    })
 
 
 def _unbuilt_metrics(scenario, controller_label, error, failures, events, wall) -> dict:
