@@ -21,6 +21,8 @@ CONTACT_NAMES = ("RF", "LF", "RH", "LH")
 SUPPORT_KINDS = ("floor", "table", "panel")
 LAYOUTS = ("corners", "corners_1x1_patches", "corners_2x1", "corners_2x2", "corners_2x2_merged", "flat")
 FRICTION_MODELS = ("stiction", "regularized", "compliant_shear")
+# Where the controller's whole-body terms come from (`Scenario.controller_model`).
+CONTROLLER_MODELS = ("drake", "pinocchio")
 # v_s of the regularized friction when a scenario gives none (m/s); docs/results.md.
 DEFAULT_STICTION_TOLERANCE = 1.0e-4
 
@@ -341,6 +343,12 @@ class Scenario:
         duration: simulated time (s).
         time_step: plant time step (s); discrete SAP.
         control_period: controller period (s); a multiple of `time_step`.
+        controller_model: what computes the controller's whole-body terms (M, C v, Ṁ,
+            the CoM, the contact frames' poses, Jacobians and bias accelerations) from its
+            model of the robot (`plant/kinematics.py`): `drake`, the controller plant
+            itself, or `pinocchio`, a Pinocchio model built from that plant
+            (`plant/pinocchio_model.py`), in one pass per tick with Ṁ analytic. The two
+            agree to round-off; `pinocchio` costs less per tick.
         contact_layout: `corners` (four 2 × 2 cm patches at the corners, like the
             paper's corner spheres, 2 triangles each, in one mesh per face) or `flat`
             (the whole face, tessellated); `corners_2x2` is the finer corner layout
@@ -384,6 +392,7 @@ class Scenario:
     duration: float = 5.0
     time_step: float = 1.0e-3
     control_period: float = 1.0e-3
+    controller_model: str = "drake"
     contact_layout: str = "corners"
     contact_surface_representation: str = "polygon"
     plant: PlantConfig = dc.field(default_factory=PlantConfig)

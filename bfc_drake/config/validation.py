@@ -32,6 +32,7 @@ from bfc_drake.config.horizon import HorizonQpConfig, validate_horizon_qp
 from bfc_drake.config.motion import validate_motion
 from bfc_drake.config.schema import (
     CONTACT_NAMES,
+    CONTROLLER_MODELS,
     FRICTION_MODELS,
     LAYOUTS,
     SUPPORT_KINDS,
@@ -105,6 +106,9 @@ def validate(s: Scenario, label: str = "<scenario>") -> None:
     ratio = s.control_period / s.time_step
     if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
         err("control_period", f"must be a multiple of time_step ({s.time_step})")
+    if s.controller_model not in CONTROLLER_MODELS:
+        err("controller_model",
+            f"unknown model '{s.controller_model}', allowed: {list(CONTROLLER_MODELS)}")
     if s.contact_layout not in LAYOUTS:
         err("contact_layout", f"unknown layout '{s.contact_layout}', allowed: {list(LAYOUTS)}")
     if s.contact_surface_representation not in ("polygon", "triangle"):

@@ -54,6 +54,7 @@ from bfc_drake.config.schema import (
 )
 from bfc_drake.loop.station import Station
 from bfc_drake.plant.contacts import Contact
+from bfc_drake.plant.kinematics import RobotKinematics
 from bfc_drake.robot.humanoid import make_controller_plant
 from bfc_drake.systems.actuation_hold import ControlHold
 from bfc_drake.systems.balance_force import BalanceForceController, single_rigid_body
@@ -279,7 +280,9 @@ def add_controller(builder: DiagramBuilder, station: Station, scenario: Scenario
     `stabilizer`. `contact_force_mode`: the QP also produces the contact wrenches the
     torque layer assumes (the feet-damping baseline); None = when the scenario's
     stabilizer is `FeetDampingConfig`. The systems' contact arguments come from the
-    station's records (`Station.contacts`, in the scenario's order).
+    station's records (`Station.contacts`, in the scenario's order). The estimator, the
+    QP and the torque layer share one `RobotKinematics` of a new controller plant, on the
+    scenario's `controller_model`.
 
     Raises, before adding anything: `ScenarioError` for a scenario a file would be
     refused for (`config.api_checks.validate_scenario`); `ValueError` for a station that
@@ -293,6 +296,9 @@ def add_controller(builder: DiagramBuilder, station: Station, scenario: Scenario
     force_mode = (isinstance(scenario.stabilizer, FeetDampingConfig)
                   if contact_force_mode is None else contact_force_mode)
     controller_plant = make_controller_plant()
+    # The estimator, the QP and the torque layer share this plant's kinematics, on the
+    # scenario's model (`controller_model`).
+    RobotKinematics.set_backend(controller_plant, scenario.controller_model)
     q0 = station.q0
     if stabilizer is not None:
         sizes = {"contact_states": CONTACT_STATE_SIZE * n, "com_state": COM_STATE_SIZE,

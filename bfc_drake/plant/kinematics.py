@@ -25,6 +25,18 @@ estimator, the QP and the torque layer of one tick share one mass matrix, one se
 of Jacobians and bias terms and one relative contact kinematics; the Coriolis
 matrix's Ṁ is taken in a scratch context, which leaves the shared one's Drake
 caches intact. The returned arrays are shared: callers must not modify them.
+
+**Two backends, one set of numbers** (the scenario's `controller_model`): `drake`
+(`RobotKinematics`) takes M, C v, the CoM, the contact frames' poses, Jacobians and bias
+accelerations from the controller plant, and Ṁ by central differences;
+`pinocchio` (`PinocchioKinematics`) takes them from a Pinocchio model of the same plant
+(`plant/pinocchio_model.py`) in one pass per state, with Ṁ analytic, all mapped to the
+plant's coordinates; that pass also forms, by the same formulas, the base's pose and
+velocity, the CoM's velocity, Jacobian and bias and τ_g. The relative kinematics, Jᵀ F,
+the memo and the Coriolis matrix's skew correction are the same code on either's terms,
+so the two agree to round-off (`tests/test_pinocchio_model.py`). The backend is one per
+controller plant (`set_backend`): every shared instance of a controller, hence its
+estimator, QP and torque layer, uses the same.
 """
 
 import dataclasses as dc
@@ -34,6 +46,7 @@ from typing import NamedTuple
 import numpy as np
 from pydrake.multibody.tree import JacobianWrtVariable
 
+from bfc_drake.config.schema import CONTROLLER_MODELS
 from bfc_drake.math.compiled_kernels import generalized_contact_forces as compiled_generalized_contact_forces
 from bfc_drake.math.compiled_kernels import relative_contact_kinematics
 from bfc_drake.robot.humanoid import BASE_BODY, CONTACTS
@@ -69,20 +82,37 @@ class StackedContacts(NamedTuple):
 
 
 _SHARED = weakref.WeakKeyDictionary()  # plant -> {contact names: RobotKinematics}
+_BACKENDS = weakref.WeakKeyDictionary()  # plant -> its backend (`set_backend`), "drake" if unset
 
 
 class RobotKinematics:
     """Per-tick kinematics of the robot in a controller plant (one context, reused),
     memoized per state (module docstring)."""
 
+    backend = "drake"
+
     @classmethod
     def shared(cls, plant, contact_names) -> "RobotKinematics":
-        """The one instance for `plant` and these contacts (created on first use)."""
+        """The one instance for `plant` and these contacts (created on first use), of
+        the plant's backend (`set_backend`; whichever class this is called on)."""
         per_plant = _SHARED.setdefault(plant, {})
         key = tuple(contact_names)
         if key not in per_plant:
-            per_plant[key] = cls(plant, key)
+            per_plant[key] = make_kinematics(plant, key, _BACKENDS.get(plant, "drake"))
         return per_plant[key]
+
+    @staticmethod
+    def set_backend(plant, backend: str) -> None:
+        """Make `backend` (`CONTROLLER_MODELS`) the one of every shared instance of
+        `plant`. Raises ValueError for an unknown name, or when `plant` already has
+        shared instances of another backend (one controller, one model)."""
+        if backend not in CONTROLLER_MODELS:
+            raise ValueError(f"unknown controller model '{backend}', allowed: {list(CONTROLLER_MODELS)}")
+        others = [k for k in _SHARED.get(plant, {}).values() if k.backend != backend]
+        if others:
+            raise ValueError(f"the controller plant's kinematics already use the '{others[0].backend}' "
+                             f"model, not '{backend}': set the backend before the systems are built")
+        _BACKENDS[plant] = backend
 
     def __init__(self, plant, contact_names):
         self.plant = plant
@@ -139,10 +169,13 @@ class RobotKinematics:
         key = x.tobytes()
         if self._x is not None and key == self._x_bytes:
             return
-        self.plant.SetPositionsAndVelocities(self.context, x)
+        self._set_context_state(x)
         self._x = x.copy()
         self._x_bytes = key
         self._memo.clear()
+
+    def _set_context_state(self, x: np.ndarray) -> None:
+        self.plant.SetPositionsAndVelocities(self.context, x)
 
     def _memoized(self, key, compute):
         value = self._memo.get(key)
@@ -187,14 +220,15 @@ class RobotKinematics:
         full = self._memo.get("contacts_J")
         if full is not None:
             return full
-        def compute():
-            p, c, W = self.plant, self.context, self.world
-            out = []
-            for frame in self.frames:
-                J = p.CalcJacobianSpatialVelocity(c, JacobianWrtVariable.kV, frame, np.zeros(3), W, W)
-                out.append(ContactKinematics(frame.CalcPoseInWorld(c), *([None] * 6), J))
-            return out
-        return self._memoized("world_J", compute)
+        return self._memoized("world_J", self._world_jacobians)
+
+    def _world_jacobians(self) -> list:
+        p, c, W = self.plant, self.context, self.world
+        out = []
+        for frame in self.frames:
+            J = p.CalcJacobianSpatialVelocity(c, JacobianWrtVariable.kV, frame, np.zeros(3), W, W)
+            out.append(ContactKinematics(frame.CalcPoseInWorld(c), *([None] * 6), J))
+        return out
 
     def contacts(self, with_jacobians: bool = True) -> list[ContactKinematics]:
         """Each contact's relative kinematics; with Jacobians and bias terms on request
@@ -225,18 +259,25 @@ class RobotKinematics:
         zero = self._zero3
         R, w = self.base_pose_velocity()
         p_com, v_com = self.com()
-        poses = [frame.CalcPoseInWorld(c) for frame in self.frames]
-        X = np.array([x.GetAsMatrix34() for x in poses])  # (n, 3, 4): [R_WC | p_WC]
+        poses, X, J_W, A = self._contact_frames()
         J_com, a_com = self.com_jacobian_bias()
         J_B, alpha_B = self._base_angular
         if J_B is None:
             J_B = p.CalcJacobianSpatialVelocity(c, kV, self.base_frame, zero, W, W)[:3]
             alpha_B = p.CalcBiasSpatialAcceleration(c, kV, self.base_frame, zero, W, W).rotational()
-        J_W = np.array([p.CalcJacobianSpatialVelocity(c, kV, f, zero, W, W) for f in self.frames])
-        A = np.array([p.CalcBiasSpatialAcceleration(c, kV, f, zero, W, W).get_coeffs() for f in self.frames])
         v = self._state()[self.plant.num_positions():]
         return StackedContacts(poses, X, J_W, *relative_contact_kinematics(
             X, v, J_W, A, J_B, alpha_B, R, w, p_com, v_com, J_com, a_com))
+
+    def _contact_frames(self):
+        """(poses X_WC, X (n, 3, 4): [R_WC | p_WC], J_W (n, 6, nv), bias accelerations A (n, 6))."""
+        p, c, W = self.plant, self.context, self.world
+        kV, zero = JacobianWrtVariable.kV, self._zero3
+        poses = [frame.CalcPoseInWorld(c) for frame in self.frames]
+        X = np.array([x.GetAsMatrix34() for x in poses])
+        J_W = np.array([p.CalcJacobianSpatialVelocity(c, kV, f, zero, W, W) for f in self.frames])
+        A = np.array([p.CalcBiasSpatialAcceleration(c, kV, f, zero, W, W).get_coeffs() for f in self.frames])
+        return poses, X, J_W, A
 
     def relative_jacobians(self):
         """(J_rel (n, 6, nv), bias (n, 6)), stacked: `contacts()`'s."""
@@ -316,7 +357,8 @@ class RobotKinematics:
         return self._coriolis(M, Cv, eps)
 
     def mass_matrix_derivative(self) -> np.ndarray:
-        """Ṁ at the state, by central differences along q̇ (`_mdot`), memoized."""
+        """Ṁ at the state (`_mdot`: central differences along q̇; Pinocchio's is analytic),
+        memoized."""
         return self._memoized("Mdot", lambda: self._mdot(1e-6))
 
     def _mdot(self, eps):
@@ -341,3 +383,85 @@ class RobotKinematics:
             r = Cv - 0.5 * Mdot @ v
             C = C + (np.outer(r, v) - np.outer(v, r)) / vv
         return C
+
+
+class PinocchioKinematics(RobotKinematics):
+    """`RobotKinematics` on a Pinocchio model of the controller plant (module docstring):
+    the same methods, memo and formulas; M, C v, Ṁ, the CoM and the contact frames'
+    poses, Jacobians and bias accelerations come from one `PinocchioRobotModel.evaluate`
+    per state, in the plant's coordinates. The Drake context (`context`) follows the
+    state too, but only when it is read (the contact-force QP's extra Drake terms, the
+    Coriolis matrix, a test): the per-tick terms do not need it."""
+
+    backend = "pinocchio"
+
+    def __init__(self, plant, contact_names):
+        super().__init__(plant, contact_names)
+        # Imported here: a Drake-model controller does not load Pinocchio.
+        from bfc_drake.plant.pinocchio_model import PinocchioRobotModel  # noqa: PLC0415
+
+        self.model = PinocchioRobotModel(plant, [CONTACTS[n].frame for n in self.contact_names])
+
+    @property
+    def context(self):
+        """The Drake context, at the memo's state (set when first read after `set_state`)."""
+        if self._context_behind:
+            self._context_behind = False
+            self.plant.SetPositionsAndVelocities(self._drake_context, self._x)
+        return self._drake_context
+
+    @context.setter
+    def context(self, value) -> None:
+        self._drake_context = value
+        self._context_behind = False
+
+    def _set_context_state(self, x: np.ndarray) -> None:
+        self._context_behind = True  # `context` sets it on demand
+
+    def _terms(self):
+        """The state's `pinocchio_model.ModelTerms` (memoized with the rest)."""
+        return self._memoized("model_terms", lambda: self.model.evaluate(self._state()))
+
+    def com(self):
+        """`RobotKinematics.com`'s (p_com, v_com = J_com v), from the state's one pass."""
+        t = self._terms()
+        return t.p_com, t.v_com
+
+    def base_pose_velocity(self):
+        """`RobotKinematics.base_pose_velocity`'s (R_WB of the normalized quaternion, ω_WB)."""
+        t = self._terms()
+        return t.R_WB, t.w_WB
+
+    def com_jacobian_bias(self):
+        """`RobotKinematics.com_jacobian_bias`'s (J_com, J̇_com v): M's and C v's base
+        translational rows over the mass, from the state's one pass."""
+        t = self._terms()
+        return t.J_com, t.a_com
+
+    def dynamics(self):
+        """`RobotKinematics.dynamics`' (M, C v, τ_g), from the state's one pass (memoized as
+        the Drake backend's: `coriolis_matrix` recognizes the state's own M)."""
+        def compute():
+            t = self._terms()
+            return t.M, t.Cv, t.tau_g
+        return self._memoized("dynamics", compute)
+
+    def _world_jacobians(self) -> list:
+        t = self._terms()
+        return [ContactKinematics(t.poses[k], *([None] * 6), t.J_W[k]) for k in range(len(self.frames))]
+
+    def _contact_frames(self):
+        t = self._terms()
+        return t.poses, t.X, t.J_W, t.A
+
+    def _mdot(self, eps):
+        """Ṁ, analytic: Pinocchio's C + Cᵀ in the plant's coordinates (`eps` is the Drake
+        backend's difference step, unused)."""
+        return self._terms().Mdot
+
+
+def make_kinematics(plant, contact_names, backend: str = "drake") -> RobotKinematics:
+    """A new (not shared) kinematics of `plant` on `backend` (`CONTROLLER_MODELS`)."""
+    if backend not in CONTROLLER_MODELS:
+        raise ValueError(f"unknown controller model '{backend}', allowed: {list(CONTROLLER_MODELS)}")
+    return (PinocchioKinematics if backend == "pinocchio" else RobotKinematics)(plant, contact_names)
