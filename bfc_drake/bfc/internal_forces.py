@@ -153,6 +153,138 @@ def friction_facets(mu: float, facets: int = 8) -> np.ndarray:
     return C
 
 
+def contact_limit_rows(mu: float, half_x: float, half_y: float) -> np.ndarray:
+    """The distribution's rows C (20 × 6) of one contact, C w ≤ 0: the 8-facet friction
+    pyramid (`friction_facets`) and the CoP and yaw rows of the rectangle's wrench cone
+    (`contact_wrench_cone`'s rows 4–15), each of unit norm."""
+    C = np.vstack([friction_facets(mu), contact_wrench_cone(mu, half_x, half_y)[4:]])
+    return C / np.linalg.norm(C, axis=1, keepdims=True)
+
+
+def _grasp_blocks(positions, rotations, reference) -> np.ndarray:
+    """`grasp_matrix` of (n, 3) positions and (n, 3, 3) rotations about `reference` (3,),
+    the contacts' blocks filled at once (the same products as `grasp_matrix`'s loop)."""
+    n = len(positions)
+    G = np.zeros((6, n, 6))
+    Rt = rotations.transpose(1, 0, 2)
+    G[:3, :, :3] = Rt
+    G[3:, :, 3:] = Rt
+    G[3:, :, :3] = (skew(positions - reference) @ rotations).transpose(1, 0, 2)
+    return G.reshape(6, 6 * n)
+
+
+class InternalDistribution:
+    """`least_internal_distribution` for fixed limits, for a caller that solves it at every
+    tick (`systems.internal_force_regulator`).
+
+    The QP's rows that depend only on the limits (each contact's `contact_limit_rows` and
+    its f_z row, in the scaled variables x = S F), its cost and its senses are built once;
+    `solve` adds the net-wrench equality of the contacts' current poses and gives exactly
+    (bit for bit) `least_internal_distribution`'s result.
+
+    Without active limits the QP's solution is known in closed form: with the projector
+    P = S⁻¹ P̃ S of the scaled grasp map G̃ = G S⁻¹ (6 × 6n, of full row rank: each
+    surface contact's 6 × 6 block is invertible),
+
+        P̃ = I − G̃ᵀ (G̃ G̃ᵀ)⁻¹ G̃,      F_u = (I − P) F_m + P F_a,
+
+    the stationary point of ‖S (F − F_a)‖² on G F = G F_m (`unconstrained`). A convex QP's
+    optimum is its equality-constrained stationary point whenever that point satisfies
+    every inequality, so if F_u meets every limit (`satisfies_limits`, tested exactly:
+    no tolerance) it is the QP's solution and DAQP need not run; otherwise `solve`. The
+    same P is `internal_projector`'s (null(G) does not depend on the moment point, and
+    this one takes the frame's origin, the QP's), from a 6 × 6 solve instead of a pseudo-
+    inverse: the two agree to rounding (~1e-15 relative), not bit for bit.
+    """
+
+    def __init__(self, limits, length: float = INTERNAL_WRENCH_LENGTH):
+        """`limits`: per contact (μ, half_x, half_y) of the region to stay in (margins
+        applied); `length`: ℓ of the torque scaling (m)."""
+        limits = [tuple(float(v) for v in lim) for lim in limits]
+        n = len(limits)
+        self.n = n
+        self.length = length
+        self.scaling = _scaling(n, length)
+        s = self.scaling
+        # The rows exactly as `least_internal_distribution` builds them (same products).
+        rows, upper, lower, floor_rows, limit_rows = [], [], [], [], []
+        r = 6
+        for i, (mu, hx, hy) in enumerate(limits):
+            C = contact_limit_rows(mu, hx, hy)
+            block = np.zeros((C.shape[0] + 1, 6 * n))
+            block[:C.shape[0], 6 * i:6 * i + 6] = C
+            block[C.shape[0], 6 * i + 2] = 1.0
+            rows.append(block / s)
+            limit_rows.append(block[:C.shape[0]])
+            upper.append(np.r_[np.zeros(C.shape[0]), 1e30])
+            lower.append(np.r_[np.full(C.shape[0], -1e30), 0.0])
+            r += C.shape[0] + 1
+            floor_rows.append(r - 1)
+        m = 6 + sum(len(b) for b in rows)
+        self._A = np.zeros((m, 6 * n))
+        self._A[6:] = np.vstack(rows)
+        self._upper = np.concatenate([np.zeros(6)] + upper)
+        self._lower = np.concatenate([np.zeros(6)] + lower)
+        self._floor_rows = np.array(floor_rows)
+        self._sense = np.zeros(m, dtype=np.int32)
+        self._sense[:6] = 5  # the net wrench: equality
+        self._H = np.eye(6 * n)
+        self._eye = np.eye(6 * n)
+        self._zero_f = np.zeros(6 * n)
+        self._origin = np.zeros(3)
+        self._limit_rows = np.vstack(limit_rows)  # every contact's C_i on F (6n,): C F ≤ 0
+
+    def grasp(self, positions, rotations) -> np.ndarray:
+        """G (6 × 6n) about the origin of the poses' frame (`grasp_matrix`, reference 0)."""
+        return _grasp_blocks(np.asarray(positions, float), np.asarray(rotations, float), self._origin)
+
+    def projector(self, G) -> np.ndarray:
+        """P (6n × 6n) = S⁻¹ (I − G̃ᵀ (G̃ G̃ᵀ)⁻¹ G̃) S, G̃ = G S⁻¹, of the grasp map `G`
+        (`grasp`): `internal_projector`'s, to rounding."""
+        s = self.scaling
+        Gs = G / s
+        P_scaled = self._eye - Gs.T @ np.linalg.solve(Gs @ Gs.T, Gs)
+        return P_scaled * s[None, :] / s[:, None]
+
+    @staticmethod
+    def unconstrained(wrenches, P, anchor=None) -> np.ndarray:
+        """F_u = (I − P) F_m + P F_a (F_a = 0 without an anchor): the QP's solution when no
+        limit binds."""
+        F_m = np.asarray(wrenches, float).reshape(-1)
+        if anchor is None:
+            return F_m - P @ F_m
+        return F_m + P @ (np.asarray(anchor, float).reshape(-1) - F_m)
+
+    def satisfies_limits(self, F, min_normal_force) -> bool:
+        """Whether the wrenches F (6n,) meet every inequality of the QP: C_i F_i ≤ 0 and
+        f_z,i ≥ f_min (one for all, or one per contact), exactly."""
+        return bool(np.all(self._limit_rows @ F <= 0.0) and np.all(F[2::6] >= min_normal_force))
+
+    def solve(self, wrenches, positions, rotations, min_normal_force, anchor=None, G=None):
+        """`least_internal_distribution(wrenches, positions, rotations, limits,
+        min_normal_force, length, anchor)` of this object's limits and ℓ (DAQP); `G`: the
+        poses' `grasp`, if at hand."""
+        F_m = np.asarray(wrenches, float).reshape(-1)
+        s = self.scaling
+        if G is None:
+            G = self.grasp(positions, rotations)
+        A = self._A.copy()
+        A[:6] = G / s
+        net = G @ F_m
+        upper = self._upper.copy()
+        lower = self._lower.copy()
+        upper[:6] = net
+        lower[:6] = net
+        lower[self._floor_rows] = min_normal_force  # one for all, or one per contact
+        # In the scaled variables x = S F: ½‖x − S F_a‖² = ½xᵀx − (S F_a)ᵀx + const, DAQP's
+        # ½xᵀHx + fᵀx with H = I and f = −S F_a.
+        f = self._zero_f if anchor is None else -(s * np.asarray(anchor, float).reshape(-1))
+        x, _, exitflag, _ = daqp.solve(self._H, f, A, upper, lower, self._sense.copy())
+        if exitflag != 1 or x is None or not np.all(np.isfinite(x)):
+            return None
+        return np.asarray(x) / s
+
+
 def least_internal_distribution(wrenches, positions, rotations, limits, min_normal_force: float,
                                 length: float = INTERNAL_WRENCH_LENGTH, anchor=None):
     """The wrenches with the same net wrench as `wrenches` and the least internal part that
@@ -165,7 +297,8 @@ def least_internal_distribution(wrenches, positions, rotations, limits, min_norm
     8-facet pyramid inscribed in the friction cone, `friction_facets`, so that
     ‖f_xy‖ ≤ μ f_z, and the CoP and yaw rows of the rectangle's wrench cone,
     `contact_wrench_cone`) add the least internal wrench that brings every contact
-    inside.
+    inside. (`InternalDistribution` builds the rows that depend only on the limits once,
+    for a caller that solves it at every tick.)
 
     Args:
         wrenches: (n, 6) or (6n,) measured contact wrenches (f, τ) in their frames.
@@ -176,29 +309,5 @@ def least_internal_distribution(wrenches, positions, rotations, limits, min_norm
             the solution is (I − P) F_m + P F_a); None = 0, the least internal wrench.
             A scenario's `split: min_friction` anchors at its static min_friction split.
     """
-    F_m = np.asarray(wrenches, float).reshape(-1)
-    n = len(positions)
-    s = _scaling(n, length)
-    G = grasp_matrix(positions, rotations, reference=np.zeros(3))
-    rows, upper, lower = [G / s], [G @ F_m], [G @ F_m]
-    f_min = np.broadcast_to(np.asarray(min_normal_force, float), (n,))
-    for i, (mu, hx, hy) in enumerate(limits):
-        C = np.vstack([friction_facets(mu), contact_wrench_cone(mu, hx, hy)[4:]])  # CoP and yaw rows
-        C = C / np.linalg.norm(C, axis=1, keepdims=True)
-        block = np.zeros((C.shape[0] + 1, 6 * n))
-        block[:C.shape[0], 6 * i:6 * i + 6] = C
-        block[C.shape[0], 6 * i + 2] = 1.0
-        rows.append(block / s)
-        upper.append(np.r_[np.zeros(C.shape[0]), 1e30])
-        lower.append(np.r_[np.full(C.shape[0], -1e30), f_min[i]])
-    A = np.vstack(rows)
-    sense = np.zeros(A.shape[0], dtype=np.int32)
-    sense[:6] = 5  # the net wrench: equality
-    # In the scaled variables x = S F: ½‖x − S F_a‖² = ½xᵀx − (S F_a)ᵀx + const, DAQP's
-    # ½xᵀHx + fᵀx with H = I and f = −S F_a.
-    f = np.zeros(6 * n) if anchor is None else -(s * np.asarray(anchor, float).reshape(-1))
-    x, _, exitflag, _ = daqp.solve(np.eye(6 * n), f, A, np.concatenate(upper),
-                                   np.concatenate(lower), sense)
-    if exitflag != 1 or x is None or not np.all(np.isfinite(x)):
-        return None
-    return np.asarray(x) / s
+    return InternalDistribution(limits, length).solve(wrenches, positions, rotations, min_normal_force,
+                                                      anchor)

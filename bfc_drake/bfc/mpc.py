@@ -41,7 +41,12 @@ The QP in the condensed variables x = (V, s):
     min ½ xᵀ H x + fᵀ x   s.t.   A_V V − E s ≤ b(w_0, y_0),   |V| ≤ v_max,   s ≥ 0,
 
 H and A constant, b affine in (w_0, y_0); `sparse_form` gives the same problem with the
-states as variables and the dynamics as equalities, for the sparse solvers.
+states as variables and the dynamics as equalities, for the sparse solvers. DAQP solves it
+by row generation (`math.qp_solvers.RowGenerationLdp`): every row carries one private
+slack, and at a solution a handful of the nodes × contacts × 13 rows are active, so DAQP
+runs on the rows violated or active so far and the slacks they touch, and the other rows
+are checked at its solution (the same optimum as DAQP on every row, to DAQP's
+tolerances, at a fraction of its time: an iteration on all the rows checks them all).
 
 Along a moving reference (`systems.tracking_horizon_balance_force`) y^Δ is the
 error about x*(t), z*(t) and the wrenches predicted at the nodes add the reference's own
@@ -54,6 +59,7 @@ Pure numpy; solvers through `bfc_drake.math.qp_solvers`.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 import scipy.linalg as sla
@@ -62,7 +68,7 @@ import scipy.sparse as sp
 from bfc_drake.bfc.constrained import WrenchLimits, constraint_rows, discretize, wrench_jacobian
 from bfc_drake.bfc.design import BalanceForceGains
 from bfc_drake.math.lqr import continuous_lqr
-from bfc_drake.math.qp_solvers import QpProblem, solve_qp
+from bfc_drake.math.qp_solvers import QpProblem, RowGenerationLdp, solve_qp
 
 __all__ = [
     "MpcLayout", "HorizonPrediction", "HorizonQp", "MpcSolution", "riccati_matrix",
@@ -217,7 +223,8 @@ class MpcSolution:
 
     status: "inactive" (v = 0 feasible: the paper's BFC, not solved), "active" (solved,
     no slack), "relaxed" (solved, some slack > `slack_tol`), "fallback" (the solver
-    failed or ran out of its budget: v = 0, the paper's BFC).
+    failed or ran out of its budget: v = 0, the paper's BFC). `active`: DAQP's working
+    set at the solution (`RowGenerationLdp`; the next solve's warm start), or None.
     """
 
     plan: np.ndarray
@@ -228,6 +235,7 @@ class MpcSolution:
     iterations: int = 0
     solve_time: float = 0.0
     message: str = ""
+    active: np.ndarray | None = None
 
 
 @dataclass
@@ -313,6 +321,22 @@ class HorizonQp:
                          x_lower=np.concatenate([self.lower, np.full(N * ny, -np.inf)]),
                          x_upper=np.concatenate([self.upper, np.full(N * ny, np.inf)]))
 
+    @cached_property
+    def row_generation(self) -> RowGenerationLdp | None:
+        """DAQP by row generation on this QP (module docstring), built on first use from the
+        constant H, f, A and bounds; None if the QP lacks its structure (a row with two
+        slacks)."""
+        try:
+            return RowGenerationLdp(self.H, self.f, self.A, self.lower, self.upper, self.n_moves)
+        except ValueError:
+            return None
+
+    @property
+    def n_working_set(self) -> int:
+        """The size of a DAQP working set (`MpcSolution.active`), 0 without row generation."""
+        rg = self.row_generation
+        return 0 if rg is None else rg.n_constraints
+
     def _row_wrench_map(self) -> np.ndarray:
         """(rows per node, ny): the scaled constraint rows of one node applied to C_y."""
         N = len(self.prediction.times)
@@ -320,11 +344,15 @@ class HorizonQp:
         return self.Dw[:rows] @ self.prediction.C_y
 
     def solve(self, w0, y0, solver: str = "daqp", warm_start=None, always: bool = False,
-              wrench_increments=None, rhs_offset=None, **settings) -> MpcSolution:
+              wrench_increments=None, rhs_offset=None, warm_active=None, row_generation: bool = True,
+              **settings) -> MpcSolution:
         """The plan at (w_0, y_0). "inactive" without solving when v = 0, s = 0 is feasible
         (unless `always`); `warm_start`: a previous solution's x (condensed form);
+        `warm_active`: that solution's `MpcSolution.active` (DAQP by row generation);
         `wrench_increments`: a moving reference's (`rhs`); `rhs_offset`: (rows,) added to
-        b (a row's bound moved, or ≥ BIG: dropped)."""
+        b (a row's bound moved, or ≥ BIG: dropped). `row_generation`: DAQP on the rows
+        that matter (`RowGenerationLdp`, the default), else on all of them (the same
+        optimum, slower)."""
         pred = self.prediction
         N, m = len(pred.times), pred.Gamma.shape[1]
         nb = len(pred.layout.blocks)
@@ -341,6 +369,10 @@ class HorizonQp:
                 rows = self.A.shape[0]
                 problem.upper[-rows:] = np.minimum(problem.upper[-rows:] + rhs_offset, BIG)
             result = solve_qp(problem, solver[:-len("_sparse")], **settings)
+        elif solver == "daqp" and row_generation and self.row_generation is not None:
+            warm_y = None if warm_start is None else np.asarray(warm_start, float)[:self.n_moves]
+            result = self.row_generation.solve(b, warm_y, warm_active,
+                                               max_iter=int(settings.get("max_iter", 10_000)))
         else:
             problem = QpProblem(H=self.H, f=self.f, A=self.A, lower=np.full(b.size, -np.inf), upper=b,
                                 x_lower=self.lower, x_upper=self.upper)
@@ -355,7 +387,7 @@ class HorizonQp:
         return MpcSolution(plan=V[pred.layout.node_block()], V=V, slack=s,
                            status="relaxed" if s.max() > self.slack_tol else "active",
                            exitflag=result.exitflag, iterations=result.iterations,
-                           solve_time=result.solve_time)
+                           solve_time=result.solve_time, active=result.active)
 
 
 def build_horizon_qp(gains: BalanceForceGains, limits, layout: MpcLayout, max_correction: float = 50.0,

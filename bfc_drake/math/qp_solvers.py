@@ -10,6 +10,9 @@ matrices and then solved for new vectors (the MPC changes only its right-hand si
 a warm start is an explicit previous solution, never state kept between calls
 (`warm_start=None`: none). Pure numpy/scipy plus the solvers' own Python packages,
 imported when first used.
+
+`RowGenerationLdp` solves the QPs whose rows each carry at most one private slack (the
+horizon MPC's) by DAQP on the rows that matter only, the same optimum as DAQP on all.
 """
 
 from __future__ import annotations
@@ -20,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-__all__ = ["QpProblem", "QpResult", "QpSolver", "SOLVERS", "solve_qp"]
+__all__ = ["QpProblem", "QpResult", "QpSolver", "RowGenerationLdp", "SOLVERS", "solve_qp"]
 
 SOLVERS = ("daqp", "osqp", "clarabel", "piqp", "proxsuite")
 _INF = 1e20
@@ -45,7 +48,8 @@ class QpProblem:
 
 @dataclass
 class QpResult:
-    """x (None on failure), ok, the solver's exit code and message, iterations, seconds."""
+    """x (None on failure), ok, the solver's exit code and message, iterations, seconds;
+    `active`: `RowGenerationLdp`'s working set at the solution (its next warm start)."""
 
     x: np.ndarray | None
     ok: bool
@@ -53,6 +57,7 @@ class QpResult:
     message: str
     iterations: int
     solve_time: float
+    active: np.ndarray | None = None
 
 
 def _dense(M) -> np.ndarray:
@@ -258,6 +263,184 @@ class QpSolver:
         status = qp.results.info.status
         ok = status == proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
         return np.asarray(qp.results.x), ok, int(ok) or -1, str(status), qp.results.info.iter
+
+
+class RowGenerationLdp:
+    """DAQP on a QP with slacks private to its rows, over the rows that matter only.
+
+        min ½ xᵀ H x + fᵀ x   s.t.   A x ≤ b,   x_lower ≤ x ≤ x_upper,   x = (y, s),
+
+    with H block diagonal between the shared variables y (the first `n_shared`) and the
+    slacks s, diagonal over s, and every row of A touching at most one slack; each slack's
+    cost grows from its lower bound (H_jj s_lo,j + f_j ≥ 0), so that a slack none of the
+    kept rows touches sits at that bound. Only A's right-hand side b changes between solves.
+
+    Why: the horizon MPC's rows (nodes × contacts × 13) are mostly far from active, and a
+    dual active-set iteration costs about rows × variables (it checks every row's primal
+    feasibility): on scenario (a)'s 650 rows and 246 variables DAQP takes 1.5–3 ms for
+    ~20 iterations, and after a plan v = 0 it starts from an empty working set and adds
+    the slack bounds (150) one iteration each.
+
+    How (constraint generation, exact): the problem is written once as an LDP,
+    u = R x + R⁻ᵀ f with H = RᵀR, min ½‖u‖² s.t. M u ≤ b + d₀ (M = A R⁻¹, d₀ = M R⁻ᵀ f),
+    a constant transformation. A solve keeps a working set W of rows (first the rows
+    violated at y = 0, and those active at the warm start or, without its working set,
+    violated or nearly met at its y), solves the LDP restricted to W and to the slacks W
+    touches (the others at their lower bound) with DAQP, the slacks' bounds starting
+    active and the last round's (or the warm start's) active set carried over, then
+    checks every row at that point. A relaxation's optimum that satisfies every row is the
+    full problem's (its KKT conditions hold with zero multipliers on the rows outside W
+    and, for a slack outside, the multiplier H_jj s_lo,j + f_j ≥ 0 on its bound), so it
+    stops there; else it adds the violated rows and solves again. The tolerance is DAQP's
+    own, `primal_tol` on each row normalized in the LDP's metric, so the result is the
+    optimum DAQP on the full problem finds, to its tolerances (not bit for bit: another
+    sequence of active sets).
+
+    Bounded: each round adds a row, and the rounds share one budget of DAQP iterations
+    (`max_iter`); past it, or if DAQP fails, the result is not ok (the caller's fallback).
+    """
+
+    def __init__(self, H, f, A, x_lower, x_upper, n_shared: int, primal_tol: float = 1e-6):
+        """Raises ValueError if the problem lacks the structure above."""
+        H, A = _dense(H), _dense(A)
+        f = np.asarray(f, float)
+        lo, up = np.asarray(x_lower, float), np.asarray(x_upper, float)
+        n, k = H.shape[0], int(n_shared)
+        Hy, Hs = H[:k, :k], H[k:, k:]
+        if np.any(H[:k, k:]) or np.any(H[k:, :k]) or np.any(Hs - np.diag(np.diag(Hs))):
+            raise ValueError("H must be block diagonal (shared, slacks) and diagonal over the slacks")
+        As = A[:, k:]
+        per_row = np.count_nonzero(As, axis=1)
+        if np.any(per_row > 1):
+            raise ValueError("a row touches more than one slack")
+        h = np.diag(Hs)
+        if not (np.all(h > 0) and np.all(np.isfinite(lo[k:])) and np.all(h * lo[k:] + f[k:] >= 0)):
+            raise ValueError("every slack needs a finite lower bound where its cost grows")
+        self.n, self.n_shared, self.primal_tol = n, k, primal_tol
+        self.n_rows = A.shape[0]
+        self.A_y = np.ascontiguousarray(A[:, :k])
+        self.row_slack = np.where(per_row > 0, np.argmax(As != 0, axis=1), -1)
+        self.row_coef = As[np.arange(A.shape[0]), np.maximum(self.row_slack, 0)] * (per_row > 0)
+        # The LDP of the shared variables: Hy = R_yᵀ R_y, u_y = R_y y + v_y.
+        self.diagonal = not np.any(Hy - np.diag(np.diag(Hy)))
+        if self.diagonal:
+            r_y = np.sqrt(np.diag(Hy))
+            self._Rinv_y = None
+            v_y = f[:k] / r_y
+            self.M_y = self.A_y / r_y
+            self._u_lo_y, self._u_hi_y = _clip(r_y * lo[:k] + v_y), _clip(r_y * up[:k] + v_y)
+            self._r_y = r_y
+        else:
+            R_y = np.linalg.cholesky(Hy).T
+            self._Rinv_y = np.linalg.solve(R_y, np.eye(k))
+            v_y = np.linalg.solve(R_y.T, f[:k])
+            self.M_y = self.A_y @ self._Rinv_y
+            shift = self._Rinv_y @ v_y
+            self._box_lo, self._box_hi = _clip(lo[:k] + shift), _clip(up[:k] + shift)
+        self._v_y = v_y
+        # The slacks: u_s = r_s s + v_s.
+        r_s = np.sqrt(h)
+        self._r_s, self._v_s = r_s, f[k:] / r_s
+        self._u_lo_s, self._u_hi_s = _clip(r_s * lo[k:] + self._v_s), _clip(r_s * up[k:] + self._v_s)
+        self._s_lo = lo[k:]
+        coef_u = np.where(self.row_slack >= 0, self.row_coef / r_s[np.maximum(self.row_slack, 0)], 0.0)
+        self._coef_u = coef_u
+        self._d0 = self.M_y @ v_y + coef_u * self._v_s[np.maximum(self.row_slack, 0)]
+        # x at the slacks' bounds: A's slack part there, b − that is the rows' room at y.
+        self._slack_floor = self.row_coef * self._s_lo[np.maximum(self.row_slack, 0)]
+        self._slack_floor_nonzero = bool(np.any(self._slack_floor))
+        self._shared_ids = np.arange(k)
+        norm2 = np.einsum("ij,ij->i", self.M_y, self.M_y) + coef_u ** 2
+        self._row_tol = primal_tol * np.sqrt(norm2)
+
+    @property
+    def n_constraints(self) -> int:
+        """The size of a working set (`QpResult.active`): the variables' bounds, the box
+        rows of a non-diagonal R over y, A's rows."""
+        return self.n + self.n_shared + self.n_rows
+
+    def solve(self, b, warm_y=None, warm_active=None, max_iter: int = 10_000) -> QpResult:
+        """x = (y, s) at the right-hand side b (rows,). Warm start: `warm_y`, a previous
+        solution's y (the rows it violates or nearly meets start the working set), and
+        `warm_active`, that solution's `QpResult.active` (its active rows and bounds start
+        active). The result's `active` holds, per constraint, −1 (not in any round's
+        problem), 0 (inactive) or DAQP's sense flags 1 (active at its upper bound) and 3
+        (at its lower bound)."""
+        import daqp
+
+        t0 = time.perf_counter()
+        k, n = self.n_shared, self.n
+        b = np.asarray(b, float)
+        slack_of = np.maximum(self.row_slack, 0)
+        room = b - self._slack_floor if self._slack_floor_nonzero else b  # at y = 0, slacks at their bounds
+        start = room < 0.0
+        if warm_active is not None:
+            state = np.asarray(warm_active).astype(np.intc)
+            start |= state[n + k:] > 0
+        else:
+            state = np.full(self.n_constraints, -1, dtype=np.intc)
+            if warm_y is not None:
+                start |= self.A_y @ np.asarray(warm_y, float) >= room - self._row_tol
+        rows = np.flatnonzero(start & (room < _INF))
+        iterations, y, s = 0, np.zeros(k), self._s_lo.copy()
+        while True:
+            if rows.size:
+                row_slack = self.row_slack[rows]
+                with_slack = np.flatnonzero(row_slack >= 0)
+                used = np.zeros(n - k, dtype=bool)
+                used[row_slack[with_slack]] = True
+                slacks = np.flatnonzero(used)
+                ns = slacks.size
+                local = np.searchsorted(slacks, row_slack[with_slack])
+                M = np.zeros((rows.size, k + ns))
+                M[:, :k] = self.M_y[rows]
+                M[with_slack, k + local] = self._coef_u[rows[with_slack]]
+                row_ids = n + k + rows
+                d = b[rows] + self._d0[rows]
+                if self.diagonal:
+                    bu = np.concatenate([self._u_hi_y, self._u_hi_s[slacks], d])
+                    bl = np.concatenate([self._u_lo_y, self._u_lo_s[slacks], np.full(rows.size, -_INF)])
+                    ids = np.concatenate([self._shared_ids, k + slacks, row_ids])
+                    slack_pos = k + np.arange(ns)
+                else:
+                    # DAQP's simple bounds come first: the slacks first, y's box as rows.
+                    M = np.vstack([np.hstack([np.zeros((k, ns)), self._Rinv_y]),
+                                   np.hstack([M[:, k:], M[:, :k]])])
+                    bu = np.concatenate([self._u_hi_s[slacks], self._box_hi, d])
+                    bl = np.concatenate([self._u_lo_s[slacks], self._box_lo, np.full(rows.size, -_INF)])
+                    ids = np.concatenate([k + slacks, n + self._shared_ids, row_ids])
+                    slack_pos = np.arange(ns)
+                sense = state[ids]
+                fresh = sense < 0
+                sense[fresh] = 0
+                sense[slack_pos[fresh[slack_pos]]] = 3  # a new slack starts at its bound
+                x, _, flag, info = daqp.solve(None, None, M, bu, bl, sense,
+                                              iter_limit=max(1, max_iter - iterations))
+                iterations += int(info.get("iterations", 0))
+                if flag != 1 or x is None or not np.all(np.isfinite(x)):
+                    return QpResult(None, False, int(flag), f"daqp exitflag {flag} (row generation, "
+                                    f"{rows.size} rows)", iterations, time.perf_counter() - t0)
+                lam = info["lam"]
+                state[ids] = np.where(lam > 0.0, 1, np.where(lam < 0.0, 3, 0))
+                if self.diagonal:
+                    y = (x[:k] - self._v_y) / self._r_y
+                    u_s = x[k:]
+                else:
+                    y = self._Rinv_y @ (x[ns:] - self._v_y)
+                    u_s = x[:ns]
+                s = self._s_lo.copy()
+                s[slacks] = (u_s - self._v_s[slacks]) / self._r_s[slacks]
+            residual = self.A_y @ y + self.row_coef * s[slack_of] - b
+            violated = residual > self._row_tol
+            violated[rows] = False
+            if not violated.any():
+                break
+            if iterations >= max_iter:
+                return QpResult(None, False, -2, "the iteration budget ran out (row generation)",
+                                iterations, time.perf_counter() - t0)
+            rows = np.union1d(rows, np.flatnonzero(violated))
+        return QpResult(np.concatenate([y, s]), True, 1, "daqp exitflag 1 (row generation)",
+                        max(iterations, 1), time.perf_counter() - t0, active=state)
 
 
 def solve_qp(problem: QpProblem, solver: str = "daqp", warm_start=None, **settings) -> QpResult:

@@ -11,9 +11,10 @@ Without an active constraint its plan is v = 0 and the output is the paper's
 u = u* − K y^Δ exactly.
 
 Rate: a new plan every `solve_period` (a periodic unrestricted update; the plan, its
-time and the solution for the next warm start are this system's discrete state, in the
-Context). At every control tick, in between, u = u* − K y^Δ(t) + v(t − t_plan): the LQR
-corrects at the control rate, on the plan's correction for the node the time falls in.
+time, and the solution and DAQP's working set for the next warm start are this system's
+discrete state, in the Context). At every control tick, in between,
+u = u* − K y^Δ(t) + v(t − t_plan): the LQR corrects at the control rate, on the plan's
+correction for the node the time falls in.
 A solver failure, a spent iteration budget or a non-finite input gives the plan v = 0
 (the paper's BFC) and an event; the run never waits on the MPC beyond its budget.
 
@@ -84,15 +85,22 @@ class HorizonPlan:
         all_qps = self.horizon_qps(config)
         self.qp = all_qps[0]
         max_variables = max(q.n_variables for q in all_qps)
+        max_working_set = max(max(q.n_working_set for q in all_qps), 1)
         self.build_time_s += time.perf_counter() - t0
         self._control_period = float(control_period)
         m = 6 * self._n
         nodes = self.layout.nodes
-        size = max_variables
-        self._plan = self.DeclareDiscreteState(nodes * m)       # v per node, row-major
-        self._plan_time = self.DeclareDiscreteState(1)          # when it was made
-        self._last_x = self.DeclareDiscreteState(size)          # the last solution (warm start)
-        self._last_key = self.DeclareDiscreteState(1)           # ... and which QP gave it
+        self._nodes, self._node_period = nodes, self.layout.node_period  # read at every tick (`plan_at`)
+        # One discrete state group holds the plan and what the next solve starts from, written
+        # at once by each re-plan: v per node (row-major), when the plan was made, which of the
+        # controller's QPs gave it, its solution x (the warm start; zeros: none) and DAQP's
+        # working set there (`MpcSolution.active`).
+        plan_size = nodes * m
+        self._at_time, self._at_key = plan_size, plan_size + 1
+        self._x_slice = slice(plan_size + 2, plan_size + 2 + max_variables)
+        self._active_slice = slice(self._x_slice.stop, self._x_slice.stop + max_working_set)
+        self._memory_size = self._active_slice.stop
+        self._memory = self.DeclareDiscreteState(self._memory_size)
         self._last_log = self.DeclareDiscreteState(LOG_MPC_SIZE)
         self._counters = ContextStore(self, "mpc_counters", MpcCounters())
         self.DeclarePeriodicUnrestrictedUpdateEvent(config.solve_period, 0.0, self._replan)
@@ -122,31 +130,35 @@ class HorizonPlan:
         m = 6 * self._n
         if not (all_finite(p.y) and all_finite(p.wrenches)):
             status, plan, x, slack, iters = "nan_guard", np.zeros((self.layout.nodes, m)), None, 0.0, 0
+            active = None
             self._log.record(context, "nan_guard", "non-finite state or wrench; plan v = 0")
         else:
-            warm = None
+            warm, warm_active = None, None
             if self.config.warm_start:
-                warm = self._previous_solution(context, p.key, p.qp.n_variables)
+                warm, warm_active = self._warm_start(context, p.key, p.qp.n_variables, p.qp.n_working_set)
             sol = p.qp.solve(p.wrenches, p.y, solver=self.config.solver, warm_start=warm,
-                             max_iter=self.config.max_iterations, wrench_increments=p.increments,
-                             rhs_offset=p.rhs_offset)
+                             warm_active=warm_active, max_iter=self.config.max_iterations,
+                             wrench_increments=p.increments, rhs_offset=p.rhs_offset)
             status, slack, iters = sol.status, float(sol.slack.max()), sol.iterations
             plan = sol.plan if p.to_full is None else p.to_full(sol.plan)
             x = None if sol.status in ("inactive", "fallback") else np.concatenate(
                 [sol.V.reshape(-1), sol.slack.reshape(-1)])
+            active = None if x is None else sol.active
             if sol.status == "fallback":
                 self._log.record(context, "mpc_fallback", f"the MPC's QP failed ({self.config.solver}: "
                                  f"{sol.message}); plan v = 0, the paper's BFC")
         if status in _STAT_KEY:
             counters.stats[_STAT_KEY[status]] += 1
         counters.stats["slack_max_n"] = max(counters.stats["slack_max_n"], slack)
-        state.get_mutable_discrete_state(self._plan).SetFromVector(plan.reshape(-1))
-        state.get_mutable_discrete_state(self._plan_time).SetFromVector([t])
-        last = np.zeros(state.get_mutable_discrete_state(self._last_x).size())
+        memory = np.zeros(self._memory_size)
+        memory[:self._at_time] = plan.reshape(-1)
+        memory[self._at_time], memory[self._at_key] = t, float(p.key)
         if x is not None:
-            last[:x.size] = x
-        state.get_mutable_discrete_state(self._last_x).SetFromVector(last)
-        state.get_mutable_discrete_state(self._last_key).SetFromVector([float(p.key)])
+            memory[self._x_slice.start:self._x_slice.start + x.size] = x
+        memory[self._active_slice] = -1.0
+        if active is not None:
+            memory[self._active_slice.start:self._active_slice.start + active.size] = active
+        state.get_mutable_discrete_state(self._memory).SetFromVector(memory)
         state.get_mutable_discrete_state(self._last_log).SetFromVector(
             [STATUS_CODE[status], float(np.abs(plan[0]).max()), slack, float(iters),
              float(counters.stats["solves"])])
@@ -155,24 +167,30 @@ class HorizonPlan:
         """u reads the plan (discrete state) and the time besides the inputs."""
         return {self.xd_ticket(), self.time_ticket()}
 
-    def _previous_solution(self, context, key: int = 0, size: int | None = None):
-        """The last solve's x (moves and slacks) as the next solve's start; None before any,
-        after a plan v = 0 or when it came from another of the controller's QPs."""
-        if context.get_discrete_state(self._last_key).value()[0] != key:
-            return None
-        x = context.get_discrete_state(self._last_x).value()
-        x = x if size is None else x[:size]
+    def _warm_start(self, context, key: int, n_variables: int, n_working_set: int):
+        """(x, active): the last solve's x (moves and slacks) and DAQP's working set there as
+        the next solve's start; (None, None) before any, after a plan v = 0 or when it came
+        from another of the controller's QPs (active None also without a working set)."""
+        memory = context.get_discrete_state(self._memory).value()
+        if memory[self._at_key] != key:
+            return None, None
+        x = memory[self._x_slice.start:self._x_slice.start + n_variables]
         if not np.any(x):
-            return None
-        return x.copy()
+            return None, None
+        active = None
+        if n_working_set:
+            active = memory[self._active_slice.start:self._active_slice.start + n_working_set].copy()
+        return x.copy(), active
 
     def plan_at(self, context) -> np.ndarray:
         """v(t): the held plan's correction for the node the time falls in (0 past it)."""
         m = 6 * self._n
-        plan = context.get_discrete_state(self._plan).value().reshape(self.layout.nodes, m)
-        age = context.get_time() - context.get_discrete_state(self._plan_time).value()[0]
-        j = int(np.floor(age / self.layout.node_period + 1e-9))
-        return plan[j] if 0 <= j < self.layout.nodes else np.zeros(m)
+        memory = context.get_discrete_state(self._memory).value()
+        age = context.get_time() - memory[self._at_time]
+        j = int(np.floor(age / self._node_period + 1e-9))
+        if not 0 <= j < self._nodes:
+            return np.zeros(m)
+        return memory[j * m:(j + 1) * m]
 
     def stats(self, context) -> dict:
         """The run's MPC counters in `context` (this system's; a new dict)."""

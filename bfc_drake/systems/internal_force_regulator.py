@@ -16,10 +16,17 @@ wrench G F_m over the contacts with the least internal wrench that keeps each
 contact inside shrunk limits (friction pyramid with a margin, CoP region shrunk by a
 margin, yaw, f_z ≥ f_min): `internal_forces.least_internal_distribution`, a DAQP QP
 with the net wrench as an equality. Without active limits P F_d = 0: the joints
-squeeze nothing. The net part is the measured one, so the floating-base rows of
-eq. (2) and the base acceleration the QP derives from them are unchanged; only the
-squeeze the joints apply changes. z, a bounded integral of the internal error,
-corrects what the other torque terms add to the internal wrench.
+squeeze nothing.
+
+Per tick (`internal_forces.InternalDistribution`, built in the constructor for the
+limits): the QP's limit rows are constant; P comes from a 6 × 6 solve on the grasp map
+(G̃ G̃ᵀ, of full rank); and where the closed form (I − P) F_m + P F_a meets every limit
+(the common case: no limit binds) it is the QP's solution and DAQP is not called.
+
+The net part is the measured one, so the floating-base rows of eq. (2) and the base
+acceleration the QP derives from them are unchanged; only the squeeze the joints apply
+changes. z, a bounded integral of the internal error, corrects what the other torque
+terms add to the internal wrench.
 
 Inputs: `measured_wrenches` (6n, (f, τ) per contact in its contact frame),
 `contact_states` (the estimator's, 18n: poses in the CoM frame; null(G) does not
@@ -38,15 +45,16 @@ distribution: its F is its measured wrench, and the others share the rest of the
 random-walk as with eq. (2): 140 N of squeeze on scenario (f)'s right foot at 10 N of load.)
 """
 
+import itertools
+
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from bfc_drake.bfc.internal_forces import (
     INTERNAL_WRENCH_LENGTH,
+    InternalDistribution,
     InternalForceConfig,
-    internal_projector,
-    least_internal_distribution,
 )
 from bfc_drake.robot.humanoid import CONTACTS
 from bfc_drake.systems.event_log import SystemEventLog
@@ -77,6 +85,18 @@ class InternalForceRegulator(LeafSystem):
             hx, hy = CONTACTS[name].half_size
             self._limits.append((contact_friction[name] * (1.0 - config.friction_margin),
                                  max(hx - config.cop_margin, 1e-3), max(hy - config.cop_margin, 1e-3)))
+        # The distribution's rows depend only on the limits: built here, once for all the
+        # contacts and, with a moving anchor, once for every set of them that the anchor
+        # can leave loaded (`_subset_target`), with that set's wrench indices.
+        self._distribution = InternalDistribution(self._limits, length)
+        self._subsets = {}
+        if moving_anchor:
+            for k in range(1, n + 1):
+                for keep in itertools.combinations(range(n), k):
+                    cols = np.concatenate([np.arange(6 * i, 6 * i + 6) for i in keep])
+                    dist = (self._distribution if k == n else
+                            InternalDistribution([self._limits[i] for i in keep], length))
+                    self._subsets[keep] = (dist, cols, np.ix_(cols, cols))
         lim = config.integral_limit
         self._z_max = np.tile(np.r_[np.full(3, lim), np.full(3, lim * length)], n)
         self._log = SystemEventLog(self, "InternalForceRegulator")
@@ -102,13 +122,8 @@ class InternalForceRegulator(LeafSystem):
         )
 
     def _poses(self, context):
-        x = self._contacts_in.Eval(context)
-        p, R = [], []
-        for k in range(self._n):
-            s = x[k * CONTACT_STATE_SIZE:(k + 1) * CONTACT_STATE_SIZE]
-            p.append(s[0:3])
-            R.append(s[3:12].reshape(3, 3))
-        return np.array(p), np.array(R)
+        x = np.asarray(self._contacts_in.Eval(context)).reshape(self._n, CONTACT_STATE_SIZE)
+        return x[:, 0:3].copy(), x[:, 3:12].reshape(self._n, 3, 3).copy()
 
     def events(self, context) -> list[dict]:
         """The run's events (infeasible distributions) in `context` (this system's)."""
@@ -120,8 +135,7 @@ class InternalForceRegulator(LeafSystem):
         constructor's), the internal wrench nearest the anchor's; None if the limits
         cannot hold it."""
         anchor = self._anchor if anchor is None else anchor
-        return least_internal_distribution(F_m, positions, rotations, self._limits,
-                                           self._config.min_normal_force, self._length, anchor)
+        return self._distribution.solve(F_m, positions, rotations, self._config.min_normal_force, anchor)
 
     def target(self, F_m: np.ndarray, positions, rotations, anchor=None):
         """(F_m + P (F_d − F_m), P (F_d − F_m), P): the regulated wrenches before the
@@ -140,18 +154,23 @@ class InternalForceRegulator(LeafSystem):
                 if len(keep):
                     return self._subset_target(F_m, positions, rotations, anchor, keep,
                                                np.minimum(f_min, 0.5 * a_fz[keep]))
-        return self._distribute(F_m, positions, rotations, anchor, self._limits, f_min)
+        return self._distribute(self._distribution, F_m, positions, rotations, anchor, f_min)
 
-    def _distribute(self, F_m, positions, rotations, anchor, limits, f_min):
-        """`_target_and_status` over contacts with these `limits` and normal-force floors
-        `f_min` (one, or one per contact; all of F_m's contacts)."""
-        P = internal_projector(positions, rotations, self._length)
-        floors = np.broadcast_to(np.asarray(f_min, float), (len(limits),))
+    def _distribute(self, distribution, F_m, positions, rotations, anchor, f_min):
+        """`_target_and_status` over the contacts of `distribution` (an
+        `InternalDistribution`: their limits) with normal-force floors `f_min` (one, or
+        one per contact; all of F_m's contacts). Where no limit binds, F_d is the closed
+        form (I − P) F_m + P F_a, the QP's solution then; DAQP otherwise."""
+        G = distribution.grasp(positions, rotations)
+        P = distribution.projector(G)
+        floors = np.full(distribution.n, f_min) if np.ndim(f_min) == 0 else np.asarray(f_min, float)
         if not np.isfinite(F_m).all() or F_m[2::6].sum() < floors.sum():
             # Unloaded contacts (the reaction port reads zero, plus noise, before the
             # first plant step; a robot in the air): no distribution has f_z ≥ f_min.
             return F_m.copy(), np.zeros_like(F_m), P, False
-        F_d = least_internal_distribution(F_m, positions, rotations, limits, f_min, self._length, anchor)
+        F_d = distribution.unconstrained(F_m, P, anchor)
+        if not distribution.satisfies_limits(F_d, f_min):
+            F_d = distribution.solve(F_m, positions, rotations, f_min, anchor, G)
         infeasible = F_d is None
         if infeasible:
             # No split of the measured net wrench fits the limits (e.g. both CoPs on the
@@ -168,16 +187,15 @@ class InternalForceRegulator(LeafSystem):
     def _subset_target(self, F_m, positions, rotations, anchor, keep, f_min):
         """`_target_and_status` over the contacts `keep` (their floors `f_min`); the others
         pass F_m through."""
-        cols = np.concatenate([np.arange(6 * i, 6 * i + 6) for i in keep])
+        distribution, cols, block = self._subsets[tuple(int(i) for i in keep)]
         F, error, P_sub, infeasible = self._distribute(
-            F_m[cols], positions[keep], rotations[keep], np.asarray(anchor)[cols],
-            [self._limits[i] for i in keep], f_min)
+            distribution, F_m[cols], positions[keep], rotations[keep], np.asarray(anchor)[cols], f_min)
         F_out = F_m.copy()
         F_out[cols] = F
         err_out = np.zeros_like(F_m)
         err_out[cols] = error
         P = np.zeros((len(F_m), len(F_m)))
-        P[np.ix_(cols, cols)] = P_sub
+        P[block] = P_sub
         return F_out, err_out, P, infeasible
 
     def _calc_target(self, context):
