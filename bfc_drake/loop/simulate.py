@@ -28,7 +28,7 @@ from bfc_drake.config.design_errors import design_error_fields
 from bfc_drake.config.errors import DesignError, one_line
 from bfc_drake.config.loading import dump_scenario
 from bfc_drake.config.schema import Scenario
-from bfc_drake.loop import interrupt, plots
+from bfc_drake.loop import interrupt
 from bfc_drake.loop import metrics as metrics_mod
 from bfc_drake.loop.diagram import DiagramHandles, build_diagram, set_initial_state
 from bfc_drake.math.compiled_kernels import all_finite
@@ -392,6 +392,8 @@ def _write_run_folder(out, scenario, handles, metrics, log, meshcat, failures) -
             write()
         except Exception as e:  # noqa: BLE001 - reported in metrics.json and the exit code
             failures.append(f"writing {what}: {type(e).__name__}: {e}")
+
+    from bfc_drake.loop import plots  # matplotlib: 0.5 s of imports, not before the first step
 
     attempt("log.npz", lambda: metrics_mod.write_log(out, log))
     if len(log.get("t", [])) >= 1:
