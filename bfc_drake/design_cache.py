@@ -1,6 +1,6 @@
 """An on-disk cache of what a run designs from its scenario alone (`cached`).
 
-A motion's reference (its integration along the path, its gains and tables: 10–60 s for
+A motion's reference (its integration along the path, its gains and tables: 1–5 s cold for
 scenarios (d), (e) and (f)) and the MPC's per-phase horizon QPs depend only on the
 scenario's values and on this package's code. `cached(kind, inputs, build)` returns
 `build()`'s result, stored on first use and loaded (pickle, milliseconds) afterwards.

@@ -8,6 +8,7 @@ returns the model, x* and u* = 0 around which the controller is linearized (eq. 
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -19,7 +20,8 @@ from bfc_drake.bfc.model import ReducedContact, ReducedModel, ReducedState, _che
 from bfc_drake.math.constants import GRAVITY_VECTOR
 from bfc_drake.math.so3 import exp_so3, skew
 
-__all__ = ["Equilibrium", "DEFAULT_WRENCH_WEIGHTS", "distribute_wrenches", "static_equilibrium"]
+__all__ = ["Equilibrium", "DEFAULT_WRENCH_WEIGHTS", "distribute_wrenches", "split_limits",
+           "static_equilibrium"]
 
 
 @dataclass
@@ -68,19 +70,45 @@ def distribute_wrenches(mass: float, com_position, contacts: Sequence[ReducedCon
     beq = np.concatenate([-mass * g, np.zeros(3)])
     if applied_wrench is not None:
         beq = beq - np.asarray(applied_wrench, float).reshape(6)
+    limits, lo, hi = split_limits(contacts)
+    A = np.vstack([Aeq, limits])
+    bu = np.concatenate([beq, hi])
+    bl = np.concatenate([beq, lo])
+    sense = np.concatenate([np.full(6, 5), np.zeros(len(lo))]).astype(np.int32)
+    sol, _, flag, _ = daqp.solve(H, np.zeros(nv), A, bu, bl, sense)
+    if flag != 1:
+        raise InfeasibleWrenchError(
+            f"no contact wrench distribution balances gravity within the friction and CoP limits "
+            f"(daqp exit flag {flag}); check contact placements, mu and half_size")
+    return np.asarray(sol, float).reshape(n, 6)
+
+
+def split_limits(contacts: Sequence[ReducedContact]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The inequality rows of ``distribute_wrenches`` for `contacts` (anything with `mu`,
+    `half_size`, `f_min`, `torsion_mu`): (A (11 n, 6 n), lower, upper), 11 rows per contact
+    (f_z ≥ f_min, the friction pyramid, the CoP rectangle, the yaw limit), ±1e30 for no
+    bound. They depend on the contacts' limits alone: built once per set of limits (a
+    motion's reference splits tens of thousands of times over the same contacts); the
+    arrays are shared, read-only."""
+    return _split_limits(tuple((float(ct.mu), *(float(h) for h in ct.half_size), float(ct.f_min),
+                                float(ct.torsion_mu)) for ct in contacts))
+
+
+@functools.lru_cache(maxsize=64)
+def _split_limits(limits: tuple) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    nv = 6 * len(limits)
     big = 1e30
     rows, lo, hi = [], [], []
-    for i, ct in enumerate(contacts):
-        X, Y = ct.half_size
+    for i, (mu, X, Y, f_min, torsion_mu) in enumerate(limits):
         o = 6 * i
         for coef, lb, ub in (
-            ({o + 2: 1.0}, ct.f_min, big),
-            ({o + 0: 1.0, o + 2: -ct.mu}, -big, 0.0), ({o + 0: 1.0, o + 2: ct.mu}, 0.0, big),
-            ({o + 1: 1.0, o + 2: -ct.mu}, -big, 0.0), ({o + 1: 1.0, o + 2: ct.mu}, 0.0, big),
+            ({o + 2: 1.0}, f_min, big),
+            ({o + 0: 1.0, o + 2: -mu}, -big, 0.0), ({o + 0: 1.0, o + 2: mu}, 0.0, big),
+            ({o + 1: 1.0, o + 2: -mu}, -big, 0.0), ({o + 1: 1.0, o + 2: mu}, 0.0, big),
             ({o + 3: 1.0, o + 2: -Y}, -big, 0.0), ({o + 3: 1.0, o + 2: Y}, 0.0, big),
             ({o + 4: 1.0, o + 2: -X}, -big, 0.0), ({o + 4: 1.0, o + 2: X}, 0.0, big),
-            ({o + 5: 1.0, o + 2: -ct.torsion_mu}, -big, 0.0),
-            ({o + 5: 1.0, o + 2: ct.torsion_mu}, 0.0, big),
+            ({o + 5: 1.0, o + 2: -torsion_mu}, -big, 0.0),
+            ({o + 5: 1.0, o + 2: torsion_mu}, 0.0, big),
         ):
             row = np.zeros(nv)
             for k, v in coef.items():
@@ -88,16 +116,10 @@ def distribute_wrenches(mass: float, com_position, contacts: Sequence[ReducedCon
             rows.append(row)
             lo.append(lb)
             hi.append(ub)
-    A = np.vstack([Aeq] + rows)
-    bu = np.concatenate([beq, hi])
-    bl = np.concatenate([beq, lo])
-    sense = np.concatenate([np.full(6, 5), np.zeros(len(rows))]).astype(np.int32)
-    sol, _, flag, _ = daqp.solve(H, np.zeros(nv), A, bu, bl, sense)
-    if flag != 1:
-        raise InfeasibleWrenchError(
-            f"no contact wrench distribution balances gravity within the friction and CoP limits "
-            f"(daqp exit flag {flag}); check contact placements, mu and half_size")
-    return np.asarray(sol, float).reshape(n, 6)
+    out = (np.array(rows).reshape(len(rows), nv), np.array(lo, float), np.array(hi, float))
+    for a in out:
+        a.flags.writeable = False
+    return out
 
 
 def static_equilibrium(mass: float, inertia, com_position, base_rotation,

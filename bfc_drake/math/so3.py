@@ -1,4 +1,5 @@
-"""Rotations and cross products: S(·), its inverse, the axis-sine map Θ and exp on SO(3).
+"""Rotations and cross products: S(·), its inverse, the axis-sine map Θ, exp on SO(3) and
+the inverse of its right Jacobian.
 
 Pure numpy. The reduced model's orientation errors (paper Appendix) are
 Θ(R R*ᵀ) with the axis-sine map Θ(R) = vee((R − Rᵀ)/2) = sin(θ)·axis (§III.A);
@@ -8,9 +9,11 @@ single vectors/matrices or stacks (..., 3) / (..., 3, 3); `cross` is a 3-vector
 cross product cheaper per call than ``np.cross``.
 """
 
+import math
+
 import numpy as np
 
-__all__ = ["skew", "vee", "axis_sine", "axis_sine_jacobian", "exp_so3", "cross"]
+__all__ = ["skew", "vee", "axis_sine", "axis_sine_jacobian", "exp_so3", "right_jacobian_inverse", "cross"]
 
 
 def skew(v) -> np.ndarray:
@@ -69,6 +72,18 @@ def exp_so3(phi: np.ndarray) -> np.ndarray:
     b = np.where(small, 0.5 - th2 / 24.0 + th2 * th2 / 720.0, (1.0 - np.cos(safe)) / (safe * safe))
     K = skew(phi)
     return np.eye(3) + a * K + b * (K @ K)
+
+
+def right_jacobian_inverse(phi: np.ndarray) -> np.ndarray:
+    """J_r⁻¹(φ) for one 3-vector: φ̇ = J_r⁻¹ ω_b for R = R₀ exp(S(φ)), Ṙ = R S(ω_b)
+    (its series below |φ| = 1e-5)."""
+    th = float(np.linalg.norm(phi))
+    S = skew(phi)
+    if th < 1e-5:
+        c = 1.0 / 12.0 + th * th / 720.0
+    else:
+        c = 1.0 / th ** 2 - (1.0 + math.cos(th)) / (2.0 * th * math.sin(th))
+    return np.eye(3) + 0.5 * S + c * (S @ S)
 
 
 def cross(a, b) -> np.ndarray:

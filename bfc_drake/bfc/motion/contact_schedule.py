@@ -225,6 +225,22 @@ class ContactSchedule:
         """The height (m) an addition comes down from: the rise of its contact's last removal."""
         return self._heights[event.name]
 
+    def __getstate__(self):
+        # The phases held between events (`_held`) are derived: a schedule pickles as its events.
+        state = self.__dict__.copy()
+        state.pop("_held_phases", None)
+        return state
+
+    def _held(self, key, make) -> ContactPhase:
+        """The phase `make()` of a contact at rest between events (loaded, or free and risen),
+        built once: a reference asks for each contact's phase at tens of thousands of times,
+        most of them between events (a ContactPhase is immutable: one object serves them all)."""
+        held = self.__dict__.setdefault("_held_phases", {})
+        ph = held.get(key)
+        if ph is None:
+            ph = held[key] = make()
+        return ph
+
     def phase(self, t: float, i: int) -> ContactPhase:
         """Contact i's phase at t (module docstring)."""
         current = None
@@ -233,8 +249,9 @@ class ContactSchedule:
                 current = e
         if current is None:
             if i in self.initially_free:
-                return ContactPhase("free", 0.0, 0.0, 1.0, self.initially_free[i])
-            return ContactPhase("loaded")
+                return self._held((i, "", "free"),
+                                  lambda: ContactPhase("free", 0.0, 0.0, 1.0, self.initially_free[i]))
+            return self._held((i, "", "loaded"), lambda: ContactPhase("loaded"))
         e, b = current, current.boundaries
         s = smooth_step
         target = self._targets.get(e.name, 0.0)
@@ -245,6 +262,9 @@ class ContactSchedule:
             if t < b[2]:
                 u = s((t - b[1]) / e.switch)
                 return ContactPhase("releasing", 0.0, 1.0 - u, u, event=e.name, floor=e.floor, target=target)
+            if (t - b[2]) / e.travel >= 1.0:  # risen: `_travel` holds its end
+                return self._held((i, e.name, "free"), lambda: ContactPhase(
+                    "free", 0.0, 0.0, 1.0, *_travel(0.0, e.height, t, b[2], e.travel), event=e.name))
             h, v, a = _travel(0.0, e.height, t, b[2], e.travel)
             return ContactPhase("free", 0.0, 0.0, 1.0, h, v, a, event=e.name)
         if t < b[1]:
@@ -256,7 +276,7 @@ class ContactSchedule:
         if t < b[3]:
             u = s((t - b[2]) / e.ramp)
             return ContactPhase("loading", u, 1.0 - u, 0.0, event=e.name, floor=e.floor, target=target)
-        return ContactPhase("loaded", event=e.name, target=target)
+        return self._held((i, e.name, "loaded"), lambda: ContactPhase("loaded", event=e.name, target=target))
 
     def phases(self, t: float) -> list[ContactPhase]:
         return [self.phase(t, i) for i in range(self.n_contacts)]

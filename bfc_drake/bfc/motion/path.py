@@ -23,6 +23,7 @@ Outside [t_0, t_N] the path holds its first / last keyframe (zero derivatives). 
 
 from __future__ import annotations
 
+import bisect
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -176,7 +177,31 @@ class CoMKeyframePath:
         t = float(t)
         if t < self.times[0]:
             return -1
-        return int(min(np.searchsorted(self.times, t, side="right") - 1, self.n_segments - 1))
+        return min(bisect.bisect_right(self._segment_data()[0], t) - 1, self.n_segments - 1)
+
+    def __getstate__(self):
+        # What `sample` derives once (`_segment_data`, `_time_laws`): a path pickles as before.
+        state = self.__dict__.copy()
+        state.pop("_segments", None)
+        state.pop("_laws", None)
+        return state
+
+    def _segment_data(self) -> tuple[list, list]:
+        """(the keyframe times, per segment (t_k, T, T², T³, p_k, Δ)) as Python floats, each
+        the value ``sample`` computed with numpy scalars (the same roundings): a path is
+        sampled tens of thousands of times per reference, where numpy's per-call overhead on
+        scalars and 3-vectors is most of the cost."""
+        data = self.__dict__.get("_segments")
+        if data is None:
+            times = [float(x) for x in self.times]
+            segments = []
+            for k in range(self.n_segments):
+                T = self.times[k + 1] - self.times[k]
+                delta = self.positions[k + 1] - self.positions[k]
+                segments.append((times[k], float(T), float(T ** 2), float(T ** 3),
+                                 [float(x) for x in self.positions[k]], [float(x) for x in delta]))
+            data = self.__dict__["_segments"] = (times, segments)
+        return data
 
     def segment_label(self, k: int) -> str:
         """The name of segment k's target keyframe (or 'keyframe i' if unnamed)."""
@@ -192,6 +217,20 @@ class CoMKeyframePath:
         """s^(order)(τ) on [0, 1] (order 0…3)."""
         return float(npoly.polyval(tau, self._coefficients[order]))
 
+    def _time_laws(self, tau: float) -> list[float]:
+        """s and its first three derivatives at τ: ``time_law``'s Horner evaluations (numpy's
+        polyval: c = c_N + 0·τ, then c = c_i + c·τ) on Python floats."""
+        laws = self.__dict__.get("_laws")
+        if laws is None:
+            laws = self.__dict__["_laws"] = [[float(c) for c in reversed(cs)] for cs in self._coefficients]
+        out = []
+        for cs in laws:
+            c0 = cs[0] + tau * 0
+            for c in cs[1:]:
+                c0 = c + c0 * tau
+            out.append(c0)
+        return out
+
     def sample(self, t: float) -> PathSample:
         """p(t), ṗ(t), p̈(t), p⃛(t) (module docstring); the first/last keyframe outside the path."""
         t = float(t)
@@ -204,13 +243,15 @@ class CoMKeyframePath:
         if t >= self.times[-1]:
             return PathSample(t, self.positions[-1].copy(), zero, zero.copy(), zero.copy(),
                               self.n_segments - 1, 1.0)
-        k = self.segment_at(t)
-        T = self.times[k + 1] - self.times[k]
-        tau = (t - self.times[k]) / T
-        delta = self.positions[k + 1] - self.positions[k]
-        s = [self.time_law(tau, o) for o in range(4)]
-        return PathSample(t, self.positions[k] + s[0] * delta, s[1] / T * delta, s[2] / T ** 2 * delta,
-                          s[3] / T ** 3 * delta, k, s[0])
+        times, segments = self._segment_data()
+        k = min(bisect.bisect_right(times, t) - 1, self.n_segments - 1)
+        # p_k + s Δ, s'/T Δ, s''/T² Δ and s'''/T³ Δ, entry by entry.
+        t_k, T, T2, T3, p, d = segments[k]
+        s0, s1, s2, s3 = self._time_laws((t - t_k) / T)
+        v, a, j = s1 / T, s2 / T2, s3 / T3
+        return PathSample(t, np.array([p[0] + s0 * d[0], p[1] + s0 * d[1], p[2] + s0 * d[2]]),
+                          np.array([v * d[0], v * d[1], v * d[2]]), np.array([a * d[0], a * d[1], a * d[2]]),
+                          np.array([j * d[0], j * d[1], j * d[2]]), k, s0)
 
     def position(self, t: float) -> np.ndarray:
         return self.sample(t).position

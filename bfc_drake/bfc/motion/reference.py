@@ -29,8 +29,9 @@ deflection follows the split through a first-order lag of time constant K_fp⁻�
 the split's wrenches exactly. It is integrated from the quasi-static equilibrium at the
 path's start (``quasi_static_deflection``, the static fixed point: the lever arms depend
 on the deflections), segment by segment (``scipy.integrate.solve_ivp``, DOP853, dense
-output), and on for ``settle_time`` after the path so that the reference ends at the
-final equilibrium (the lag decays as exp(−t/τ)). Then
+output; or RK4 at a fixed step, ``bfc.motion.fixed_step``), and on for ``settle_time``
+after the path so that the reference ends at the final equilibrium (the lag decays as
+exp(−t/τ)). Then
 
     x*(t) = (p, ṗ, R*, 0, per contact (Rᵀ(p_c − p), Rᵀ R_c, Rᵀ(ḋ − ṗ), Rᵀ ω_c))   (eq. 6),
     u*(t) = (Rᵀ(p̈_c − p̈), Rᵀ ω̇_c) per contact                                  (eq. 7),
@@ -51,6 +52,13 @@ friction cone, the yaw torque (in the frames the split kept them in: ``split_fra
 names the sample, the contact and the keyframe. Where
 the split has no solution within those limits (a CoM beyond the feet), the reference
 uses the weighted least-norm split without them, so the check can say who fails.
+
+A motion's reference takes tens of thousands of right-hand sides (RK4 at 1 ms), each a
+few dozen numpy calls on 3-vectors and 3 × 3 matrices: with the ``least_norm`` split they
+run in ``bfc.motion.compiled_reference``, numba kernels that do numpy's floating-point
+operations in numpy's order, so that the reference is the same bit for bit, in a tenth
+of the time. The numpy formulas below remain the definition, and what runs with the
+``min_friction`` split or where numpy's products are ordered otherwise (another BLAS).
 """
 
 from __future__ import annotations
@@ -66,9 +74,12 @@ from bfc_drake.bfc.errors import EquilibriumError, InfeasibleWrenchError
 from bfc_drake.bfc.friction_split import min_friction_wrenches
 from bfc_drake.bfc.internal_forces import grasp_matrix
 from bfc_drake.bfc.model import ReducedModel, ReducedState, _check_rotation, state_from_world
+from bfc_drake.bfc.motion import compiled_rates
+from bfc_drake.bfc.motion.compiled_reference import CompiledRates
 from bfc_drake.bfc.motion.contact_schedule import ContactSchedule
+from bfc_drake.bfc.motion.fixed_step import HermiteDense, rk4_piece
 from bfc_drake.bfc.motion.path import CoMKeyframePath
-from bfc_drake.math.so3 import axis_sine, exp_so3, skew
+from bfc_drake.math.so3 import axis_sine, exp_so3, right_jacobian_inverse
 
 __all__ = ["SPLITS", "ReferenceSample", "MotionReference", "InfeasibleMotionError"]
 
@@ -111,31 +122,8 @@ class ReferenceSample:
     u_star_step_error: float = math.nan
 
 
-class _HermiteDense:
-    """Cubic Hermite interpolation of (t_k, y_k, ẏ_k): the fixed-step integration's dense output."""
-
-    def __init__(self, ts: np.ndarray, ys: np.ndarray, dys: np.ndarray):
-        self.ts, self.ys, self.dys = ts, ys, dys
-
-    def __call__(self, t: float) -> np.ndarray:
-        ts = self.ts
-        k = int(np.clip(np.searchsorted(ts, t, side="right") - 1, 0, len(ts) - 2))
-        h = ts[k + 1] - ts[k]
-        u = (t - ts[k]) / h
-        h00, h10 = 2 * u ** 3 - 3 * u ** 2 + 1, u ** 3 - 2 * u ** 2 + u
-        h01, h11 = -2 * u ** 3 + 3 * u ** 2, u ** 3 - u ** 2
-        return h00 * self.ys[k] + h10 * h * self.dys[k] + h01 * self.ys[k + 1] + h11 * h * self.dys[k + 1]
-
-
-def _right_jacobian_inverse(phi: np.ndarray) -> np.ndarray:
-    """J_r⁻¹(φ): φ̇ = J_r⁻¹ ω_b for R = R₀ exp(S(φ)), Ṙ = R S(ω_b)."""
-    th = float(np.linalg.norm(phi))
-    S = skew(phi)
-    if th < 1e-5:
-        c = 1.0 / 12.0 + th * th / 720.0
-    else:
-        c = 1.0 / th ** 2 - (1.0 + math.cos(th)) / (2.0 * th * math.sin(th))
-    return np.eye(3) + 0.5 * S + c * (S @ S)
+# The dense output's name in references pickled before it moved to ``fixed_step``.
+_HermiteDense = HermiteDense
 
 
 def _rotation_vector_from_axis_sine(sigma: np.ndarray, name: str) -> np.ndarray:
@@ -166,6 +154,10 @@ class MotionReference:
     roll the frames further, against a roll stiffness of about 100 N·m/rad; with a lightly
     loaded foot the lag then runs away (measured: 0.32 rad of roll at 95 % of a weight
     shift). In the rest frames the split does not see the roll.
+    `compiled`: whether the right-hand side runs in ``compiled_rates``' kernels (the same
+    floating-point operations as the numpy formulas here, in a fraction of the time; the
+    ``least_norm`` split only): None where they agree with numpy bit for bit on this
+    machine (``compiled_rates.matches_numpy``), False for the numpy formulas.
     """
 
     def __init__(self, model: ReducedModel, base_rotation, path: CoMKeyframePath, *,
@@ -173,7 +165,7 @@ class MotionReference:
                  min_normal_force: float = 0.0, settle_time: float | None = None,
                  rtol: float = 1e-10, atol: float = 1e-13, fd_step: float = 1e-3,
                  integration_step: float | None = None, schedule: ContactSchedule | None = None,
-                 split_frames: str = "deflected"):
+                 split_frames: str = "deflected", compiled: bool | None = None):
         if split not in SPLITS:
             raise ValueError(f"unknown split {split!r}; choose one of {SPLITS}")
         if not fd_step > 0:
@@ -204,6 +196,7 @@ class MotionReference:
         n = model.n_contacts
         self._K_fd_inv = np.linalg.inv(model.K_fd)
         self._K_td_inv = np.linalg.inv(model.K_td)
+        self.compiled = compiled
         taus = [np.max(np.abs(np.linalg.eigvals(model.K_fp_inv[i] @ model.K_fd[i]))) for i in range(n)]
         taus += [np.max(np.abs(np.linalg.eigvals(model.K_tp_inv[i] @ model.K_td[i]))) for i in range(n)]
         self.time_constant = float(max(taus))
@@ -235,12 +228,34 @@ class MotionReference:
     def _poses(self, s: np.ndarray, t: float | None = None) -> tuple[np.ndarray, np.ndarray]:
         """World contact positions and rotations for the deflection state s = (d_i, φ_i)_i
         (at t, a free contact's frame displaced along its normal by the schedule)."""
+        fast = self._compiled()
+        if fast is not None:
+            return fast.poses(s, None if t is None or self.schedule is None else fast.offsets(t))
         blk = np.asarray(s, float).reshape(-1, 6)
         pos = self.model.rest_positions + blk[:, 0:3]
         if self.schedule is not None and t is not None:
             off = np.array([ph.offset for ph in self.schedule.phases(t)])
             pos = pos + off[:, None] * self._normals
         return pos, self.model.rest_rotations @ exp_so3(blk[:, 3:6])
+
+    # ------------------------------------------------------------------ the compiled right-hand side
+
+    def __getstate__(self):
+        # The compiled path is this process's (rebuilt on first use after a load).
+        state = self.__dict__.copy()
+        state.pop("_compiled_path", None)
+        return state
+
+    def _compiled(self) -> CompiledRates | None:
+        """The compiled right-hand side (``compiled_reference``), or None for the numpy
+        formulas (the class docstring's `compiled`)."""
+        path = self.__dict__.get("_compiled_path")
+        if path is None:
+            choice = getattr(self, "compiled", None)  # (a reference pickled before the option: None)
+            use = (choice is not False and self.split == "least_norm"
+                   and (choice is True or compiled_rates.matches_numpy()))
+            path = self.__dict__["_compiled_path"] = CompiledRates(self) if use else False
+        return path or None
 
     def _posed(self, positions, rotations) -> list[_PosedContact]:
         return [_PosedContact(c.name, positions[i], rotations[i], c.mu, c.half_size, c.f_min, c.torsion_mu)
@@ -310,10 +325,19 @@ class MotionReference:
         """The split the deflections follow: in the deflected frames, or with `split_frames =
         "rest"` weighed and limited in the rest frames and then expressed in the deflected
         ones (the law's wrenches, so that ẋ* = f(x*, u*) holds either way)."""
+        fast = self._compiled()
+        if fast is not None:
+            wl = fast.split_at_poses(com, com_acceleration, positions, rotations, t)
+            if wl is not None:
+                return wl, True
+        return self._numpy_split_at_poses(com, com_acceleration, positions, rotations, t)
+
+    def _numpy_split_at_poses(self, com, com_acceleration, positions, rotations, t):
+        """``_split_at_poses`` in numpy (the formulas ``compiled_rates`` reproduces)."""
         if self.split_frames == "deflected":
-            return self.split_wrenches(com, com_acceleration, positions, rotations, t)
+            return self._numpy_split_wrenches(com, com_acceleration, positions, rotations, t)
         rest = self.model.rest_rotations
-        wl, ok = self.split_wrenches(com, com_acceleration, positions, rest, t)
+        wl, ok = self._numpy_split_wrenches(com, com_acceleration, positions, rest, t)
         to_deflected = np.swapaxes(rotations, 1, 2) @ rest
         return np.concatenate([np.einsum("nij,nj->ni", to_deflected, wl[:, :3]),
                                np.einsum("nij,nj->ni", to_deflected, wl[:, 3:])], axis=1), ok
@@ -323,6 +347,16 @@ class MotionReference:
         """Contact-frame wrenches (n, 6) producing m(p̈ − g) about `com` with the contacts at
         (positions, rotations), and whether the split met the limits (else least norm without
         them); with a schedule, the split at time t (module docstring)."""
+        fast = self._compiled()
+        if fast is not None:
+            wl = fast.split_wrenches(com, com_acceleration, positions, rotations, t)
+            if wl is not None:
+                return wl, True
+        return self._numpy_split_wrenches(com, com_acceleration, positions, rotations, t)
+
+    def _numpy_split_wrenches(self, com, com_acceleration, positions, rotations, t: float | None = None
+                              ) -> tuple[np.ndarray, bool]:
+        """``split_wrenches`` in numpy (the formulas ``compiled_rates`` reproduces)."""
         m = self.model.mass
         g_eff = self.model.gravity - np.asarray(com_acceleration, float)
         if self.schedule is not None:
@@ -375,6 +409,9 @@ class MotionReference:
 
     def _rates(self, t: float, s: np.ndarray):
         """ṡ at (t, s) and (ḋ (n, 3), ω_c (n, 3) world, wrenches_local, within_limits, path sample)."""
+        fast = self._compiled()
+        if fast is not None:
+            return fast.rates(t, s)
         mdl = self.model
         n = mdl.n_contacts
         ps = self.path.sample(t)
@@ -389,7 +426,7 @@ class MotionReference:
             d_rate[i] = -Rc @ (self._K_fd_inv[i] @ (wl[i, :3] + mdl.K_fp[i] @ (Rc.T @ blk[i, 0:3])))
             w_body = -self._K_td_inv[i] @ (wl[i, 3:] + mdl.K_tp[i] @ axis_sine(exp_so3(blk[i, 3:6])))
             ds[i, 0:3] = d_rate[i]
-            ds[i, 3:6] = _right_jacobian_inverse(blk[i, 3:6]) @ w_body
+            ds[i, 3:6] = right_jacobian_inverse(blk[i, 3:6]) @ w_body
             w_world[i] = Rc @ w_body
         ds = ds.reshape(-1)
         if self.schedule is not None:
@@ -397,6 +434,11 @@ class MotionReference:
             rate = np.array([ph.offset_rate for ph in self.schedule.phases(t)])
             d_rate = d_rate + rate[:, None] * self._normals
         return ds, d_rate, w_world, wl, ok, ps
+
+    def _rhs(self):
+        """ṡ(t, s) for the integrators (compiled: ``CompiledRates.rhs``)."""
+        fast = self._compiled()
+        return (lambda t, y: self._rates(t, y)[0]) if fast is None else fast.rhs()
 
     def _split_feasible_along_path(self, step: float = 0.01) -> bool:
         """Whether the split meets the limits on a grid of the path (contacts at their initial poses)."""
@@ -425,7 +467,7 @@ class MotionReference:
                 pieces.append((a, b, dense))
                 s = dense(b)
                 continue
-            sol = solve_ivp(lambda t, y: self._rates(t, y)[0], (a, b), s, method="DOP853",
+            sol = solve_ivp(self._rhs(), (a, b), s, method="DOP853",
                             rtol=rtol, atol=atol, dense_output=True)
             if not sol.success:
                 raise EquilibriumError(f"the reference's deflections failed to integrate on "
@@ -458,29 +500,8 @@ class MotionReference:
         return True
 
     def _rk4_piece(self, a: float, b: float, s: np.ndarray, step: float,
-                   settles: bool = False) -> _HermiteDense:
-        n = max(1, int(math.ceil((b - a) / step)))
-        ts = np.linspace(a, b, n + 1)
-        ys, dys = [s.copy()], []
-
-        def f(t, y):
-            return self._rates(t, y)[0]
-
-        for k in range(n):
-            t, h, y = ts[k], ts[k + 1] - ts[k], ys[-1]
-            k1 = f(t, y)
-            if settles and float(np.abs(k1).max()) < self.SETTLED_RATE:
-                # Settled where nothing moves: the state is held to the piece's end.
-                dys.append(np.zeros_like(k1))
-                return _HermiteDense(np.array([*ts[:k + 1], b]), np.stack([*ys, y]),
-                                     np.stack([*dys, np.zeros_like(k1)]))
-            k2 = f(t + 0.5 * h, y + 0.5 * h * k1)
-            k3 = f(t + 0.5 * h, y + 0.5 * h * k2)
-            k4 = f(t + h, y + h * k3)
-            dys.append(k1)
-            ys.append(y + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4))
-        dys.append(f(ts[-1], ys[-1]))
-        return _HermiteDense(ts, np.stack(ys), np.stack(dys))
+                   settles: bool = False) -> HermiteDense:
+        return rk4_piece(self._rhs(), a, b, s, step, self.SETTLED_RATE if settles else None)
 
     def _deflection(self, t: float) -> np.ndarray:
         if t <= self.start_time:
