@@ -47,7 +47,7 @@ FOUR_CONTACT_FACTOR = 1.25
 MOTION_FACTOR = 1.6
 # A run's start (s): a static scenario; a motion's cold build (its reference) and warm one.
 START_STATIC_S = 0.4
-START_MOTION_COLD_S = 45.0
+START_MOTION_COLD_S = 6.0  # (e) 4.2-5.0 s and its first kernels' load; (d), (f) less
 START_MOTION_WARM_S = 2.5
 # A worker's first run also loads the compiled kernels and warms the imports.
 FIRST_RUN_S = 0.6
