@@ -7,6 +7,13 @@ CPU's caches and every numpy call costs 3–10 µs of interpreter and dispatch; 
 kernel is one call. They are compiled by numba on first use and cached on disk
 (`cache=True`: `__pycache__`), so a new process loads them in milliseconds.
 
+Some kernels put a tick's consecutive calls into one (`contact_and_com_states`,
+`passivity_actuation`, `reference_velocity_update`, `whole_body_qp_step`, ...): inside
+the loop each call from Python costs a few microseconds of dispatch and of boxing its
+results, more than the arithmetic of most. They call the kernels they stand for, so
+their arithmetic, every BLAS call included, and the layouts of their results are those
+of the separate calls, bit for bit (`tests/test_tick_kernels.py`).
+
 Nothing here knows about Drake: the callers pass arrays.
 """
 
@@ -318,6 +325,130 @@ def integrate_reference_velocity(alpha_r, alpha_r_dot, period, leak, v, base_sta
     return out
 
 
+@njit(cache=True)
+def contact_and_com_states(X, v, J_W, A, J_B, alpha_B, R, w, p_com, v_com, J_com, a_com):
+    """`relative_contact_kinematics`' J_rel, bias and stacked contact states, and the
+    estimator's CoM state (p_com, v_com, R row-major, ω): what a tick reads, in one
+    call (its p_rel, R_rel, v_rel and ω_rel are slices of the contact states)."""
+    _, _, _, _, J_rel, bias, flat = relative_contact_kinematics(X, v, J_W, A, J_B, alpha_B, R, w, p_com,
+                                                                v_com, J_com, a_com)
+    com_state = np.empty(18)
+    com_state[0:3] = p_com
+    com_state[3:6] = v_com
+    for i in range(3):
+        for j in range(3):
+            com_state[6 + 3 * i + j] = R[i, j]
+    com_state[15:18] = w
+    return J_rel, bias, flat, com_state
+
+
+@njit(cache=True)
+def passivity_actuation(M, Cv, tau_g, F, Mdot, v, a_dot_r, alpha_r, lam, B, u_max):
+    """The torque layer's actuation: `saturate(passivity_torques(..., α_r − v, ...), u_max)`,
+    one call a tick; returns (u, whether τ was finite)."""
+    return saturate(passivity_torques(M, Cv, tau_g, F, Mdot, v, a_dot_r, alpha_r - v, lam, B), u_max)
+
+
+@njit(cache=True)
+def reference_velocity_update(alpha_r, alpha_r_dot, period, leak, v, base_start, base_stop):
+    """α_r's update: `integrate_reference_velocity` when α̇_r is finite, else α_r ← α
+    (a copy of v)."""
+    if all_finite(alpha_r_dot):
+        return integrate_reference_velocity(alpha_r, alpha_r_dot, period, leak, v, base_start, base_stop)
+    return v.copy()
+
+
+@njit(cache=True)
+def difference(a, b):
+    """a − b (the torque layer's α_r − α), one call."""
+    return a - b
+
+
+@njit(cache=True)
+def whole_body_qp_step(J_rel, bias, u_des, q, v, iq, iv, q_ref, kp, kd, W_contact, W_posture, reg, bound,
+                       M, tau_g, F, Cv, base):
+    """The QP's common tick in one call: `whole_body_qp_terms`, and when H and f are finite
+    and `interior_box_qp`'s minimizer lies in the box and is finite, the base acceleration
+    of that q̈ (`base_acceleration`). Returns (v̇, True) then; else (an empty array, False),
+    and the caller takes the general path (the active-set solve or the fallbacks)."""
+    H, f = whole_body_qp_terms(J_rel, bias, u_des, q, v, iq, iv, q_ref, kp, kd, W_contact, W_posture, reg)
+    if not (all_finite(H) and all_finite(f)):
+        return np.empty(0), False
+    qdd, inside = interior_box_qp(H, f, bound)
+    if not (inside and all_finite(qdd)):
+        return np.empty(0), False
+    return base_acceleration(M, tau_g, F, Cv, qdd, base, iv), True
+
+
+@njit(cache=True, error_model="numpy")
+def base_rotation_and_rate(x, iq, iw):
+    """(R_WB, ω_WB) of a floating base from the state x: the rotation of the quaternion
+    x[iq:iq + 4] = (w, x, y, z), scaled by 2/‖q‖² as Drake's RotationMatrix of a
+    quaternion, and a copy of x[iw:iw + 3]. (numpy's error model: a zero quaternion
+    divides to inf, as numpy's scalars do, rather than raising.)"""
+    w, a, b, c = x[iq], x[iq + 1], x[iq + 2], x[iq + 3]
+    s = 2.0 / (w * w + a * a + b * b + c * c)
+    sa, sb, sc = s * a, s * b, s * c
+    wa, wb, wc = w * sa, w * sb, w * sc
+    aa, ab, ac, bb, bc, cc = a * sa, a * sb, a * sc, b * sb, b * sc, c * sc
+    R = np.empty((3, 3))
+    R[0, 0], R[0, 1], R[0, 2] = 1.0 - bb - cc, ab - wc, ac + wb
+    R[1, 0], R[1, 1], R[1, 2] = ab + wc, 1.0 - aa - cc, bc - wa
+    R[2, 0], R[2, 1], R[2, 2] = ac - wb, bc + wa, 1.0 - aa - bb
+    return R, x[iw:iw + 3].copy()
+
+
+@njit(cache=True)
+def base_rows_over_mass(M, Cv, start, mass):
+    """(M[start:start + 3] / m, Cv[start:start + 3] / m): the CoM's Jacobian (column-major,
+    as numpy leaves the rows of Drake's M) and bias acceleration from the floating base's
+    translational rows (`RobotKinematics.com_jacobian_bias`)."""
+    nv = M.shape[1]
+    J_t = np.empty((nv, 3))
+    a = np.empty(3)
+    for i in range(3):
+        for j in range(nv):
+            J_t[j, i] = M[start + i, j] / mass
+        a[i] = Cv[start + i] / mass
+    return J_t.T, a
+
+
+@njit(cache=True)
+def perturbed_positions(q, qd, eps):
+    """(q + ε q̇, q − ε q̇): the positions of Ṁ's central difference, in one call."""
+    plus = np.empty_like(q)
+    minus = np.empty_like(q)
+    for i in range(q.shape[0]):
+        step = eps * qd[i]
+        plus[i] = q[i] + step
+        minus[i] = q[i] - step
+    return plus, minus
+
+
+@njit(cache=True)
+def central_difference(A_plus, A_minus, eps):
+    """(A₊ − A₋) / (2ε), column-major as numpy leaves the difference of Drake's matrices."""
+    n, m = A_plus.shape
+    out = np.empty((m, n)).T
+    h = 2.0 * eps
+    for j in range(m):
+        for i in range(n):
+            out[i, j] = (A_plus[i, j] - A_minus[i, j]) / h
+    return out
+
+
+@njit(cache=True)
+def finite_inputs(x, u, w):
+    """(x and u are finite, w is finite): the QP's input checks in one call."""
+    return all_finite(x) and all_finite(u), all_finite(w)
+
+
+@njit(cache=True)
+def add_row(a, block, row):
+    """a + block[row] (the F/T readings: the true wrenches and one tick's noise)."""
+    return a + block[row]
+
+
 def warm_up(nv: int = 32, nu: int = 26, n: int = 2) -> None:
     """Load (or compile) every kernel for the argument types of the closed loop.
 
@@ -357,3 +488,17 @@ def warm_up(nv: int = 32, nu: int = 26, n: int = 2) -> None:
     sensor_wrenches(np.zeros((n, 6)), X, np.zeros((n, 3)), np.zeros((n, 3)))
     for a in (z1, H, np.zeros(nu)):
         all_finite(a)
+    contact_and_com_states(X, z1, J_W, np.zeros((n, 6)), np.zeros((3, nv)), np.zeros(3), np.eye(3),
+                           np.zeros(3), np.zeros(3), np.zeros(3), col((3, nv)), np.zeros(3))
+    passivity_actuation(M, z1, z1, z1, col((nv, nv)), z1, z1, alpha_r, 1.0, col((nv, nu)), np.ones(nu))
+    reference_velocity_update(alpha_r, z1, 1e-3, 0.0, z1, 0, 6)
+    difference(alpha_r, z1)
+    whole_body_qp_step(J_W, np.zeros((n, 6)), np.zeros(6 * n), np.zeros(nv + 1), z1, idx, idx,
+                       np.zeros(nv - 6), 1.0, 1.0, 1.0, 1.0, 1.0, np.ones(nv - 6), M, z1, z1, z1,
+                       np.arange(6, dtype=np.int64))
+    add_row(np.zeros(6 * n), np.zeros((1, 6 * n)), 0)
+    base_rotation_and_rate(np.zeros(2 * nv + 1), 0, nv + 1)
+    base_rows_over_mass(M, z1, 3, 1.0)
+    perturbed_positions(np.zeros(nv + 1), np.zeros(nv + 1), 1e-6)
+    central_difference(M, M, 1e-6)
+    finite_inputs(np.zeros(nv + 1 + nv), np.zeros(6 * n), np.zeros(6 * n))

@@ -47,8 +47,14 @@ import numpy as np
 from pydrake.multibody.tree import JacobianWrtVariable
 
 from bfc_drake.config.schema import CONTROLLER_MODELS
+from bfc_drake.math.compiled_kernels import (
+    base_rotation_and_rate,
+    base_rows_over_mass,
+    central_difference,
+    contact_and_com_states,
+    perturbed_positions,
+)
 from bfc_drake.math.compiled_kernels import generalized_contact_forces as compiled_generalized_contact_forces
-from bfc_drake.math.compiled_kernels import relative_contact_kinematics
 from bfc_drake.robot.humanoid import BASE_BODY, CONTACTS
 
 
@@ -67,18 +73,32 @@ class ContactKinematics:
 
 
 class StackedContacts(NamedTuple):
-    """All contacts' kinematics at one state, stacked along the first axis."""
+    """All contacts' kinematics at one state, stacked along the first axis; the per-contact
+    p_rel, R_rel, v_rel and ω_rel are views of `flat` (formed when read: a tick reads `flat`)."""
 
     poses: list  # RigidTransform X_WC per contact
     X: np.ndarray  # (n, 3, 4): [R_WC | p_WC]
     J_W: np.ndarray  # (n, 6, nv)
-    p_rel: np.ndarray  # (n, 3)
-    R_rel: np.ndarray  # (n, 3, 3)
-    v_rel: np.ndarray  # (n, 3)
-    w_rel: np.ndarray  # (n, 3)
     J_rel: np.ndarray  # (n, 6, nv)
     bias: np.ndarray  # (n, 6)
-    flat: np.ndarray  # the estimator's contact_states (n·18)
+    flat: np.ndarray  # the estimator's contact_states (n·18): p_rel, R_rel row-major, v_rel, ω_rel each
+    com_state: np.ndarray  # the estimator's com_state (18): p_com, v_com, R_WB row-major, ω_WB
+
+    @property
+    def p_rel(self) -> np.ndarray:  # (n, 3)
+        return self.flat.reshape(-1, 18)[:, 0:3]
+
+    @property
+    def R_rel(self) -> np.ndarray:  # (n, 3, 3)
+        return self.flat.reshape(-1, 18)[:, 3:12].reshape(-1, 3, 3)
+
+    @property
+    def v_rel(self) -> np.ndarray:  # (n, 3)
+        return self.flat.reshape(-1, 18)[:, 12:15]
+
+    @property
+    def w_rel(self) -> np.ndarray:  # (n, 3)
+        return self.flat.reshape(-1, 18)[:, 15:18]
 
 
 _SHARED = weakref.WeakKeyDictionary()  # plant -> {contact names: RobotKinematics}
@@ -126,6 +146,7 @@ class RobotKinematics:
         self.base = plant.GetBodyByName(BASE_BODY)
         self.base_frame = self.base.body_frame()
         self.world = plant.world_frame()
+        self.nq = plant.num_positions()
         self.nv = plant.num_velocities()
         self.base_v = slice(self.base.floating_velocities_start_in_v(),
                             self.base.floating_velocities_start_in_v() + 6)
@@ -192,7 +213,7 @@ class RobotKinematics:
     def com(self):
         """(p_com, v_com), world. v_com = J_com v, with `com_jacobian_bias`'s J_com."""
         def compute():
-            v = self._state()[self.plant.num_positions():]
+            v = self._state()[self.nq:]
             return self.plant.CalcCenterOfMassPositionInWorld(self.context), self.com_jacobian_bias()[0] @ v
         return self._memoized("com", compute)
 
@@ -200,19 +221,18 @@ class RobotKinematics:
         """(R_WB as a 3×3 array, ω_WB in world), from the floating joint's state: its
         quaternion (as Drake's RotationMatrix of a quaternion, 2/‖q‖² scaled) and its
         angular velocity, which is ω_WB in world."""
-        def compute():
-            x = self._state()
-            w, a, b, c = x[self._base_q:self._base_q + 4]
-            s = 2.0 / (w * w + a * a + b * b + c * c)
-            sa, sb, sc = s * a, s * b, s * c
-            wa, wb, wc = w * sa, w * sb, w * sc
-            aa, ab, ac, bb, bc, cc = a * sa, a * sb, a * sc, b * sb, b * sc, c * sc
-            R = np.array([[1.0 - bb - cc, ab - wc, ac + wb],
-                          [ab + wc, 1.0 - aa - cc, bc - wa],
-                          [ac - wb, bc + wa, 1.0 - aa - bb]])
-            i = self.plant.num_positions() + self.base_v.start
-            return R, x[i:i + 3].copy()
-        return self._memoized("base", compute)
+        return self._memoized("base", lambda: base_rotation_and_rate(self._state(), self._base_q,
+                                                                     self.nq + self.base_v.start))
+
+    def com_state(self) -> np.ndarray:
+        """The estimator's `com_state` vector: p_com, v_com (world), R_WB (row-major), ω_WB
+        (world). At a memoized state it comes with the contacts' (`_stacked`: the
+        estimator's two outputs from one kernel call)."""
+        if self._x is not None:
+            return self._stacked().com_state
+        p, v = self.com()
+        R, w = self.base_pose_velocity()
+        return np.concatenate([p, v, R.ravel(), w])
 
     def world_jacobians(self) -> list:
         """(X_WC, J_W) per contact: enough for Jᵀ F (eq. 3). The same numbers as
@@ -235,7 +255,8 @@ class RobotKinematics:
         (the positions and velocities are the same numbers either way)."""
         def build(jacobians):
             k = self._stacked()
-            return [ContactKinematics(k.poses[i], k.p_rel[i], k.R_rel[i], k.v_rel[i], k.w_rel[i],
+            p_rel, R_rel, v_rel, w_rel = k.p_rel, k.R_rel, k.v_rel, k.w_rel
+            return [ContactKinematics(k.poses[i], p_rel[i], R_rel[i], v_rel[i], w_rel[i],
                                       *((k.J_rel[i], k.bias[i], k.J_W[i]) if jacobians else (None,) * 3))
                     for i in range(len(self.frames))]
         if self._x is None:  # a context set by hand: as asked, not memoized
@@ -249,25 +270,26 @@ class RobotKinematics:
 
     def _compute_stacked(self) -> StackedContacts:
         """Module docstring's formulas, for all contacts at once
-        (`compiled_kernels.relative_contact_kinematics`).
+        (`compiled_kernels.contact_and_com_states`: `relative_contact_kinematics`' terms and
+        the CoM state; the per-contact p_rel, R_rel, v_rel, ω_rel are slices of the stacked
+        contact states, the kernel's own copies of them).
 
         The CoM's Jacobian and bias acceleration come from the floating base's
         translational rows of M and C v (`com_jacobian_bias`), which are needed anyway.
         """
-        p, c, W = self.plant, self.context, self.world
-        kV = JacobianWrtVariable.kV
-        zero = self._zero3
         R, w = self.base_pose_velocity()
         p_com, v_com = self.com()
         poses, X, J_W, A = self._contact_frames()
         J_com, a_com = self.com_jacobian_bias()
         J_B, alpha_B = self._base_angular
-        if J_B is None:
+        if J_B is None:  # the Drake context only then (Pinocchio's terms do not need it)
+            p, c, W = self.plant, self.context, self.world
+            kV, zero = JacobianWrtVariable.kV, self._zero3
             J_B = p.CalcJacobianSpatialVelocity(c, kV, self.base_frame, zero, W, W)[:3]
             alpha_B = p.CalcBiasSpatialAcceleration(c, kV, self.base_frame, zero, W, W).rotational()
-        v = self._state()[self.plant.num_positions():]
-        return StackedContacts(poses, X, J_W, *relative_contact_kinematics(
-            X, v, J_W, A, J_B, alpha_B, R, w, p_com, v_com, J_com, a_com))
+        v = self._state()[self.nq:]
+        return StackedContacts(poses, X, J_W, *contact_and_com_states(X, v, J_W, A, J_B, alpha_B, R, w, p_com,
+                                                                      v_com, J_com, a_com))
 
     def _contact_frames(self):
         """(poses X_WC, X (n, 3, 4): [R_WC | p_WC], J_W (n, 6, nv), bias accelerations A (n, 6))."""
@@ -326,8 +348,7 @@ class RobotKinematics:
         """
         def compute():
             M, Cv, _ = self.dynamics()
-            lin = self._base_lin
-            return M[lin] / self.mass, Cv[lin] / self.mass
+            return base_rows_over_mass(M, Cv, self._base_lin.start, self.mass)
         return self._memoized("com_J", compute)
 
     def dynamics(self):
@@ -367,12 +388,11 @@ class RobotKinematics:
         C v = bias at 1e-6: `tests/test_kinematics.py`.)"""
         p, c, s = self.plant, self.context, self._scratch
         x = self._state()
-        q = x[:p.num_positions()]
-        qd = p.MapVelocityToQDot(c, x[p.num_positions():])
-        p.SetPositions(s, q + eps * qd)
+        q_plus, q_minus = perturbed_positions(x[:self.nq], p.MapVelocityToQDot(c, x[self.nq:]), eps)
+        p.SetPositions(s, q_plus)
         M_plus = p.CalcMassMatrix(s)
-        p.SetPositions(s, q - eps * qd)
-        return (M_plus - p.CalcMassMatrix(s)) / (2 * eps)
+        p.SetPositions(s, q_minus)
+        return central_difference(M_plus, p.CalcMassMatrix(s), eps)
 
     def _coriolis(self, M, Cv, eps):
         v = self.plant.GetVelocities(self.context)
@@ -420,7 +440,10 @@ class PinocchioKinematics(RobotKinematics):
 
     def _terms(self):
         """The state's `pinocchio_model.ModelTerms` (memoized with the rest)."""
-        return self._memoized("model_terms", lambda: self.model.evaluate(self._state()))
+        terms = self._memo.get("model_terms")
+        if terms is None:
+            terms = self._memoized("model_terms", lambda: self.model.evaluate(self._state()))
+        return terms
 
     def com(self):
         """`RobotKinematics.com`'s (p_com, v_com = J_com v), from the state's one pass."""

@@ -7,22 +7,27 @@ periodic unrestricted-update event, the phase of the plant's own step, so it rea
 exactly the values the plant step used, from the same cache.
 
 The samples are kept in the Context, as `VectorLogSink` keeps its log
-(`event_log.ContextStore`): each context has its own, and a second Simulator on the
-same diagram starts empty.
+(`context_memo.ContextMemo`, read once a tick): each context has its own, and a second
+Simulator on the same diagram starts empty. A tick appends each port's value as
+`Eval` returns it (its own copy) to that signal's list: the cheapest per-tick record
+(a row copied into a preallocated array costs more than the append), stacked into an
+array when read (`data`).
 """
 
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
-from bfc_drake.systems.event_log import ContextStore
+from bfc_drake.systems.context_memo import ContextMemo
 
 
 class _Samples:
-    """One run's sample times and, per signal, its sampled values."""
+    """One run's sample times and, per signal, its sampled values (`columns`: the same
+    lists in the order of the logger's ports)."""
 
     def __init__(self, names):
         self.times: list[float] = []
         self.values: dict[str, list] = {name: [] for name in names}
+        self.columns = list(self.values.values())  # a copy (`copy.deepcopy`) keeps them shared
 
 
 class RunLogger(LeafSystem):
@@ -31,7 +36,8 @@ class RunLogger(LeafSystem):
     def __init__(self, sizes: dict[str, int], period: float):
         super().__init__()
         self._ports = {name: self.DeclareVectorInputPort(name, size) for name, size in sizes.items()}
-        self._samples = ContextStore(self, "samples", _Samples(sizes))
+        self._port_list = list(self._ports.values())
+        self._samples = ContextMemo(self, "samples", _Samples(sizes))
         # Unrestricted, as the plant's own step: it runs in the same phase, from the
         # same context, so the outputs it reads are the ones the plant step used.
         self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, lambda context, state: self._sample(context))
@@ -44,10 +50,10 @@ class RunLogger(LeafSystem):
     def _sample(self, context):
         s = self._samples.get(context)
         s.times.append(context.get_time())
-        for name, port in self._ports.items():
+        for port, values in zip(self._port_list, s.columns, strict=True):
             # A vector input port's Eval returns a fresh array (its own copy of the
             # value): it is kept as it is, not copied a second time.
-            s.values[name].append(port.Eval(context))
+            values.append(port.Eval(context))
 
     def sample_final(self, context) -> bool:
         """Log the state at the end of a run (`context`: this system's context).

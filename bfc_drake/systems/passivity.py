@@ -13,10 +13,10 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem
 
 from bfc_drake.math.compiled_kernels import (
-    all_finite,
-    integrate_reference_velocity,
+    difference,
+    passivity_actuation,
     passivity_torques,
-    saturate,
+    reference_velocity_update,
 )
 from bfc_drake.plant.kinematics import RobotKinematics
 from bfc_drake.systems.event_log import SystemEventLog
@@ -34,6 +34,8 @@ class PassivityTorqueController(LeafSystem):
         self._use_wrenches = use_measured_wrenches
         self._period = period
         self._reset_base = reset_base_reference
+        base = self._kin.base_v if reset_base_reference else slice(0, 0)
+        self._base_start, self._base_stop = base.start, base.stop  # the reset's v range
         self._leak = reference_leak
         self._n = len(contact_names)
         nx = controller_plant.num_multibody_states()
@@ -67,44 +69,50 @@ class PassivityTorqueController(LeafSystem):
         """The run's events (NaN guards) in `context` (this system's)."""
         return self._log.events(context)
 
+    # α_r is the system's one discrete-state group, so `get_discrete_state_vector()` reads
+    # it: one framework call, where `get_discrete_state(index)` takes two.
+
     def _calc_velocity_error(self, context, output):
         x = self._state_in.Eval(context)
-        output.SetFromVector(context.get_discrete_state(self._alpha_r).value() - x[self._nq:])
+        output.SetFromVector(difference(context.get_discrete_state_vector().value(), x[self._nq:]))
 
     def _init_reference(self, context, discrete_state):
         x = self._state_in.Eval(context)
         discrete_state.set_value(self._alpha_r, x[self._nq:])
 
     def _integrate(self, context, discrete_state):
-        a_r = context.get_discrete_state(self._alpha_r).value()
+        # α_r += T α̇_r, or α_r ← α when α̇_r is not finite. A leaky integral
+        # (reference_leak > 0) relaxes α_r toward α, bounding what an unreachable
+        # reference (a contact held by stiction) can wind up; the base is unactuated, so
+        # its reference velocity follows the measurement.
         a_dot = self._accel_in.Eval(context)
         x = self._state_in.Eval(context)
-        if all_finite(a_dot):
-            # A leaky integral (reference_leak > 0) relaxes α_r toward α, bounding what an
-            # unreachable reference (a contact held by stiction) can wind up; the base is
-            # unactuated, so its reference velocity follows the measurement.
-            base = self._kin.base_v if self._reset_base else slice(0, 0)
-            discrete_state.set_value(self._alpha_r, integrate_reference_velocity(
-                a_r, a_dot, self._period, self._leak, x[self._nq:], base.start, base.stop))
-        else:
-            discrete_state.set_value(self._alpha_r, x[self._nq:])
+        discrete_state.set_value(reference_velocity_update(
+            context.get_discrete_state_vector().value(), a_dot, self._period, self._leak, x[self._nq:],
+            self._base_start, self._base_stop))
 
-    def torques(self, x, a_dot_r, alpha_r, wrenches):
-        """The module docstring's τ, before saturation (`compiled_kernels.passivity_torques`)."""
+    def _dynamics_terms(self, x, wrenches) -> tuple:
+        """(M, C v, τ_g, Jᵀ F, Ṁ, v) at the state x, from the shared kinematics (its memo:
+        the estimator's and the QP's terms of the same state)."""
         kin = self._kin
         kin.set_state(x)
         M, Cv, tau_g = kin.dynamics()
         F = kin.generalized_contact_forces(wrenches) if self._use_wrenches else self._zero_v
-        v = x[self._nq:]
-        return passivity_torques(M, Cv, tau_g, F, kin.mass_matrix_derivative(), v, a_dot_r, alpha_r - v,
-                                 self._lambda, self._B)
+        return M, Cv, tau_g, F, kin.mass_matrix_derivative(), x[self._nq:]
+
+    def torques(self, x, a_dot_r, alpha_r, wrenches):
+        """The module docstring's τ, before saturation (`compiled_kernels.passivity_torques`)."""
+        M, Cv, tau_g, F, Mdot, v = self._dynamics_terms(x, wrenches)
+        return passivity_torques(M, Cv, tau_g, F, Mdot, v, a_dot_r, alpha_r - v, self._lambda, self._B)
 
     def _calc(self, context, output):
         x = self._state_in.Eval(context)
         a_dot = self._accel_in.Eval(context)
         wr = self._wrench_in.Eval(context)
-        a_r = context.get_discrete_state(self._alpha_r).value()
-        u, finite = saturate(self.torques(x, a_dot, a_r, wr), self._u_max)
+        a_r = context.get_discrete_state_vector().value()
+        # `torques` and its saturation in one kernel call (`compiled_kernels.passivity_actuation`).
+        u, finite = passivity_actuation(*self._dynamics_terms(x, wr), a_dot, a_r, self._lambda, self._B,
+                                        self._u_max)
         if not finite:
             self._log.record(context, "nan_guard", "non-finite torque; output 0")
         output.SetFromVector(u)

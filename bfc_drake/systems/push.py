@@ -8,7 +8,11 @@ from pydrake.systems.framework import LeafSystem
 
 
 class PushGenerator(LeafSystem):
-    """Applies each push's world force at its body's origin during [start, start + duration)."""
+    """Applies each push's world force at its body's origin during [start, start + duration).
+
+    Between pushes (most ticks) the outputs are the empty list and zero, set without
+    forming the sum of the active forces (`_idle`).
+    """
 
     def __init__(self, plant, pushes):
         super().__init__()
@@ -22,6 +26,14 @@ class PushGenerator(LeafSystem):
             self._calc,
         )
         self.DeclareVectorOutputPort("total_force", 3, self._calc_total)
+        self._zero = np.zeros(3)
+
+    def _idle(self, t: float) -> bool:
+        """No push is active at t (`active_force` would be empty)."""
+        for _, _, t0, dur in self._pushes:
+            if t0 <= t < t0 + dur:
+                return False
+        return True
 
     def active_force(self, t: float) -> dict:
         out = {}
@@ -31,8 +43,12 @@ class PushGenerator(LeafSystem):
         return out
 
     def _calc(self, context, output):
+        t = context.get_time()
         forces = []
-        for body, f in self.active_force(context.get_time()).items():
+        if self._idle(t):
+            output.set_value(forces)
+            return
+        for body, f in self.active_force(t).items():
             F = ExternallyAppliedSpatialForce()
             F.body_index = body
             F.p_BoBq_B = np.zeros(3)
@@ -41,5 +57,8 @@ class PushGenerator(LeafSystem):
         output.set_value(forces)
 
     def _calc_total(self, context, output):
-        total = sum(self.active_force(context.get_time()).values(), np.zeros(3))
-        output.SetFromVector(total)
+        t = context.get_time()
+        if self._idle(t):
+            output.SetFromVector(self._zero)
+            return
+        output.SetFromVector(sum(self.active_force(t).values(), np.zeros(3)))

@@ -17,10 +17,10 @@ from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.math import SpatialForce
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from bfc_drake.math.compiled_kernels import sensor_wrenches
+from bfc_drake.math.compiled_kernels import add_row, sensor_wrenches
 from bfc_drake.plant.kinematics import RobotKinematics
 from bfc_drake.robot.humanoid import BASE_BODY, CONTACTS
-from bfc_drake.systems.event_log import ContextStore
+from bfc_drake.systems.context_memo import ContextMemo
 
 COM_STATE_SIZE = 18  # p_com, v_com, R_base (row-major), ω_base (world)
 CONTACT_STATE_SIZE = 18  # p_rel, R_rel (row-major), v_rel, ω_rel (CoM frame)
@@ -96,9 +96,7 @@ class StateEstimator(LeafSystem):
 
     def _calc_com_state(self, context, output: BasicVector):
         self._kin.set_state(self._est_port.Eval(context))
-        p, v = self._kin.com()
-        R, w = self._kin.base_pose_velocity()
-        output.SetFromVector(np.concatenate([p, v, R.ravel(), w]))
+        output.SetFromVector(self._kin.com_state())
 
     def _calc_contact_states(self, context, output: BasicVector):
         self._kin.set_state(self._est_port.Eval(context))
@@ -127,7 +125,8 @@ def tick_noise(seed: int, tick: int, size: int) -> np.ndarray:
 
 
 class _NoiseBlock:
-    """The unit noise of NOISE_BLOCK consecutive ticks, from tick `start` (a memo)."""
+    """The noise of NOISE_BLOCK consecutive ticks, from tick `start` (a memo): each row is
+    `tick_noise` times the standard deviations, the product `noise` returns."""
 
     def __init__(self, size: int):
         self.start = 0
@@ -158,7 +157,8 @@ class ForceTorqueSensors(LeafSystem):
         self._noisy = bool(np.any(self._std > 0))
         self._seed = seed
         self._period = period
-        self._noise_block = ContextStore(self, "noise_block", _NoiseBlock(6 * n))
+        self._noise_block = ContextMemo(self, "noise_block", _NoiseBlock(6 * n))
+        self._no_noise = np.zeros(6 * n)
         self._reaction_in = self.DeclareAbstractInputPort(
             "reaction_forces", AbstractValue.Make([SpatialForce()])
         )
@@ -210,14 +210,21 @@ class ForceTorqueSensors(LeafSystem):
         if not self._noisy:
             return np.zeros(len(self._std))
         tick = int(round(time / self._period))
-        size = len(self._std)
         if context is None:
-            return tick_noise(self._seed, tick, size) * self._std
+            return tick_noise(self._seed, tick, len(self._std)) * self._std
+        block, row = self._noise_row(tick, context)
+        return block[row].copy()
+
+    def _noise_row(self, tick: int, context):
+        """(the memo's block, the row of `tick`) in `context`, the block drawn anew when
+        `tick` is outside it (`noise`)."""
         memo = self._noise_block.get(context)
         if not memo.start <= tick < memo.start + len(memo.block):
             memo.start = tick
-            memo.block = np.array([tick_noise(self._seed, k, size) for k in range(tick, tick + NOISE_BLOCK)])
-        return memo.block[tick - memo.start] * self._std
+            size = len(self._std)
+            unit = np.array([tick_noise(self._seed, k, size) for k in range(tick, tick + NOISE_BLOCK)])
+            memo.block = unit * self._std
+        return memo.block, tick - memo.start
 
     def true_wrenches(self, context) -> np.ndarray:
         reactions = self._reaction_in.Eval(context)
@@ -232,7 +239,14 @@ class ForceTorqueSensors(LeafSystem):
         return sensor_wrenches(F, X, self._mg_W, self._p_CScm)
 
     def _calc_measured(self, context, output):
-        output.SetFromVector(self._true_port.Eval(context) + self.noise(context.get_time(), context))
+        """The true wrenches plus the tick's noise (`noise`). Without noise it is still a sum,
+        with zeros: a −0.0 of the true wrenches reads +0.0, as it always has."""
+        true = self._true_port.Eval(context)
+        if not self._noisy:
+            output.SetFromVector(true + self._no_noise)
+            return
+        block, row = self._noise_row(round(context.get_time() / self._period), context)
+        output.SetFromVector(add_row(true, block, row))
 
 
 def unpack_wrenches(w: np.ndarray):

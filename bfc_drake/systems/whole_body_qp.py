@@ -29,7 +29,9 @@ from pydrake.systems.framework import LeafSystem, ValueProducer
 from bfc_drake.math.compiled_kernels import (
     all_finite,
     base_acceleration,
+    finite_inputs,
     interior_box_qp,
+    whole_body_qp_step,
     whole_body_qp_terms,
 )
 from bfc_drake.math.so3 import axis_sine
@@ -125,12 +127,29 @@ class WholeBodyQP(LeafSystem):
 
     def solve(self, x, u_des, wrenches, time=0.0):
         """Returns (α̇_r, status) for a state, desired contact accelerations and wrenches
-        (`compiled_kernels.whole_body_qp_terms` and `base_acceleration`)."""
+        (`compiled_kernels.whole_body_qp_terms` and `base_acceleration`).
+
+        The common tick, a finite QP whose minimizer lies inside the box, is one kernel
+        call (`compiled_kernels.whole_body_qp_step`); any other takes the steps one by
+        one, from the same terms."""
+        return self._solve(x, u_des, wrenches, all_finite(wrenches))
+
+    def _solve(self, x, u_des, wrenches, wrenches_finite: bool):
+        """`solve`, with the wrenches' finiteness known (non-finite ones are left out of the
+        base's rows)."""
         cfg = self._cfg
         kin = self._kin
         kin.set_state(x)
         q, v = x[:self._nq], x[self._nq:]
         J_rel, bias = kin.relative_jacobians()
+        M, Cv, tau_g = kin.dynamics()
+        F = kin.generalized_contact_forces(wrenches) if wrenches_finite else self._zero_v
+        vdot, done = whole_body_qp_step(J_rel, bias, u_des, q, v, self._iq, self._iv, self._q_ref,
+                                        cfg.posture_kp, cfg.posture_kd, cfg.contact_weight,
+                                        cfg.posture_weight, cfg.regularization, self._bound, M, tau_g, F, Cv,
+                                        self._base_v)
+        if done:
+            return vdot, "ok"
         H, f = whole_body_qp_terms(J_rel, bias, u_des, q, v, self._iq, self._iv, self._q_ref,
                                    cfg.posture_kp, cfg.posture_kd, cfg.contact_weight,
                                    cfg.posture_weight, cfg.regularization)
@@ -150,8 +169,6 @@ class WholeBodyQP(LeafSystem):
                 qdd = np.clip(np.linalg.lstsq(H, -f, rcond=None)[0], -bound, bound)
                 if not np.isfinite(qdd).all():
                     qdd = np.zeros(len(self._iv))
-        M, Cv, tau_g = kin.dynamics()
-        F = kin.generalized_contact_forces(wrenches) if all_finite(wrenches) else self._zero_v
         return base_acceleration(M, tau_g, F, Cv, qdd, self._base_v, self._iv), status
 
     def solve_contact_force(self, x, a_des, com_acc_des, wrench_des, base_R0=None):
@@ -265,11 +282,12 @@ class WholeBodyQP(LeafSystem):
         x = self._state_in.Eval(context)
         u = self._accel_in.Eval(context)
         wr = self._wrench_in.Eval(context)
-        if not (all_finite(x) and all_finite(u)):
+        inputs_finite, wrenches_finite = finite_inputs(x, u, wr)
+        if not inputs_finite:
             self._log.record(context, "nan_guard", "non-finite state or desired accelerations")
             output.SetFromVector(np.zeros(self._nv))
             return
-        vdot, status = self.solve(x, u, wr, context.get_time())
+        vdot, status = self._solve(x, u, wr, wrenches_finite)
         if status != "ok":
             self._log.record(context, "qp_fallback", status)
         output.SetFromVector(vdot)
