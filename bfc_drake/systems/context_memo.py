@@ -15,27 +15,17 @@ One entry is read one way: an entry read by `ContextStore.get` refuses the mutab
 access once it is up to date, so the two are not mixed on one entry.
 """
 
-from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import LeafSystem, ValueProducer
+from bfc_drake.systems.event_log import ContextStore
 
 
-class ContextMemo:
-    """A mutable value of `system` kept per Context (module docstring).
+class ContextMemo(ContextStore):
+    """A mutable value of `system` kept per Context (module docstring): `ContextStore`'s
+    entry, read with one call.
 
     `get(context)` (the system's own context) returns that context's object, to be read
     or changed in place; `model` is the object new contexts copy, to be changed only
     while the system is being built (before any context exists).
     """
-
-    def __init__(self, system: LeafSystem, name: str, model):
-        self._model = AbstractValue.Make(model)
-        self._entry = system.DeclareCacheEntry(
-            name, ValueProducer(allocate=self._model.Clone, calc=ValueProducer.NoopCalc),
-            {system.nothing_ticket()})
-
-    @property
-    def model(self):
-        return self._model.get_mutable_value()
 
     def get(self, context):
         return self._entry.EvalAbstract(context).get_value()
