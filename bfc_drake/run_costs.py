@@ -139,9 +139,29 @@ def load() -> list[dict]:
             r = json.loads(line)
         except ValueError:
             continue
-        if isinstance(r, dict) and r.get("v") == VERSION:
+        if _well_formed(r):
             out.append(r)
     return out
+
+
+_TEXT_FIELDS = ("design", "rate", "kind", "cache")
+_COST_FIELDS = ("build_s", "simulated_s", "sim_wall_s", "write_s")
+
+
+def _well_formed(r) -> bool:
+    """A record of this version whose keys are text and whose costs are finite numbers
+    ≥ 0 (a line edited or damaged into another shape is skipped like one that does not
+    parse)."""
+    if not isinstance(r, dict) or r.get("v") != VERSION:
+        return False
+    if not all(isinstance(r.get(k), str) for k in _TEXT_FIELDS):
+        return False
+    for k in _COST_FIELDS:
+        x = r.get(k)
+        if isinstance(x, bool) or not isinstance(x, (int, float)) or not 0.0 <= x < float("inf"):
+            return False
+    entries = r.get("entries", [])
+    return isinstance(entries, list) and all(isinstance(e, str) for e in entries)
 
 
 def entries_present(names) -> bool:

@@ -123,6 +123,14 @@ def test_a_damaged_history_is_skipped(cache, scenario_a):
         f.write('{"v": 1, "design": tru\n\x00\x01 garbage\n{"v": 99}\n')
     _record(scenario_a, "BalanceForceConfig")
     assert len(run_costs.load()) == 2
+    good = run_costs.load()[0]
+    with open(cache / run_costs.FILE_NAME, "a") as f:  # parsed, but of another shape
+        for bad in ({"design": [1]}, {"build_s": "x"}, {"sim_wall_s": -1.0}, {"write_s": True},
+                    {"entries": "abc"}, {"entries": [3]}):
+            f.write(json.dumps({**good, **bad}) + "\n")
+        f.write('{"v": 1, "design": "d", "build_s": NaN}\n')
+    assert len(run_costs.load()) == 2
+    assert estimates.CostModel().run_cost(scenario_a, record=False).from_history
 
 
 def test_no_history_with_the_cache_off(monkeypatch, scenario_a):
@@ -153,8 +161,10 @@ def test_concurrent_writers_leave_whole_lines(cache):
 
 def test_the_history_is_trimmed_to_its_newest_half(cache, monkeypatch):
     monkeypatch.setattr(run_costs, "MAX_LINES", 20)
+    shape = {"design": "d", "rate": "r", "kind": "k", "cache": "none", "build_s": 1.0, "simulated_s": 1.0,
+             "sim_wall_s": 1.0, "write_s": 1.0}
     for i in range(60):
-        run_costs.record({"design": "d", "i": i, "pad": "y" * 400})
+        run_costs.record({**shape, "i": i, "pad": "y" * 400})
     kept = [r["i"] for r in run_costs.load()]
     assert len(kept) <= 20 and kept[-1] == 59 and kept == sorted(kept)
 
