@@ -498,12 +498,14 @@ def _signal_during_build(tmp_path, scenario, signals, after_s):
     return p.returncode, elapsed, stdout, rest, json.loads((out / "metrics.json").read_text())
 
 
-@pytest.mark.parametrize("signals, after_s", [((signal.SIGINT,), 0.5), ((signal.SIGINT,), 6.0),
+@pytest.mark.parametrize("signals, after_s", [((signal.SIGINT,), 0.5), ((signal.SIGINT,), 2.0),
                                               ((signal.SIGINT, signal.SIGINT), 3.0)],
                          ids=["early", "reference", "twice"])
 def test_signal_during_a_motion_build_exits_within_2s(tmp_path, signals, after_s):
-    """Scenario (e)'s build (IK, designs, its reference's integration and tables: 30-60 s)
-    stops within 2 s of a signal, and its folder says so."""
+    """Scenario (e)'s build with the design cache off (the IK and designs in its first
+    second, then its reference's integration and tables: about 5 s on an idle machine)
+    stops within 2 s of a signal, and its folder says so. The signal comes 0.5, 2 and 3 s
+    into the build: a later one may find the build done and the run simulating."""
     code, elapsed, stdout, err, m = _signal_during_build(
         tmp_path, ROOT / "scenarios" / "e_hand_on_table.yaml", signals, after_s)
     assert code == 130, err
