@@ -329,16 +329,36 @@ def test_http_server_as_scheduler_exits_2_within_the_timeout(tmp_path):
                 time.sleep(0.1)
         t0 = time.monotonic()
         r = subprocess.run([sys.executable, "-m", "bfc_drake.cli", "batch", STAND, "--no-record",
-                            "--scheduler", f"tcp://127.0.0.1:{port}", "--out", str(tmp_path / "out")],
+                            "--scheduler", f"tcp://127.0.0.1:{port}", "--connect-timeout", "2",
+                            "--out", str(tmp_path / "out")],
                            cwd=tmp_path, capture_output=True, text=True, timeout=120)
         elapsed = time.monotonic() - t0
     finally:
         server.terminate()
         server.wait(timeout=30)
     lines = [line for line in r.stderr.splitlines() if line.strip()]
-    assert_refused(r.returncode, lines, "--scheduler", "is not a Dask scheduler")
-    assert elapsed < runner.CONNECT_TIMEOUT_S + 10, elapsed  # the probe's 10 s and the imports
+    assert_refused(r.returncode, lines, "--scheduler", "is not a Dask scheduler",
+                   "sent no Dask handshake within 2 s")
+    assert elapsed < 2 + 10, elapsed  # the probe's 2 s and the imports
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("command", ["batch", "reproduce", "atlas"])
+@pytest.mark.parametrize("argv, fragment", [
+    (["--connect-timeout", "5"], "applies with --scheduler only"),
+    (["--scheduler", "tcp://127.0.0.1:8786", "--connect-timeout", "0"], "must be greater than 0"),
+    (["--scheduler", "tcp://127.0.0.1:8786", "--connect-timeout", "-1"], "must be greater than 0"),
+    (["--scheduler", "tcp://127.0.0.1:8786", "--connect-timeout", "nan"], "must be finite"),
+    (["--scheduler", "tcp://127.0.0.1:8786", "--connect-timeout", "1e9"], "must be at most 3600"),
+], ids=["without_scheduler", "zero", "negative", "nan", "huge"])
+def test_connect_timeout_refused(tmp_path, capsys, monkeypatch, command, argv, fragment):
+    """--connect-timeout: seconds (> 0, at most an hour) to reach a --scheduler; refused
+    before any connection is tried, and without --scheduler, which it would not apply to."""
+    monkeypatch.chdir(tmp_path)
+    scenario = {"batch": [STAND], "reproduce": ["--quick"], "atlas": [BFC]}[command]
+    code, lines = run_cli(capsys, command, *scenario, *argv, "--out", tmp_path / "out")
+    assert_refused(code, lines, "--connect-timeout", fragment)
+    assert folder_contents(tmp_path) == []
 
 
 # --------------------------------------------------------------------------- ignored combinations
@@ -354,6 +374,7 @@ def test_http_server_as_scheduler_exits_2_within_the_timeout(tmp_path):
     (["--workers", "2"], "--workers", "applies with --batch only"),
     (["--scheduler", "tcp://127.0.0.1:8786"], "--scheduler", "applies with --batch only"),
     (["--timeout", "5"], "--timeout", "applies with --batch only"),
+    (["--connect-timeout", "5"], "--connect-timeout", "applies with --batch only"),
     (["--set", "duration=1"], "--set duration", "give that instead"),
     (["--batch", "2", "--set", "duration=1"], "--set duration", "give that instead"),
     (["--set", "record=true"], "--set record", "records nothing"),
@@ -421,7 +442,8 @@ def test_atlas_render_refuses_what_is_not_an_atlas(tmp_path, capsys, monkeypatch
 @pytest.mark.parametrize("argv, named", [
     ([BFC], "SCENARIO"), (["--directions", "8"], "--directions"), (["--set", "duration=1"], "--set"),
     (["--workers", "1", "--criterion", "stood"], "--criterion, --workers"), (["--resume"], "--resume"),
-], ids=["scenario", "directions", "set", "workers_criterion", "resume"])
+    (["--connect-timeout", "3"], "--connect-timeout"),
+], ids=["scenario", "directions", "set", "workers_criterion", "resume", "connect_timeout"])
 def test_atlas_render_refuses_the_options_of_a_run(tmp_path, capsys, monkeypatch, argv, named):
     monkeypatch.chdir(tmp_path)
     path = tmp_path / "atlas.json"

@@ -201,10 +201,11 @@ def test_batch_metrics_equal_a_serial_run_to_the_last_digit(tmp_path):
 @pytest.mark.parametrize("address, what", [
     ("not-an-address", "not a scheduler address"),
     ("tcp://127.0.0.1:99999", "out of range"),
-    ("tcp://127.0.0.1:1", "cannot connect"),
+    ("tcp://127.0.0.1:1", "cannot connect to the scheduler at tcp://127.0.0.1:1 within 1 s"),
 ])
 def test_bad_scheduler_exits_2_with_one_line(tmp_path, address, what):
-    r = cli("reproduce", "--quick", "--scheduler", address, "--out", tmp_path / "out", timeout=120)
+    r = cli("reproduce", "--quick", "--scheduler", address, "--connect-timeout", "1",
+            "--out", tmp_path / "out", timeout=120)
     assert r.returncode == 2, r.stderr[-2000:]
     lines = _error_lines(r.stderr)
     assert len(lines) == 1, r.stderr

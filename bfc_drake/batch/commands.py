@@ -19,7 +19,7 @@ from bfc_drake.loop import interrupt
 
 
 def check_batch_options(args) -> None:
-    """--workers, --timeout, --scheduler: refused before any work (exit 2)."""
+    """--workers, --timeout, --scheduler, --connect-timeout: refused before any work (exit 2)."""
     from bfc_drake.batch.limits import check_workers
     from bfc_drake.batch.runner import BatchSetupError, check_scheduler_address
     from bfc_drake.config.command_line import check_cli_number
@@ -36,14 +36,21 @@ def check_batch_options(args) -> None:
             check_scheduler_address(args.scheduler)
         except BatchSetupError as e:
             raise ScenarioError(f"{args.label}: field '--scheduler': {e}") from None
+    if args.connect_timeout is not None:
+        if args.scheduler is None:
+            raise ScenarioError(f"{args.label}: field '--connect-timeout': applies with --scheduler only "
+                                "(a local cluster is started, not reached)")
+        check_cli_number(args.label, "--connect-timeout", args.connect_timeout, minimum=0.0,
+                         maximum=3600.0)
 
 
 def start_cluster(args):
     """The started cluster of --workers / --scheduler; an unreachable scheduler, or not
     a Dask scheduler at that address, is bad input."""
-    from bfc_drake.batch.runner import BatchCluster, BatchSetupError
+    from bfc_drake.batch.runner import CONNECT_TIMEOUT_S, BatchCluster, BatchSetupError
 
-    cluster = BatchCluster(workers=args.workers, scheduler=args.scheduler)
+    timeout = CONNECT_TIMEOUT_S if args.connect_timeout is None else args.connect_timeout
+    cluster = BatchCluster(workers=args.workers, scheduler=args.scheduler, connect_timeout=timeout)
     try:
         cluster.start()
     except BatchSetupError as e:
@@ -162,7 +169,7 @@ RENDER_IGNORES = (("scenario", "SCENARIO"), ("controllers", "--controllers"), ("
                   ("stiffness_errors", "--stiffness-errors"), ("resolution", "--resolution"),
                   ("max_push", "--max-push"), ("duration", "--duration"), ("criterion", "--criterion"),
                   ("set", "--set"), ("workers", "--workers"), ("scheduler", "--scheduler"),
-                  ("timeout", "--timeout"), ("resume", "--resume"))
+                  ("timeout", "--timeout"), ("connect_timeout", "--connect-timeout"), ("resume", "--resume"))
 
 
 def check_render_options(args) -> None:

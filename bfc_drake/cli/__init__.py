@@ -10,7 +10,8 @@
     bfc-drake atlas [SCENARIO] [--controllers ...] [--directions 8] [--stiffness-errors ...]
         [--resolution 10] [--resume]
     bfc-drake atlas --render ATLAS_JSON [--out DIR]
-    (batch, reproduce, atlas, bench --batch: [--workers N] [--scheduler ADDR] [--timeout S])
+    (batch, reproduce, atlas, bench --batch: [--workers N] [--scheduler ADDR [--connect-timeout S]]
+        [--timeout S])
 
 Exit codes (README "Exit codes"): 0 when the run completed, whether or not the
 robot fell; 2 for bad input (one line `error: <file>: field '<field>': ...`, no

@@ -174,5 +174,9 @@ def batch_options(p) -> None:
                    help="local worker processes, one thread each (default: one per core)")
     p.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
                    help="run on this Dask scheduler instead of a local cluster")
+    p.add_argument("--connect-timeout", type=float, default=None, metavar="S",
+                   help="with --scheduler: seconds to reach it and find a worker there before "
+                        "giving up (default 10; the connection is retried meanwhile, as a "
+                        "scheduler may be starting)")
     p.add_argument("--timeout", type=float, default=None, metavar="S",
                    help="stop a run after S s of wall time (reported as timed out)")

@@ -127,7 +127,7 @@ def check_bench_options(args) -> None:
                                "(the batch speed-up), uninstrumented")
     else:
         for option, value in (("--workers", args.workers), ("--scheduler", args.scheduler),
-                              ("--timeout", args.timeout)):
+                              ("--timeout", args.timeout), ("--connect-timeout", args.connect_timeout)):
             if value is not None:
                 refuse(option, "applies with --batch only (bench alone times one run in this process)")
         if not args.breakdown:
