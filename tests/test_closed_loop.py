@@ -78,6 +78,21 @@ def test_balance_force_friction_ratio_as_in_paper(scenario_a):
         assert c["friction_ratio_max"] <= 0.176
 
 
+def test_a_link_touching_the_floor_ends_the_run_as_a_fall():
+    """Pushed far past its limit, with the CoM checks off, the robot falls until a link other
+    than its pads touches the floor: the monitor stops the run there and names the link."""
+    from bfc_drake.robot.humanoid import CONTACTS
+
+    m = simulate("a_two_feet_push", "duration=1.2", "monitor.com_height_min=0.0", "monitor.com_error_max=100",
+                 "pushes[0].force=[1500,0,0]", "pushes[0].duration=0.2").metrics
+    assert m["fell"] and m["verdict"] == "fell", m["fall_reason"]
+    reason = m["fall_reason"]
+    assert reason.startswith("body '") and reason.endswith("' touched the environment"), reason
+    body = reason.split("'")[1]
+    assert body not in {c.body for c in CONTACTS.values()}, body  # not a pad's own link
+    assert 0.5 < m["fall_time_s"] < 1.2 and m["duration_s"] == pytest.approx(m["fall_time_s"], abs=2e-3)
+
+
 @pytest.fixture(scope="module", params=["b_four_table_push", "c_four_noncoplanar_push"])
 def scenario_bc(request):
     return request.param, simulate(request.param)

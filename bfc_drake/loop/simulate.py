@@ -79,6 +79,9 @@ class FallMonitor:
             self._allowed.update(g.patch_ids)
         self._robot_bodies = {int(i) for i in plant.GetBodyIndices(handles.robot)}
         self._inspector = inspector
+        # A geometry's robot body (its name) or None, looked up once per geometry: the
+        # environment's side of every pad's surface would otherwise cost two lookups a check.
+        self._robot_body_of = {}
 
     def __call__(self, root_context):
         if interrupt.requested() is not None:
@@ -116,14 +119,18 @@ class FallMonitor:
             for b in (info.bodyA_index(), info.bodyB_index()):
                 if int(b) in self._robot_bodies:
                     return plant.get_body(b).name()
+        robot_body_of = self._robot_body_of
         for i in range(results.num_hydroelastic_contacts()):
             s = results.hydroelastic_contact_info(i).contact_surface()
             for gid in (s.id_M(), s.id_N()):
                 if gid in self._allowed:
                     continue
-                body = plant.GetBodyFromFrameId(self._inspector.GetFrameId(gid))
-                if body is not None and int(body.index()) in self._robot_bodies:
-                    return body.name()
+                if gid not in robot_body_of:
+                    body = plant.GetBodyFromFrameId(self._inspector.GetFrameId(gid))
+                    robot_body_of[gid] = (body.name() if body is not None
+                                          and int(body.index()) in self._robot_bodies else None)
+                if robot_body_of[gid] is not None:
+                    return robot_body_of[gid]
         return None
 
     def _stop(self, t, reason):
