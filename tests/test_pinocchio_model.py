@@ -215,7 +215,8 @@ def test_an_unknown_controller_model_names_the_file_and_the_field():
     with pytest.raises(ScenarioError, match=rf"{path}: field 'controller_model': unknown model 'mujoco', "
                                             r"allowed: \['drake', 'pinocchio'\]"):
         load_scenario(path, ["controller_model=mujoco"])
-    assert load_scenario(path).controller_model == "drake"
+    assert load_scenario(path).controller_model == "pinocchio"  # the default
+    assert load_scenario(path, ["controller_model=drake"]).controller_model == "drake"
 
 
 def _numbers(tree, prefix=""):

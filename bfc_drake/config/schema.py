@@ -347,8 +347,11 @@ class Scenario:
             the CoM, the contact frames' poses, Jacobians and bias accelerations) from its
             model of the robot (`plant/kinematics.py`): `drake`, the controller plant
             itself, or `pinocchio`, a Pinocchio model built from that plant
-            (`plant/pinocchio_model.py`), in one pass per tick with Ṁ analytic. The two
-            agree to round-off; `pinocchio` costs less per tick.
+            (`plant/pinocchio_model.py`), in one pass per tick with Ṁ analytic (the
+            default: a tick costs about a fifth less; docs/results.md "Performance").
+            The two agree to round-off (1e-15 relative, `tests/test_pinocchio_model.py`),
+            so a run's metrics differ between them at the 1e-11 level, except where a
+            scenario is chaotic at round-off (scenario (e)).
         contact_layout: `corners` (four 2 × 2 cm patches at the corners, like the
             paper's corner spheres, 2 triangles each, in one mesh per face) or `flat`
             (the whole face, tessellated); `corners_2x2` is the finer corner layout
@@ -392,7 +395,7 @@ class Scenario:
     duration: float = 5.0
     time_step: float = 1.0e-3
     control_period: float = 1.0e-3
-    controller_model: str = "drake"
+    controller_model: str = "pinocchio"
     contact_layout: str = "corners"
     contact_surface_representation: str = "polygon"
     plant: PlantConfig = dc.field(default_factory=PlantConfig)
