@@ -162,8 +162,11 @@ def test_tvlqr_on_a_constant_reference_is_the_static_lqr(gains):
 
 
 def test_tvlqr_drake_and_scipy_agree(gains, reference):
+    """Drake's FiniteHorizonLinearQuadraticRegulator and the scipy Riccati integration give
+    the same K(t). Drake's at an accuracy of 1e-5 (10 s; 29 s at 1e-7, for the same gap of
+    8.7e-7 of the gains' scale against scipy's at 1e-7)."""
     w = BlendedLqrWeights.from_gains(gains)
-    a = time_varying_lqr(reference, w, sample_step=0.02, method="drake", rtol=1e-7)
+    a = time_varying_lqr(reference, w, sample_step=0.02, method="drake", rtol=1e-5)
     b = time_varying_lqr(reference, w, sample_step=0.02, method="scipy", rtol=1e-7)
     scale = np.abs(gains.K).max()
     gap = max(np.abs(a.gain(t) - b.gain(t)).max() for t in np.linspace(0, reference.end_time, 23))
