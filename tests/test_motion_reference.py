@@ -215,3 +215,30 @@ def test_closed_loops_on_the_reduced_model_stay_bounded(gains, reference):
         assert len(run.times) == len(samples), g.label
         assert run.com_error.max() < 0.02, g.label
         assert run.com_error[-1] < 0.5 * run.com_error[0], g.label  # the 3.6 mm offset decays
+
+
+def test_the_table_interpolates_every_field_as_its_own_formula_and_pickles_without_its_rows(gains, reference):
+    """`ReferenceTable.at` (all fields as one row) gives each field's (1 − a)·y_k + a·y_k+1
+    to the last bit, before, inside and after the table; the design cache's pickle leaves
+    the derived rows out and a loaded table rebuilds them."""
+    import pickle
+
+    from bfc_drake.bfc.motion.table import ReferenceTable
+
+    table = ReferenceTable(reference, scheduled_gains(reference, BlendedLqrWeights.from_gains(gains),
+                                                      fraction_step=0.25), step=0.01)
+    rng = np.random.default_rng(7)
+    times = np.concatenate([[-1.0, 0.0, table.step, table.times[-1], table.times[-1] + 3.0],
+                            rng.uniform(0.0, table.times[-1], 200)])
+    for t in times:
+        k, a = table._bracket(float(t))
+        sample = table.at(t)
+        for f in table._FIELDS:
+            y = table._data[f]
+            expected = (1.0 - a) * y[k] + a * y[k + 1]
+            got = getattr(sample, f)
+            assert got.shape == expected.shape and got.tobytes() == expected.tobytes(), (f, t)
+    assert "_rows" in table.__dict__
+    loaded = pickle.loads(pickle.dumps(table))
+    assert "_rows" not in loaded.__dict__
+    assert loaded.at(0.37).K.tobytes() == table.at(0.37).K.tobytes()

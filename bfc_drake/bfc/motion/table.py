@@ -132,11 +132,36 @@ class ReferenceTable:
             return len(self.times) - 2, 1.0
         return k, (t - self.times[k]) / self.step
 
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        state.pop("_rows", None)  # derived from `_data` (`_sample_rows`)
+        return state
+
+    def _sample_rows(self):
+        """(every field's samples side by side, (n_samples, total width), and each field's
+        (name, start, stop, shape)): one interpolation a tick instead of one a field."""
+        rows = self.__dict__.get("_rows")
+        if rows is None:
+            d, layout, start = self._data, [], 0
+            for f in self._FIELDS:
+                width = int(np.prod(d[f].shape[1:], dtype=int))
+                layout.append((f, start, start + width, d[f].shape[1:]))
+                start += width
+            flat = np.ascontiguousarray(np.concatenate([d[f].reshape(len(d[f]), -1) for f in self._FIELDS],
+                                                       axis=1))
+            rows = self.__dict__["_rows"] = (flat, tuple(layout))
+        return rows
+
     def at(self, t: float) -> TableSample:
-        """The reference at t, linear between the two samples around it (held outside)."""
+        """The reference at t, linear between the two samples around it (held outside).
+
+        Every field at once, as one row of `_sample_rows`: the same (1 − a)·y_k + a·y_k+1,
+        entry by entry, as each field's own interpolation (the same roundings); each
+        field a view into the fresh row."""
         k, a = self._bracket(float(t))
-        d = self._data
-        return TableSample(**{f: (1.0 - a) * d[f][k] + a * d[f][k + 1] for f in self._FIELDS})
+        flat, layout = self._sample_rows()
+        row = (1.0 - a) * flat[k] + a * flat[k + 1]
+        return TableSample(**{f: row[i:j].reshape(shape) for f, i, j, shape in layout})
 
     def com_at(self, t: float) -> np.ndarray:
         """p*(t) alone, as ``at(t).p_com`` (the fall monitor's reference)."""
