@@ -99,6 +99,19 @@ def _skew(x, y, z, S):
 
 
 @njit(cache=True)
+def _identity_plus_skew_terms(x, y, z, a, b, out):
+    """out = (I + a·S) + b·S², S = [(x, y, z)]×, entry by entry in that order (the rotation's
+    exponential and the right Jacobian's inverse, as numpy forms them)."""
+    S = np.empty((3, 3))
+    SS = np.empty((3, 3))
+    _skew(x, y, z, S)
+    _mm(S, S, SS)
+    for i in range(3):
+        for j in range(3):
+            out[i, j] = ((1.0 if i == j else 0.0) + a * S[i, j]) + b * SS[i, j]
+
+
+@njit(cache=True)
 def _exp_so3(x, y, z, out):
     """out = so3.exp_so3((x, y, z)): Rodrigues' formula, I + a S + b S² in its order."""
     th2 = (x * x + y * y) + z * z
@@ -109,13 +122,7 @@ def _exp_so3(x, y, z, out):
         th = np.sqrt(th2)
         a = math.sin(th) / th
         b = (1.0 - math.cos(th)) / (th * th)
-    S = np.empty((3, 3))
-    SS = np.empty((3, 3))
-    _skew(x, y, z, S)
-    _mm(S, S, SS)
-    for i in range(3):
-        for j in range(3):
-            out[i, j] = ((1.0 if i == j else 0.0) + a * S[i, j]) + b * SS[i, j]
+    _identity_plus_skew_terms(x, y, z, a, b, out)
 
 
 @njit(cache=True)
@@ -128,13 +135,7 @@ def _right_jacobian_inverse(x, y, z, two, out):
         c = 1.0 / 12.0 + th * th / 720.0
     else:
         c = 1.0 / th ** two - (1.0 + math.cos(th)) / (2.0 * th * math.sin(th))
-    S = np.empty((3, 3))
-    SS = np.empty((3, 3))
-    _skew(x, y, z, S)
-    _mm(S, S, SS)
-    for i in range(3):
-        for j in range(3):
-            out[i, j] = ((1.0 if i == j else 0.0) + 0.5 * S[i, j]) + c * SS[i, j]
+    _identity_plus_skew_terms(x, y, z, 0.5, c, out)
 
 
 @njit(cache=True)

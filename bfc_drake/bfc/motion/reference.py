@@ -325,12 +325,16 @@ class MotionReference:
         """The split the deflections follow: in the deflected frames, or with `split_frames =
         "rest"` weighed and limited in the rest frames and then expressed in the deflected
         ones (the law's wrenches, so that ẋ* = f(x*, u*) holds either way)."""
+        return self._compiled_split("split_at_poses", self._numpy_split_at_poses,
+                                    com, com_acceleration, positions, rotations, t)
+
+    def _compiled_split(self, name, numpy_split, *args):
+        """(wrenches, met the limits) from the compiled reference's `name` where it has
+        them (`compiled_reference`: None where its split leaves the limits, or none is
+        compiled), else from `numpy_split`, the formulas it reproduces."""
         fast = self._compiled()
-        if fast is not None:
-            wl = fast.split_at_poses(com, com_acceleration, positions, rotations, t)
-            if wl is not None:
-                return wl, True
-        return self._numpy_split_at_poses(com, com_acceleration, positions, rotations, t)
+        wl = None if fast is None else getattr(fast, name)(*args)
+        return (wl, True) if wl is not None else numpy_split(*args)
 
     def _numpy_split_at_poses(self, com, com_acceleration, positions, rotations, t):
         """``_split_at_poses`` in numpy (the formulas ``compiled_rates`` reproduces)."""
@@ -347,12 +351,8 @@ class MotionReference:
         """Contact-frame wrenches (n, 6) producing m(p̈ − g) about `com` with the contacts at
         (positions, rotations), and whether the split met the limits (else least norm without
         them); with a schedule, the split at time t (module docstring)."""
-        fast = self._compiled()
-        if fast is not None:
-            wl = fast.split_wrenches(com, com_acceleration, positions, rotations, t)
-            if wl is not None:
-                return wl, True
-        return self._numpy_split_wrenches(com, com_acceleration, positions, rotations, t)
+        return self._compiled_split("split_wrenches", self._numpy_split_wrenches,
+                                    com, com_acceleration, positions, rotations, t)
 
     def _numpy_split_wrenches(self, com, com_acceleration, positions, rotations, t: float | None = None
                               ) -> tuple[np.ndarray, bool]:
