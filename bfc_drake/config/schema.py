@@ -350,8 +350,9 @@ class Scenario:
             (`plant/pinocchio_model.py`), in one pass per tick with Ṁ analytic (the
             default: a tick costs about a fifth less; docs/results.md "Performance").
             The two agree to round-off (1e-15 relative, `tests/test_pinocchio_model.py`),
-            so a run's metrics differ between them at the 1e-11 level, except where a
-            scenario is chaotic at round-off (scenario (e)).
+            so a run's metrics differ between them at the 1e-11 level, more where a
+            controller amplifies round-off (the constrained BFC's friction QP: up to 4e-4
+            over (a)) or a scenario is chaotic at it (scenario (e)).
         contact_layout: `corners` (four 2 × 2 cm patches at the corners, like the
             paper's corner spheres, 2 triangles each, in one mesh per face) or `flat`
             (the whole face, tessellated); `corners_2x2` is the finer corner layout
