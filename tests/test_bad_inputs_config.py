@@ -230,7 +230,7 @@ def test_every_typed_block_is_covered():
     names = {field for field, _ in _typed_blocks()}
     assert names == {"plant", "supports[0]", "contacts[0]", "initial", "model_error", "pushes[0]",
                      "sensor_noise", "estimation", "stabilizer", "baseline", "qp", "torque",
-                     "internal_forces", "monitor", "motion"}
+                     "internal_forces", "split_load", "monitor", "motion"}
 
 
 def _tag_every_block(node, annotation):

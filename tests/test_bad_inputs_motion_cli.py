@@ -76,6 +76,15 @@ CASES = [
      "internal_forces.split_cop_margin", ["applies to the min_friction split only", "split: least_norm"]),
     ("split_cop_margin_zero_motion", _run(SHIFT, "internal_forces.split_cop_margin=0"),
      "internal_forces.split_cop_margin", ["applies to the min_friction split only"]),
+    # split_load: each field in its range, and only beside the least_norm split.
+    ("split_load_threshold", _run(SHIFT, "split_load.threshold=1.5"), "split_load.threshold",
+     ["must lie in [0, 1)", "mean normal load", "got 1.5"]),
+    ("split_load_floor", _run(PUSH, "split_load.floor=0"), "split_load.floor", ["must lie in (0, 1)"]),
+    ("split_load_margin", _run(SHIFT, "split_load.friction_margin=1.0"), "split_load.friction_margin",
+     ["must lie in [0, 1)", "got 1.0"]),
+    ("split_load_facets", _run(SHIFT, "split_load.facets=2"), "split_load.facets", ["integer ≥ 3"]),
+    ("split_load_min_friction", _run(PUSH, "split=min_friction", "split_load.threshold=0.5"), "split_load",
+     ["weighs the least_norm split", "split: min_friction"]),
     # --duration shorter than the motion: the option's, not the file's keyframes.
     ("bench_duration", ["bench", SHIFT, "--duration", "0.1"], "--duration",
      ["0.1 s ends before the scenario's motion (its path ends at 4.5 s)"]),
@@ -122,7 +131,9 @@ def test_refused_by_name_before_any_work(tmp_path, capsys, monkeypatch, argv, fi
     (SHIFT, [f"{TD}.touch_force=755", f"{TD}.release_force=0", f"{TD}.debounce=1.9",
              f"{TD}.height_tolerance=0.15", f"{TD}.lateral_tolerance=0.115", f"{TD}.timeout=600"]),
     (SINGLE, []), (HAND, []),
-], ids=["split_cop_margin_min_friction", "touch_down_at_its_bounds", "f", "e"])
+    (SHIFT, ["split_load.threshold=0.999", "split_load.floor=0.999", "split_load.friction_margin=0.999",
+             "split_load.facets=3"]),
+], ids=["split_cop_margin_min_friction", "touch_down_at_its_bounds", "f", "e", "split_load_at_its_bounds"])
 def test_accepted_at_the_bounds(scenario, overrides):
     load_scenario(scenario, overrides)
 

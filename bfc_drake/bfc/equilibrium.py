@@ -39,7 +39,8 @@ DEFAULT_WRENCH_WEIGHTS = (1e4, 1e4, 1.0, 1.0, 1.0, 1.0)
 
 
 def distribute_wrenches(mass: float, com_position, contacts: Sequence[ReducedContact],
-                        weights=None, gravity=GRAVITY_VECTOR, applied_wrench=None) -> np.ndarray:
+                        weights=None, gravity=GRAVITY_VECTOR, applied_wrench=None,
+                        extra_limits=None) -> np.ndarray:
     """Desired contact wrenches (docs/modelling_notes.md §3), each in its contact frame, (n, 6).
 
     Minimizes Σ w_iᵀ diag(weights) w_i subject to Σ f + m g = 0 and
@@ -49,7 +50,8 @@ def distribute_wrenches(mass: float, com_position, contacts: Sequence[ReducedCon
     The default weights (1e4 on tangential forces) prefer CoP shifts to friction.
     `applied_wrench`: (force, torque about the CoM), world, that other contacts already
     exert (a contact whose wrench is prescribed, ``bfc.motion.contact_schedule``); these
-    contacts carry the rest.
+    contacts carry the rest. `extra_limits`: (A, lower, upper), more rows lower ≤ A F ≤ upper
+    (``bfc.load_weighted_split``'s friction margin).
     Raises InfeasibleWrenchError when no distribution exists.
     """
     n = len(contacts)
@@ -71,6 +73,11 @@ def distribute_wrenches(mass: float, com_position, contacts: Sequence[ReducedCon
     if applied_wrench is not None:
         beq = beq - np.asarray(applied_wrench, float).reshape(6)
     limits, lo, hi = split_limits(contacts)
+    if extra_limits is not None:
+        rows, extra_lo, extra_hi = extra_limits
+        limits = np.vstack([limits, rows])
+        lo = np.concatenate([lo, extra_lo])
+        hi = np.concatenate([hi, extra_hi])
     A = np.vstack([Aeq, limits])
     bu = np.concatenate([beq, hi])
     bl = np.concatenate([beq, lo])

@@ -13,6 +13,7 @@ import dataclasses as dc
 import typing
 
 from bfc_drake.bfc.internal_forces import InternalForceConfig
+from bfc_drake.bfc.load_weighted_split import LoadWeighting
 from bfc_drake.config.constrained import ConstraintQpConfig
 from bfc_drake.config.horizon import HorizonQpConfig
 from bfc_drake.config.motion import MotionConfig
@@ -387,6 +388,14 @@ class Scenario:
             paper's x*, by default: cheap ankle torques). Torque weights of 1e4 carry a
             CoM offset on the normal forces, the CoPs near the soles' centres
             (scenario (d), docs/results.md).
+        split_load: the `least_norm` split's tangential weights follow the contacts'
+            normal loads (`bfc.load_weighted_split.LoadWeighting`): a contact loaded below
+            `threshold` times the mean normal load is asked less tangential force, as the
+            square of its load, and with `friction_margin` the split keeps every contact
+            that far inside its friction cone where a split can. Everywhere the split is
+            taken (x*, a motion's x*(t) and u*(t), the regulator's anchor along it, the
+            MPC's reference wrenches); the preload is normal forces only. `threshold: 0`
+            (the default) is the least-norm split.
         motion: a moving CoM reference the BFC follows (`motion.MotionConfig`, paper
             §VI); none: the static reference of the paper.
     """
@@ -419,6 +428,7 @@ class Scenario:
     internal_forces: InternalForceConfig = dc.field(default_factory=InternalForceConfig)
     split: str = "least_norm"
     split_weights: list[float] = dc.field(default_factory=lambda: [1.0e4, 1.0e4, 1.0, 1.0, 1.0, 1.0])
+    split_load: LoadWeighting = dc.field(default_factory=LoadWeighting)
     motion: typing.Optional[MotionConfig] = None
     monitor: MonitorConfig = dc.field(default_factory=MonitorConfig)
     static_stability_note: str = ""

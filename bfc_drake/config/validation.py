@@ -396,11 +396,22 @@ def _check_split_cop_margin(s: Scenario, err) -> None:
             f"split: {s.split}; leave it null or set split: min_friction")
 
 
+def _check_split_load(s: Scenario, err) -> None:
+    """`split_load`: each field in its range; it weighs the least_norm split only."""
+    lw = s.split_load
+    for name, what in lw.problems():
+        err(f"split_load.{name}", what)
+    if lw.active and s.split != "least_norm":
+        err("split_load", f"weighs the least_norm split; got split: {s.split} (set threshold: 0 and "
+            "friction_margin: 0, or split: least_norm)")
+
+
 def _check_split(s: Scenario, err) -> None:
     """With `split: min_friction`, refuse a stance that has no such split at rest (the
     preload, x* and the regulator need it), naming the limits that decide it."""
     _check_split_weights(s, err)
     _check_split_cop_margin(s, err)
+    _check_split_load(s, err)
     if s.split != "min_friction":
         return
     from bfc_drake.bfc.errors import InfeasibleWrenchError  # noqa: PLC0415

@@ -95,7 +95,8 @@ def make_stabilizer(scenario: Scenario, controller_plant, q0, contacts: dict[str
     friction = {n: c.friction for n, c in contacts.items()}
     # The scenario's one split (x*, the preload, the regulator), with the regulator's limits.
     split = dict(split=scenario.split, split_cop_margin=scenario.internal_forces.split_region_margin,
-                 split_min_normal_force=scenario.internal_forces.min_normal_force)
+                 split_min_normal_force=scenario.internal_forces.min_normal_force,
+                 split_load=scenario.split_load)
     if isinstance(st, (BalanceForceConfig, HorizonBalanceForceConfig)) and scenario.motion is not None:
         from bfc_drake.config.motion import contact_schedule  # noqa: PLC0415
 

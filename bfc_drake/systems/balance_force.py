@@ -18,6 +18,7 @@ from pydrake.systems.framework import LeafSystem
 
 from bfc_drake.bfc.design import design_balance_force_controller, with_free_contacts
 from bfc_drake.bfc.friction_split import min_friction_wrenches
+from bfc_drake.bfc.load_weighted_split import load_weighted_wrenches
 from bfc_drake.bfc.model import ReducedContact, ReducedState
 from bfc_drake.math.compiled_kernels import all_finite
 from bfc_drake.math.compiled_kernels import blended_error as compiled_blended_error
@@ -58,11 +59,13 @@ class BalanceForceController(LeafSystem):
     def __init__(self, controller_plant, contact_names, q0, contact_stiffness, contact_friction,
                  model_error, config, base_rpy_bias_deg=(0.0, 0.0, 0.0), split: str = "least_norm",
                  split_cop_margin: float = 0.0, split_min_normal_force: float = 0.0,
-                 split_weights=None, free_contacts=None):
+                 split_weights=None, free_contacts=None, split_load=None):
         """`split`: the scenario's (`least_norm`: eq. 14's equilibrium wrenches by
         `bfc.equilibrium.distribute_wrenches`, weighted by `split_weights` (None: its
         default); `min_friction`: by `friction_split.min_friction_wrenches`, the CoP
         regions shrunk by `split_cop_margin`, f_z ≥ `split_min_normal_force`).
+        `split_load`: a `bfc.load_weighted_split.LoadWeighting`: with `least_norm`, the
+        tangential weights follow the contacts' loads (None or inactive: the least-norm split).
         `free_contacts`: {name: height (m)} of contacts that start free, that far above their
         sites (a motion adds them): the design is the loaded contacts', in the layout of all
         (`bfc.design.with_free_contacts`)."""
@@ -70,6 +73,7 @@ class BalanceForceController(LeafSystem):
         t0 = time.perf_counter()
         self._split = split
         self.split_weights = None if split_weights is None else tuple(float(v) for v in split_weights)
+        self.split_load = split_load if split_load is not None and split_load.active else None
         self._names = list(contact_names)
         n = len(self._names)
         # The reference is the initial state as the controller estimates it: with an
@@ -97,6 +101,8 @@ class BalanceForceController(LeafSystem):
                 mass, p_com, [c.position for c in loaded], [c.rotation for c in loaded],
                 [c.mu for c in loaded], [c.half_size for c in loaded], cop_margin=split_cop_margin,
                 min_normal_force=split_min_normal_force)
+        elif self.split_load is not None:
+            desired = load_weighted_wrenches(mass, p_com, loaded, self.split_load, self.split_weights)
         weights = dict(Q_com=tuple(config.q_com), Q_c=tuple(config.q_contact), P=config.p_contact,
                        w_f=tuple(config.w_f), w_t=tuple(config.w_t))
         self.gains = design_balance_force_controller(

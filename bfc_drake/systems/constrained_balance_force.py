@@ -54,13 +54,13 @@ class ConstrainedBalanceForceController(BalanceForceController):
     def __init__(self, controller_plant, contact_names, q0, contact_stiffness, contact_friction,
                  model_error, config, control_period, base_rpy_bias_deg=(0.0, 0.0, 0.0),
                  split: str = "least_norm", split_cop_margin: float = 0.0,
-                 split_min_normal_force: float = 0.0):
+                 split_min_normal_force: float = 0.0, split_load=None):
         """`config` is a `config.schema.ConstrainedBalanceForceConfig`; its `bfc` builds the LQR;
         `split` as `BalanceForceController`'s (with `reference_inside_constraints`, the
         reference distribution inside the constraints is split the same way)."""
         super().__init__(controller_plant, contact_names, q0, contact_stiffness, contact_friction,
                          model_error, config.bfc, base_rpy_bias_deg, split, split_cop_margin,
-                         split_min_normal_force)
+                         split_min_normal_force, split_load=split_load)
         self.config = config
         self.limits = contact_wrench_limits(self._names, contact_friction, config)
         if config.reference_inside_constraints:

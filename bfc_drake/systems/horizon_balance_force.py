@@ -214,12 +214,12 @@ class HorizonBalanceForceController(HorizonPlan, BalanceForceController):
     def __init__(self, controller_plant, contact_names, q0, contact_stiffness, contact_friction,
                  model_error, config, control_period, base_rpy_bias_deg=(0.0, 0.0, 0.0),
                  split: str = "least_norm", split_cop_margin: float = 0.0,
-                 split_min_normal_force: float = 0.0, split_weights=None):
+                 split_min_normal_force: float = 0.0, split_weights=None, split_load=None):
         """`config` is a `config.schema.HorizonBalanceForceConfig`; its `bfc` builds the LQR;
         the rest as `BalanceForceController`'s."""
         super().__init__(controller_plant, contact_names, q0, contact_stiffness, contact_friction,
                          model_error, config.bfc, base_rpy_bias_deg, split, split_cop_margin,
-                         split_min_normal_force, split_weights)
+                         split_min_normal_force, split_weights, split_load=split_load)
         self.declare_horizon_plan(config, contact_friction, control_period)
 
     def plan_problem(self, context):

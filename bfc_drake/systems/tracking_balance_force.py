@@ -62,7 +62,7 @@ def reference_input_sizes(n: int) -> dict[str, int]:
 
 
 def _motion_design(gains, split_weights, path, split, split_cop_margin, split_min_normal_force, schedule,
-                   gain_fraction_step, gain_time_step, free_contact_frequency, table_step):
+                   gain_fraction_step, gain_time_step, free_contact_frequency, table_step, split_load=None):
     """(reference, its gains K(t), their table) about the static design `gains`: x*(t) and u*(t)
     along `path` (`MotionReference`), checked against every contact's limits, K(t)
     (`scheduled_gains`, or `TransitionGains` with contact events) and `ReferenceTable`."""
@@ -70,7 +70,7 @@ def _motion_design(gains, split_weights, path, split, split_cop_margin, split_mi
         reference = MotionReference.from_gains(
             gains, path, split=split, cop_margin=split_cop_margin, min_normal_force=split_min_normal_force,
             wrench_weights=split_weights, integration_step=REFERENCE_INTEGRATION_STEP, schedule=schedule,
-            split_frames="deflected" if schedule is None else "rest")
+            split_frames="deflected" if schedule is None else "rest", load_weighting=split_load)
         check_feasibility(reference).raise_if_infeasible()
         weights = BlendedLqrWeights.from_gains(gains)
         if schedule is None:
@@ -95,7 +95,7 @@ class TrackingBalanceForceController(BalanceForceController):
                  base_rpy_bias_deg=(0.0, 0.0, 0.0), split: str = "least_norm",
                  split_cop_margin: float = 0.0, split_min_normal_force: float = 0.0,
                  split_weights=None, schedule=None, free_contact_frequency: float = FREE_CONTACT_FREQUENCY,
-                 gain_time_step: float = 0.05):
+                 gain_time_step: float = 0.05, split_load=None):
         """`path`: the CoM's `CoMKeyframePath` (`config.motion.motion_path`); `schedule`: a
         `ContactSchedule` or None; the rest as `BalanceForceController`'s and the scenario's
         `motion` block."""
@@ -103,18 +103,20 @@ class TrackingBalanceForceController(BalanceForceController):
                 {list(contact_names)[i]: h for i, h in schedule.initially_free.items()})
         super().__init__(controller_plant, contact_names, q0, contact_stiffness, contact_friction,
                          model_error, config, base_rpy_bias_deg, split, split_cop_margin,
-                         split_min_normal_force, split_weights, free_contacts=free)
+                         split_min_normal_force, split_weights, free_contacts=free, split_load=split_load)
         t0 = time.perf_counter()
         # The reference, its gains and its table depend on these alone (and the package's
         # code): built once, then loaded from the design cache.
         inputs = (self.gains.design_values(), path, split, split_cop_margin, split_min_normal_force,
                   self.split_weights, schedule, gain_fraction_step, gain_time_step, free_contact_frequency,
                   table_step, REFERENCE_INTEGRATION_STEP)
+        if self.split_load is not None:  # (inactive: the key of the least-norm split, as before)
+            inputs = (*inputs, self.split_load)
         self.reference, self.gain_schedule, self.table = cached(
             "motion_reference", inputs,
             lambda: _motion_design(self.gains, self.split_weights, path, split, split_cop_margin,
                                    split_min_normal_force, schedule, gain_fraction_step, gain_time_step,
-                                   free_contact_frequency, table_step))
+                                   free_contact_frequency, table_step, self.split_load))
         self.motion_build_time_s = time.perf_counter() - t0
         n = self._n
         sizes = reference_input_sizes(n)

@@ -73,6 +73,7 @@ from bfc_drake.bfc.equilibrium import DEFAULT_WRENCH_WEIGHTS, distribute_wrenche
 from bfc_drake.bfc.errors import EquilibriumError, InfeasibleWrenchError
 from bfc_drake.bfc.friction_split import min_friction_wrenches
 from bfc_drake.bfc.internal_forces import grasp_matrix
+from bfc_drake.bfc.load_weighted_split import LoadWeighting, load_weighted_wrenches
 from bfc_drake.bfc.model import ReducedModel, ReducedState, _check_rotation, state_from_world
 from bfc_drake.bfc.motion import compiled_rates
 from bfc_drake.bfc.motion.compiled_reference import CompiledRates
@@ -156,8 +157,11 @@ class MotionReference:
     shift). In the rest frames the split does not see the roll.
     `compiled`: whether the right-hand side runs in ``compiled_rates``' kernels (the same
     floating-point operations as the numpy formulas here, in a fraction of the time; the
-    ``least_norm`` split only): None where they agree with numpy bit for bit on this
-    machine (``compiled_rates.matches_numpy``), False for the numpy formulas.
+    ``least_norm`` split only, without `load_weighting`): None where they agree with numpy
+    bit for bit on this machine (``compiled_rates.matches_numpy``), False for the numpy
+    formulas.
+    `load_weighting`: the ``least_norm`` split's tangential weights follow the contacts'
+    loads (``bfc.load_weighted_split``); None or inactive: the least-norm split.
     """
 
     def __init__(self, model: ReducedModel, base_rotation, path: CoMKeyframePath, *,
@@ -165,7 +169,8 @@ class MotionReference:
                  min_normal_force: float = 0.0, settle_time: float | None = None,
                  rtol: float = 1e-10, atol: float = 1e-13, fd_step: float = 1e-3,
                  integration_step: float | None = None, schedule: ContactSchedule | None = None,
-                 split_frames: str = "deflected", compiled: bool | None = None):
+                 split_frames: str = "deflected", compiled: bool | None = None,
+                 load_weighting: LoadWeighting | None = None):
         if split not in SPLITS:
             raise ValueError(f"unknown split {split!r}; choose one of {SPLITS}")
         if not fd_step > 0:
@@ -184,6 +189,9 @@ class MotionReference:
         self.base_rotation = _check_rotation("base_rotation", base_rotation)
         self.path = path
         self.split = split
+        if load_weighting is not None and load_weighting.active and split != "least_norm":
+            raise ValueError("load_weighting weighs the least_norm split; got split " + repr(split))
+        self.load_weighting = load_weighting if load_weighting is not None and load_weighting.active else None
         self.wrench_weights = np.broadcast_to(np.asarray(
             DEFAULT_WRENCH_WEIGHTS if wrench_weights is None else wrench_weights, float),
             (model.n_contacts, 6)).copy()
@@ -253,6 +261,7 @@ class MotionReference:
         if path is None:
             choice = getattr(self, "compiled", None)  # (a reference pickled before the option: None)
             use = (choice is not False and self.split == "least_norm"
+                   and getattr(self, "load_weighting", None) is None
                    and (choice is True or compiled_rates.matches_numpy()))
             path = self.__dict__["_compiled_path"] = CompiledRates(self) if use else False
         return path or None
@@ -268,7 +277,7 @@ class MotionReference:
         sub = [contacts[i] for i in idx]
         w = self.wrench_weights[idx]
         try:
-            return distribute_wrenches(m, com, sub, w, g_eff, applied), True
+            return self._least_norm(m, com, sub, w, g_eff, applied), True
         except InfeasibleWrenchError:
             G = grasp_matrix(positions[idx], rotations[idx], reference=np.asarray(com, float))
             h_inv = 1.0 / w.reshape(-1)
@@ -276,6 +285,13 @@ class MotionReference:
             if applied is not None:
                 b = b - applied
             return (h_inv * (G.T @ np.linalg.solve((G * h_inv) @ G.T, b))).reshape(-1, 6), False
+
+    def _least_norm(self, mass, com, contacts, weights, g_eff, applied=None) -> np.ndarray:
+        """The least-norm split, or with `load_weighting` the load-weighted one."""
+        weighting = getattr(self, "load_weighting", None)  # (a reference pickled before it: None)
+        if weighting is None:
+            return distribute_wrenches(mass, com, contacts, weights, g_eff, applied)
+        return load_weighted_wrenches(mass, com, contacts, weighting, weights, g_eff, applied)
 
     def _scheduled_split(self, t, com, g_eff, positions, rotations) -> tuple[np.ndarray, bool]:
         """The split at t under the schedule (module docstring)."""
@@ -365,7 +381,7 @@ class MotionReference:
         contacts = self._posed(positions, rotations)
         try:
             if self.split == "least_norm":
-                return distribute_wrenches(m, com, contacts, self.wrench_weights, g_eff), True
+                return self._least_norm(m, com, contacts, self.wrench_weights, g_eff), True
             return min_friction_wrenches(
                 m, com, positions, rotations, [c.mu for c in contacts], [c.half_size for c in contacts],
                 cop_margin=self.cop_margin, min_normal_force=self.min_normal_force, gravity=g_eff), True
