@@ -210,7 +210,7 @@ def test_design_error_fields_name_the_keyframe():
 
 
 def test_d_stands_and_tracks_the_moving_com(weight_shift):
-    """Issue 19 (d): CoM tracking error RMS ≤ 5 mm, max ≤ 10 mm; no fall, no slip (final < 1 mm)."""
+    """(d): CoM tracking error RMS ≤ 5 mm, max ≤ 10 mm; no fall, no slip (final < 1 mm)."""
     code, m, log = weight_shift
     assert code == 0 and m["verdict"] == "stood" and not m["fell"], m["verdict"]
     mo = m["motion"]
@@ -224,7 +224,7 @@ def test_d_stands_and_tracks_the_moving_com(weight_shift):
     assert log["com"][:, 1].max() > 0.07
 
 
-@pytest.mark.xfail(strict=True, reason="measured 0.123 of the weight (RF and LF, at the end of the "
+@pytest.mark.xfail(strict=True, reason="measured 0.119 of the weight (RF and LF, at the end of the "
                    "shift): the right foot keeps part of its load while the CoM lags; target 0.10")
 def test_d_normal_forces_follow_the_static_share(weight_shift):
     _, m, _ = weight_shift
@@ -232,16 +232,17 @@ def test_d_normal_forces_follow_the_static_share(weight_shift):
         assert c["normal_force_share_error_max_fraction"] <= 0.10, (name, c)
 
 
-@pytest.mark.xfail(strict=True, reason="measured: the right foot's CoP margin 5.3 mm (10 mm asked); "
-                   "at 80 % it carries 79 N and a few N·m move its CoP to the edge")
 def test_d_cop_margins(weight_shift):
+    """Every CoP at least 10 mm inside its sole (measured 29 mm: the light foot's CoP reached its
+    edge, 5.3 mm, while the torque layer's plain reference integral kept the squeeze)."""
     _, m, _ = weight_shift
     for name, c in m["contacts"].items():
         assert c["cop_margin_min_m"] >= 0.010, (name, c["cop_margin_min_m"])
 
 
-@pytest.mark.xfail(strict=True, reason="measured: the right foot's friction ratio 0.89 (0.3 asked): "
-                   "unloaded to 79 N at 80 %, it keeps a lateral internal force of 40-70 N")
+@pytest.mark.xfail(strict=True, reason="measured: the right foot's friction ratio 0.76 (0.3 asked) at "
+                   "the return's onset, 25 N of load: a 25 Hz fore-aft and lateral force of about 10 N "
+                   "the loop keeps on the light foot (the hold, 79 N: 0.17)")
 def test_d_friction(weight_shift):
     _, m, _ = weight_shift
     for name, c in m["contacts"].items():

@@ -22,10 +22,18 @@ motion:
 # 80 % and the ankle torques roll the feet (their roll stiffness is about 150 N·m/rad);
 # docs/results.md, "Scenario (d)".
 split_weights: [1.0e4, 1.0e4, 1.0, 1.0e4, 1.0e4, 1.0e4]
+# The split's tangential weights follow the loads (bfc/load_weighted_split.py): a foot below
+# 0.6 of the mean normal load is asked less lateral force, as the square of its load. At the
+# return's onset the right foot carries 25 N; least norm asked it half the lateral force.
+split_load: {threshold: 0.6}
 # The internal-force regulator, anchored at the reference's wrenches along the path: with
 # the paper's eq. (2) (measured wrenches) the internal force random-walks and the feet
 # slide (friction 1.12 at 80 %), as in (a) (docs/results.md, "Tangential contact models").
 internal_forces: {mode: regulated}
+# The torque layer's reference velocity relaxes toward the measured one at 50 /s: its plain
+# integral (eq. 24) kept what the whole-body QP asked of the feet while they cannot move,
+# a 40-70 N lateral squeeze between them in the hold (docs/results.md, "Scenario (d)").
+torque: {reference_leak: 50.0}
 # The CoM position weight 1e5 (the paper's (a): 1e4): the CoM lags the moving reference
 # by 12.8 mm at most with 1e4, 6.6 mm with 1e5 (docs/results.md, "Scenario (d)").
 stabilizer: !BalanceForceConfig
