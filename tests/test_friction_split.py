@@ -8,6 +8,7 @@ import pytest
 from pydrake.math import RollPitchYaw
 from scipy.optimize import linprog
 from scipy.spatial.transform import Rotation
+from split_stances import random_tilted_contact
 
 from bfc_drake.bfc.equilibrium import distribute_wrenches
 from bfc_drake.bfc.errors import InfeasibleWrenchError
@@ -106,12 +107,8 @@ def random_stance(rng):
     f_min = float(rng.choice([0.0, 10.0]))
     contacts, F0 = [], []
     for _ in range(n):
-        axis = rng.normal(size=3)
-        R = (Rotation.from_rotvec(axis / np.linalg.norm(axis) * rng.uniform(0, np.radians(35))).as_matrix()
-             @ Rotation.from_euler("z", rng.uniform(-np.pi, np.pi)).as_matrix())
-        mu = rng.uniform(0.3, 1.0)
-        half = (rng.uniform(0.03, 0.12), rng.uniform(0.03, 0.08))
-        contacts.append(SplitContact(rng.uniform([-0.4, -0.4, 0.0], [0.4, 0.4, 0.8]), R, mu, half))
+        position, R, mu, half = random_tilted_contact(rng)
+        contacts.append(SplitContact(position, R, mu, half))
         fz = rng.uniform(f_min + 10.0, 300.0)
         ft, a = rng.uniform(0, 0.8) * mu * fz * np.cos(np.pi / 8), rng.uniform(0, 2 * np.pi)
         s = 0.9 * cop_shrink
