@@ -40,15 +40,18 @@ def cmd_run(args) -> int:
     if args.live and args.port is not None:
         check_port_free(args.label, args.port)
     out = prepare_out_dir(args, Path("runs") / scenario.name, below=RUN_FOLDER_ENTRIES)
-    try:
-        result = simulate.run(scenario, out, record=record, camera=args.camera or DEFAULT_CAMERA,
-                              live=args.live, port=args.port)
-    except simulate.MeshcatPortError as e:  # taken since the check, or none free from 7000
-        where = f"port {e.port}" if e.port is not None else "any port from 7000 (the default)"
-        raise ScenarioError(f"{args.label}: field '--port': Meshcat cannot serve on {where} of "
-                            f"localhost ({e}); give another, or --port 0 for any free one") from None
-    print(verdict(result.metrics, out), flush=True)
-    code = interrupted()
+    # A second signal between the run's end and its report is recorded, not raised: the report
+    # says what the folder holds (the build's own signals still raise at once).
+    with interrupt.deferred():
+        try:
+            result = simulate.run(scenario, out, record=record, camera=args.camera or DEFAULT_CAMERA,
+                                  live=args.live, port=args.port)
+        except simulate.MeshcatPortError as e:  # taken since the check, or none free from 7000
+            where = f"port {e.port}" if e.port is not None else "any port from 7000 (the default)"
+            raise ScenarioError(f"{args.label}: field '--port': Meshcat cannot serve on {where} of "
+                                f"localhost ({e}); give another, or --port 0 for any free one") from None
+        print(verdict(result.metrics, out), flush=True)
+        code = interrupted()
     if code is not None:
         return code
     status = EXIT_OK

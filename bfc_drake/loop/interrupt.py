@@ -96,9 +96,19 @@ def exit_code(signum: int) -> int:
 @contextlib.contextmanager
 def protected():
     """Within this block a signal is only recorded (see the module docstring)."""
-    global _depth, _runs
-    _depth += 1
+    global _runs
     _runs += 1
+    with deferred():
+        yield
+
+
+@contextlib.contextmanager
+def deferred():
+    """Within this block a signal is only recorded, as within a run, without counting one:
+    what reports a finished run (its verdict line, the interruption's message) is not cut
+    short by a second signal."""
+    global _depth
+    _depth += 1
     try:
         yield
     finally:
