@@ -83,6 +83,10 @@ CASES = [
     ("split_load_margin", _run(SHIFT, "split_load.friction_margin=1.0"), "split_load.friction_margin",
      ["must lie in [0, 1)", "got 1.0"]),
     ("split_load_facets", _run(SHIFT, "split_load.facets=2"), "split_load.facets", ["integer ≥ 3"]),
+    ("split_load_input_power", _run(SHIFT, "split_load.input_power=9"), "split_load.input_power",
+     ["must lie in [0, 8]", "got 9"]),
+    ("split_load_input_power_no_threshold", _run(PUSH, "split_load.input_power=2"), "split_load.input_power",
+     ["set threshold > 0"]),
     ("split_load_min_friction", _run(PUSH, "split=min_friction", "split_load.threshold=0.5"), "split_load",
      ["weighs the least_norm split", "split: min_friction"]),
     # --duration shorter than the motion: the option's, not the file's keyframes.
@@ -132,7 +136,7 @@ def test_refused_by_name_before_any_work(tmp_path, capsys, monkeypatch, argv, fi
              f"{TD}.height_tolerance=0.15", f"{TD}.lateral_tolerance=0.115", f"{TD}.timeout=600"]),
     (SINGLE, []), (HAND, []),
     (SHIFT, ["split_load.threshold=0.999", "split_load.floor=0.999", "split_load.friction_margin=0.999",
-             "split_load.facets=3"]),
+             "split_load.facets=3", "split_load.input_power=8"]),
 ], ids=["split_cop_margin_min_friction", "touch_down_at_its_bounds", "f", "e", "split_load_at_its_bounds"])
 def test_accepted_at_the_bounds(scenario, overrides):
     load_scenario(scenario, overrides)

@@ -4,12 +4,18 @@ friction margin against the min_friction LP's floor)."""
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 from split_stances import random_tilted_contact
 
 from bfc_drake.bfc.equilibrium import distribute_wrenches
 from bfc_drake.bfc.errors import InfeasibleWrenchError
 from bfc_drake.bfc.friction_split import SplitContact, min_friction_utilization
-from bfc_drake.bfc.load_weighted_split import LoadWeighting, load_scale, load_weighted_wrenches
+from bfc_drake.bfc.load_weighted_split import (
+    LoadWeighting,
+    load_scale,
+    load_scheduled_input_weights,
+    load_weighted_wrenches,
+)
 
 MASS = 77.0
 GRAVITY = np.array([0.0, 0.0, -9.81])
@@ -146,5 +152,61 @@ def test_the_margin_holds_wherever_the_lp_says_a_split_with_it_exists(margin):
 def test_problems_name_each_field_out_of_range():
     assert LoadWeighting().problems() == []
     assert not LoadWeighting().active and LoadWeighting(threshold=0.5).active
-    bad = LoadWeighting(threshold=1.0, floor=0.0, friction_margin=-0.1, facets=2)
-    assert [name for name, _ in bad.problems()] == ["threshold", "floor", "friction_margin", "facets"]
+    bad = LoadWeighting(threshold=1.0, floor=0.0, friction_margin=-0.1, facets=2, input_power=9.0)
+    assert [name for name, _ in bad.problems()] == ["threshold", "floor", "friction_margin", "facets",
+                                                    "input_power"]
+    assert [name for name, _ in LoadWeighting(input_power=2.0).problems()] == ["input_power"]
+
+
+# --------------------------------------------------------------------------- the LQR's inputs
+
+def test_input_weights_grow_on_a_light_contacts_tangential_rows_only():
+    P = np.diag(np.arange(1.0, 13.0))
+    loads = np.array([[0, 0, 40.0, 0, 0, 0], [0, 0, 700.0, 0, 0, 0]])
+    tilt = Rotation.from_euler("x", 30, degrees=True).as_matrix()
+    rotations = np.stack([tilt, np.eye(3)])
+    w = LoadWeighting(threshold=0.9, input_power=2.0)
+    out = load_scheduled_input_weights(P, loads, rotations, np.eye(3), w)
+    s = load_scale([40.0], 0.9 * 370.0, 0.05 * 370.0)[0] ** 2
+    # The light contact's linear block: S^½ P S^½ in its own frame, S = diag(s, s, 1).
+    R = tilt
+    root = R @ np.diag([np.sqrt(s), np.sqrt(s), 1.0]) @ R.T
+    np.testing.assert_allclose(out[:3, :3], root @ P[:3, :3] @ root, rtol=1e-12)
+    assert np.allclose(out, out.T) and np.all(np.linalg.eigvalsh(out) > 0)
+    np.testing.assert_array_equal(out[3:, 3:], P[3:, 3:])  # its torques, the loaded contact
+    # In the contact's frame the normal row keeps its weight.
+    local = R.T @ out[:3, :3] @ R
+    assert local[2, 2] == pytest.approx((R.T @ P[:3, :3] @ R)[2, 2], rel=1e-12)
+    # Nothing to do: no input power, no threshold, or every contact loaded.
+    even = np.array([[0, 0, 370.0, 0, 0, 0]] * 2)
+    for weighting, L in ((LoadWeighting(threshold=0.9), loads), (None, loads),
+                         (LoadWeighting(threshold=0.5, input_power=2.0), even)):
+        assert load_scheduled_input_weights(P, L, rotations, np.eye(3), weighting) is P
+
+
+# --------------------------------------------------------------------------- the regulator's split
+
+def test_weighted_projector_keeps_the_net_wrench_and_moves_tangential_force_off_a_heavy_weight():
+    from bfc_drake.bfc.internal_forces import InternalDistribution
+
+    feet_xy = [(0.02, -0.1), (0.02, 0.1)]
+    positions = np.array([[x, y, 0.0] for x, y in feet_xy])
+    rotations = np.stack([np.eye(3)] * 2)
+    dist = InternalDistribution([(0.7, 0.095, 0.045)] * 2)
+    G = dist.grasp(positions, rotations)
+    F_m = np.array([3.0, 12.0, 30.0, 0.2, -0.1, 0.0, -1.0, -20.0, 700.0, 1.0, 2.0, 0.1])
+    plain = dist.projector(G)
+    np.testing.assert_allclose(dist.projector(G, np.ones(12)), plain, atol=1e-12)
+    w = np.ones(12)
+    w[[0, 1]] = 50.0  # the light right foot's f_x, f_y
+    P = dist.projector(G, w)
+    np.testing.assert_allclose(G @ P, 0.0, atol=1e-9)
+    np.testing.assert_allclose(P @ P, P, atol=1e-9)  # a projector (oblique)
+    F_plain, F_w = F_m - plain @ F_m, F_m - P @ F_m
+    np.testing.assert_allclose(G @ F_w, G @ F_m, atol=1e-9)
+    assert np.hypot(*F_w[:2]) < 0.1 * np.hypot(*F_plain[:2])
+    # Where no limit binds the QP (DAQP, the same metric) is the closed form.
+    anchor = np.array([0.0, 0.0, 40.0, 0, 0, 0, 0.0, -8.0, 690.0, 0, 0, 0])
+    closed = dist.unconstrained(F_m, P, anchor)
+    assert dist.satisfies_limits(closed, 15.0)
+    np.testing.assert_allclose(dist.solve(F_m, positions, rotations, 15.0, anchor, G, w), closed, atol=1e-7)

@@ -238,12 +238,19 @@ class InternalDistribution:
         """G (6 × 6n) about the origin of the poses' frame (`grasp_matrix`, reference 0)."""
         return _grasp_blocks(np.asarray(positions, float), np.asarray(rotations, float), self._origin)
 
-    def projector(self, G) -> np.ndarray:
+    def projector(self, G, weights=None) -> np.ndarray:
         """P (6n × 6n) = S⁻¹ (I − G̃ᵀ (G̃ G̃ᵀ)⁻¹ G̃) S, G̃ = G S⁻¹, of the grasp map `G`
-        (`grasp`): `internal_projector`'s, to rounding."""
+        (`grasp`): `internal_projector`'s, to rounding. With `weights` w (6n,, > 0) the metric
+        of the scaled variables is diag(w): P̃ = I − W⁻¹G̃ᵀ(G̃ W⁻¹ G̃ᵀ)⁻¹G̃, so that
+        (I − P) F_m is the w-weighted least-norm split of the net wrench (a load-weighted
+        regulator, `bfc.load_weighted_split`); G P = 0 either way."""
         s = self.scaling
         Gs = G / s
-        P_scaled = self._eye - Gs.T @ np.linalg.solve(Gs @ Gs.T, Gs)
+        if weights is None:
+            P_scaled = self._eye - Gs.T @ np.linalg.solve(Gs @ Gs.T, Gs)
+        else:
+            GsW = Gs / weights
+            P_scaled = self._eye - GsW.T @ np.linalg.solve(GsW @ Gs.T, Gs)
         return P_scaled * s[None, :] / s[:, None]
 
     @staticmethod
@@ -260,10 +267,10 @@ class InternalDistribution:
         f_z,i ≥ f_min (one for all, or one per contact), exactly."""
         return bool(np.all(self._limit_rows @ F <= 0.0) and np.all(F[2::6] >= min_normal_force))
 
-    def solve(self, wrenches, positions, rotations, min_normal_force, anchor=None, G=None):
+    def solve(self, wrenches, positions, rotations, min_normal_force, anchor=None, G=None, weights=None):
         """`least_internal_distribution(wrenches, positions, rotations, limits,
         min_normal_force, length, anchor)` of this object's limits and ℓ (DAQP); `G`: the
-        poses' `grasp`, if at hand."""
+        poses' `grasp`, if at hand; `weights`: the scaled variables' metric (`projector`)."""
         F_m = np.asarray(wrenches, float).reshape(-1)
         s = self.scaling
         if G is None:
@@ -279,7 +286,10 @@ class InternalDistribution:
         # In the scaled variables x = S F: ½‖x − S F_a‖² = ½xᵀx − (S F_a)ᵀx + const, DAQP's
         # ½xᵀHx + fᵀx with H = I and f = −S F_a.
         f = self._zero_f if anchor is None else -(s * np.asarray(anchor, float).reshape(-1))
-        x, _, exitflag, _ = daqp.solve(self._H, f, A, upper, lower, self._sense.copy())
+        H = self._H
+        if weights is not None:  # ½ Σ w (x − S F_a)²: H = diag(w), f = −w S F_a
+            H, f = np.diag(weights), f * weights
+        x, _, exitflag, _ = daqp.solve(H, f, A, upper, lower, self._sense.copy())
         if exitflag != 1 or x is None or not np.all(np.isfinite(x)):
             return None
         return np.asarray(x) / s

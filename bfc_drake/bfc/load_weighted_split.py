@@ -37,6 +37,13 @@ force inside its cone shrunk by m, by the N-facet pyramid inscribed in it (the g
 has every gauge at most 1 − m, that is when ``friction_split.min_friction_utilization``
 (its LP, the floor any split can reach) is at most 1 − m; where it is not, the second
 pass drops the margin rows and keeps the limits of ``distribute_wrenches`` alone.
+
+The same scale weighs the LQR's inputs along a motion (``load_scheduled_input_weights``):
+with ``input_power`` q > 0 each design's input weight (eq. 22's P) on a contact's
+tangential acceleration is multiplied by s(f_z)^q, f_z that contact's load at the design's
+equilibrium, so that the feedback moves a light contact sideways less. A differential
+sideways move of two stuck feet is a squeeze in the plant (the reduced model's tangential
+spring is not the plant's friction), and scenario (d)'s light foot carried one.
 """
 
 import dataclasses as dc
@@ -48,7 +55,8 @@ from bfc_drake.bfc.equilibrium import DEFAULT_WRENCH_WEIGHTS, distribute_wrenche
 from bfc_drake.bfc.errors import InfeasibleWrenchError
 from bfc_drake.math.constants import GRAVITY_VECTOR
 
-__all__ = ["LoadWeighting", "load_scale", "load_weighted_wrenches", "margin_rows"]
+__all__ = ["LoadWeighting", "load_scale", "load_weighted_wrenches", "load_scheduled_input_weights",
+           "margin_rows"]
 
 _TANGENTIAL = (0, 1)
 
@@ -67,12 +75,16 @@ class LoadWeighting:
         friction_margin: m in [0, 1): the split keeps ‖f_t‖ ≤ (1 − m) μ f_z where a split within
             the limits can; 0 adds no rows.
         facets: N, the inscribed pyramid's facets for the margin rows.
+        input_power: q ≥ 0: along a motion the LQR's input weight on a contact's tangential
+            acceleration is multiplied by s(f_z)^q at each design (0: eq. 22's P unchanged;
+            needs `threshold` > 0).
     """
 
     threshold: float = 0.0
     floor: float = 0.05
     friction_margin: float = 0.0
     facets: int = 8
+    input_power: float = 0.0
 
     @property
     def active(self) -> bool:
@@ -91,6 +103,12 @@ class LoadWeighting:
             out.append(("friction_margin", f"must lie in [0, 1), got {self.friction_margin}"))
         if not (isinstance(self.facets, int) and self.facets >= 3):
             out.append(("facets", f"must be an integer ≥ 3, got {self.facets}"))
+        if not 0.0 <= self.input_power <= 8.0:
+            out.append(("input_power", f"must lie in [0, 8], got {self.input_power}"))
+        elif self.input_power > 0.0 and self.threshold <= 0.0:
+            out.append(("input_power", f"scales the inputs by the load scale, which is 1 without a "
+                        f"threshold; set threshold > 0, got input_power {self.input_power:g} with "
+                        f"threshold 0"))
         return out
 
 
@@ -144,3 +162,28 @@ def load_weighted_wrenches(mass: float, com_position, contacts: Sequence, weight
         except InfeasibleWrenchError:
             pass  # no split within the margin: the limits alone (module docstring)
     return distribute_wrenches(mass, com_position, contacts, w, gravity, applied_wrench)
+
+
+def load_scheduled_input_weights(P: np.ndarray, wrenches_local, rotations, base_rotation,
+                                 weighting: LoadWeighting | None) -> np.ndarray:
+    """Eq. (22)'s input weight P (6n × 6n) with each contact's tangential acceleration weighted
+    by s(f_z)^input_power (module docstring): the 3 × 3 linear block of contact i becomes
+    S_i^½ P_i S_i^½, S_i = R diag(s, s, 1) Rᵀ with R = R_bᵀ R_c its frame in the base frame
+    (the frame of the inputs). `wrenches_local` (n, 6) are the loads at the design's
+    equilibrium. P itself where `weighting` is None, has no input power or no threshold, or
+    every contact is loaded at least the threshold."""
+    if weighting is None or weighting.input_power <= 0.0 or weighting.threshold <= 0.0:
+        return P
+    fz = np.asarray(wrenches_local, float)[:, 2]
+    mean = max(float(fz.mean()), 0.0)
+    scale = load_scale(fz, weighting.threshold * mean, weighting.floor * mean) ** weighting.input_power
+    if np.all(scale == 1.0):
+        return P
+    out = np.array(P, float, copy=True)
+    Rb = np.asarray(base_rotation, float)
+    for i, si in enumerate(scale):
+        R = Rb.T @ np.asarray(rotations[i], float)
+        root = R @ np.diag([np.sqrt(si), np.sqrt(si), 1.0]) @ R.T
+        blk = slice(6 * i, 6 * i + 3)
+        out[blk, blk] = root @ out[blk, blk] @ root
+    return out

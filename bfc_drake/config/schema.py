@@ -394,8 +394,10 @@ class Scenario:
             square of its load, and with `friction_margin` the split keeps every contact
             that far inside its friction cone where a split can. Everywhere the split is
             taken (x*, a motion's x*(t) and u*(t), the regulator's anchor along it, the
-            MPC's reference wrenches); the preload is normal forces only. `threshold: 0`
-            (the default) is the least-norm split.
+            MPC's reference wrenches), in the internal-force regulator's split of the
+            measured net wrench, and with `input_power` in the LQR's tangential input
+            weights along a motion; the preload is normal forces only. `threshold: 0` (the
+            default) is the least-norm split everywhere.
         motion: a moving CoM reference the BFC follows (`motion.MotionConfig`, paper
             §VI); none: the static reference of the paper.
     """

@@ -379,7 +379,8 @@ def add_controller(builder: DiagramBuilder, station: Station, scenario: Scenario
                   else split_anchor(scenario, stabilizer, controller_plant, q0, contacts))
         regulator = builder.AddNamedSystem("internal_force_regulator", InternalForceRegulator(
             names, {n: c.friction for n, c in contacts.items()}, scenario.control_period,
-            scenario.internal_forces, anchor=anchor, moving_anchor=moving))
+            scenario.internal_forces, anchor=anchor, moving_anchor=moving,
+            load_weighting=scenario.split_load))
         if moving:
             builder.Connect(reference.GetOutputPort("reference_wrenches"),
                             regulator.GetInputPort("anchor_wrenches"))

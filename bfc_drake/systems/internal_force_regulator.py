@@ -56,6 +56,7 @@ from bfc_drake.bfc.internal_forces import (
     InternalDistribution,
     InternalForceConfig,
 )
+from bfc_drake.bfc.load_weighted_split import load_scale
 from bfc_drake.robot.humanoid import CONTACTS
 from bfc_drake.systems.event_log import SystemEventLog
 from bfc_drake.systems.sensors import CONTACT_STATE_SIZE
@@ -66,13 +67,20 @@ class InternalForceRegulator(LeafSystem):
 
     def __init__(self, contact_names, contact_friction: dict, period: float,
                  config: InternalForceConfig, length: float = INTERNAL_WRENCH_LENGTH, anchor=None,
-                 moving_anchor: bool = False):
+                 moving_anchor: bool = False, load_weighting=None):
         """`anchor`: F_a, (n, 6) contact-frame wrenches whose internal part F_d keeps (the
         scenario's `split: min_friction`: its static min_friction split, the BFC's x*
         wrenches); None, the least internal wrench (`split: least_norm`).
         `moving_anchor`: F_a is read every tick from the input `anchor_wrenches` (6n;
-        a moving reference's wrenches, `MotionReferenceSource.reference_wrenches`)."""
+        a moving reference's wrenches, `MotionReferenceSource.reference_wrenches`).
+        `load_weighting`: a `bfc.load_weighted_split.LoadWeighting` with a threshold: the net
+        part (I − P) F_m is split with each contact's tangential forces weighted by the load
+        scale s(f_z) of the anchor's normal forces (of the measured ones without an anchor),
+        so that a light contact takes less of the measured net tangential force; None or no
+        threshold: the least-norm net part (as before)."""
         super().__init__()
+        self._weighting = (load_weighting if load_weighting is not None and load_weighting.threshold > 0.0
+                           else None)
         self._anchor = None if anchor is None else np.asarray(anchor, float).reshape(-1).copy()
         self._names = list(contact_names)
         n = len(self._names)
@@ -162,7 +170,8 @@ class InternalForceRegulator(LeafSystem):
         one per contact; all of F_m's contacts). Where no limit binds, F_d is the closed
         form (I − P) F_m + P F_a, the QP's solution then; DAQP otherwise."""
         G = distribution.grasp(positions, rotations)
-        P = distribution.projector(G)
+        weights = self._tangential_weights(F_m if anchor is None else np.asarray(anchor, float).reshape(-1))
+        P = distribution.projector(G, weights)
         floors = np.full(distribution.n, f_min) if np.ndim(f_min) == 0 else np.asarray(f_min, float)
         if not np.isfinite(F_m).all() or F_m[2::6].sum() < floors.sum():
             # Unloaded contacts (the reaction port reads zero, plus noise, before the
@@ -170,7 +179,7 @@ class InternalForceRegulator(LeafSystem):
             return F_m.copy(), np.zeros_like(F_m), P, False
         F_d = distribution.unconstrained(F_m, P, anchor)
         if not distribution.satisfies_limits(F_d, f_min):
-            F_d = distribution.solve(F_m, positions, rotations, f_min, anchor, G)
+            F_d = distribution.solve(F_m, positions, rotations, f_min, anchor, G, weights)
         infeasible = F_d is None
         if infeasible:
             # No split of the measured net wrench fits the limits (e.g. both CoPs on the
@@ -183,6 +192,22 @@ class InternalForceRegulator(LeafSystem):
                 F_d = F_d + P @ anchor
         error = P @ (F_d - F_m)
         return F_m + error, error, P, infeasible
+
+    def _tangential_weights(self, wrenches):
+        """The metric (6n,) of `InternalDistribution.projector`: s(f_z) (`load_scale`) on each
+        contact's f_x, f_y, 1 elsewhere, from `wrenches`' normal forces; None without a load
+        weighting or where every contact is loaded at least the threshold."""
+        if self._weighting is None:
+            return None
+        fz = wrenches[2::6]
+        mean = max(float(fz.mean()), 0.0)
+        scale = load_scale(fz, self._weighting.threshold * mean, self._weighting.floor * mean)
+        if np.all(scale == 1.0):
+            return None
+        w = np.ones(len(wrenches))
+        w[0::6] = scale
+        w[1::6] = scale
+        return w
 
     def _subset_target(self, F_m, positions, rotations, anchor, keep, f_min):
         """`_target_and_status` over the contacts `keep` (their floors `f_min`); the others

@@ -40,6 +40,7 @@ import numpy as np
 
 from bfc_drake.bfc.design import blended_system
 from bfc_drake.bfc.linearization import blend_jacobian_analytic, linearize_analytic
+from bfc_drake.bfc.load_weighted_split import load_scheduled_input_weights
 from bfc_drake.bfc.model import _NC, _NCOM, ReducedModel, state_from_world
 from bfc_drake.bfc.motion.reference import MotionReference
 from bfc_drake.bfc.motion.tvlqr import BlendedLqrWeights
@@ -61,10 +62,12 @@ def _input_rows(idx) -> np.ndarray:
 
 
 def sub_model_design(reference: MotionReference, weights: BlendedLqrWeights, idx, com, positions,
-                     rotations) -> SimpleNamespace:
+                     rotations, wrenches=None) -> SimpleNamespace:
     """The static design (eqs. 14–22) of the sub-model of contacts `idx` at rest with the CoM at
     `com` and the contacts at (positions, rotations) (all n of them, (n, 3) and (n, 3, 3)):
-    A_y, B_y, K, N, x_star, model, P and Q (what ``bfc.mpc.horizon_prediction`` reads)."""
+    A_y, B_y, K, N, x_star, model, P and Q (what ``bfc.mpc.horizon_prediction`` reads).
+    `wrenches` (n, 6): the contacts' loads there, for the reference's `load_weighting` input
+    power (``load_weighted_split.load_scheduled_input_weights``); None: P as the static design's."""
     m = reference.model
     idx = list(idx)
     sub = ReducedModel(m.mass, m.inertia, [m.contacts[i] for i in idx], m.rest_positions[idx],
@@ -76,6 +79,9 @@ def sub_model_design(reference: MotionReference, weights: BlendedLqrWeights, idx
     M = blend_jacobian_analytic(sub, xs)
     N, A_y, B_y = blended_system(A, B, M, weights.w_diag[cols])
     Q, P = weights.Q[np.ix_(cols, cols)], weights.P[np.ix_(rows, rows)]
+    if wrenches is not None:
+        P = load_scheduled_input_weights(P, np.asarray(wrenches)[idx], rotations[idx],
+                                         reference.base_rotation, getattr(reference, "load_weighting", None))
     K, _ = continuous_lqr(A_y, B_y, Q, P)
     return SimpleNamespace(A_y=A_y, B_y=B_y, K=K, N=N, x_star=xs, model=sub, P=P, Q=Q)
 
@@ -140,12 +146,14 @@ class TransitionGains:
         self.n_designs = len(self._cache)
         self.build_time_s = time.perf_counter() - t0
 
-    def _design(self, idx, com, positions, rotations) -> np.ndarray:
+    def _design(self, idx, com, positions, rotations, wrenches=None) -> np.ndarray:
         key = (tuple(idx), tuple(np.round(np.concatenate([com, positions[idx].ravel(),
                                                           rotations[idx].ravel()]), 10)))
+        if wrenches is not None:  # the loads set the input weights (`sub_model_design`)
+            key = (*key, tuple(np.round(np.asarray(wrenches)[idx, 2], 10)))
         if key in self._cache:
             return self._cache[key]
-        design = sub_model_design(self.reference, self.weights, idx, com, positions, rotations)
+        design = sub_model_design(self.reference, self.weights, idx, com, positions, rotations, wrenches)
         K = embed_gain(design.K, idx, self._n)
         self._cache[key] = K
         return K
@@ -155,16 +163,19 @@ class TransitionGains:
         n = self._n
         phases = ref.schedule.phases(t)
         com = ref.path.position(t)
-        s, _ = ref.quasi_static_deflection(com, None, t=t)
+        s, loads = ref.quasi_static_deflection(com, None, t=t)
         pos, rot = ref.contact_poses(s, t)
         in_model = [i for i in range(n) if phases[i].in_model]
-        K = self._design(in_model, com, pos, rot)
+        # The loads weigh the inputs only with the reference's load weighting (else the key and
+        # the design are the static design's, as before).
+        loads = loads if getattr(ref, "load_weighting", None) is not None else None
+        K = self._design(in_model, com, pos, rot, loads)
         for j in range(n):
             beta = phases[j].beta
             if beta <= 0.0:
                 continue
             if phases[j].in_model:  # releasing or joining: blend toward the design without it
-                without = self._design([i for i in in_model if i != j], com, pos, rot)
+                without = self._design([i for i in in_model if i != j], com, pos, rot, loads)
                 K = (1.0 - beta) * K + beta * without
             K = K + beta * free_contact_gain(n, j, self.weights.w_diag, self.free_frequency,
                                              ref.base_rotation, pos[j] - com)

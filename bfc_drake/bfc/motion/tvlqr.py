@@ -43,6 +43,7 @@ from scipy.integrate import solve_ivp
 
 from bfc_drake.bfc.design import BalanceForceGains, blended_system
 from bfc_drake.bfc.linearization import blend_jacobian_analytic, blend_measurement, linearize_analytic
+from bfc_drake.bfc.load_weighted_split import load_scheduled_input_weights
 from bfc_drake.bfc.model import (
     _NC,
     _NCOM,
@@ -200,10 +201,17 @@ def _static_state(reference: MotionReference, com) -> ReducedState:
 
 def static_gain_at(reference: MotionReference, weights: BlendedLqrWeights, com
                    ) -> tuple[np.ndarray, np.ndarray]:
-    """(K, S) of the static design (eqs. 14–22) at the equilibrium with the CoM at `com`."""
-    *_, A_y, B_y = _blended_at(reference.model, _static_state(reference, com),
-                               np.zeros(6 * reference.model.n_contacts), weights.w_diag)
-    return continuous_lqr(A_y, B_y, weights.Q, weights.P)
+    """(K, S) of the static design (eqs. 14–22) at the equilibrium with the CoM at `com`; with
+    the reference's `load_weighting` and its `input_power`, the light contacts' tangential
+    inputs weighted up (``load_weighted_split.load_scheduled_input_weights``)."""
+    pos, rot, wrenches = reference.static_contact_poses(com)
+    state = state_from_world(np.asarray(com, float), np.zeros(3), reference.base_rotation, np.zeros(3),
+                             pos, rot)
+    *_, A_y, B_y = _blended_at(reference.model, state, np.zeros(6 * reference.model.n_contacts),
+                               weights.w_diag)
+    P = load_scheduled_input_weights(weights.P, wrenches, rot, reference.base_rotation,
+                                     getattr(reference, "load_weighting", None))
+    return continuous_lqr(A_y, B_y, weights.Q, P)
 
 
 def _grid(reference: MotionReference, step: float) -> np.ndarray:
