@@ -224,7 +224,7 @@ def test_d_stands_and_tracks_the_moving_com(weight_shift):
     assert log["com"][:, 1].max() > 0.07
 
 
-@pytest.mark.xfail(strict=True, reason="measured 0.119 of the weight (RF and LF, at the end of the "
+@pytest.mark.xfail(strict=True, reason="measured 0.120 of the weight (LF; RF 0.119, at the end of the "
                    "shift): the right foot keeps part of its load while the CoM lags; target 0.10")
 def test_d_normal_forces_follow_the_static_share(weight_shift):
     _, m, _ = weight_shift
@@ -233,17 +233,17 @@ def test_d_normal_forces_follow_the_static_share(weight_shift):
 
 
 def test_d_cop_margins(weight_shift):
-    """Every CoP at least 10 mm inside its sole (measured 29 mm: the light foot's CoP reached its
+    """Every CoP at least 10 mm inside its sole (measured 48 mm: the light foot's CoP reached its
     edge, 5.3 mm, while the torque layer's plain reference integral kept the squeeze)."""
     _, m, _ = weight_shift
     for name, c in m["contacts"].items():
         assert c["cop_margin_min_m"] >= 0.010, (name, c["cop_margin_min_m"])
 
 
-@pytest.mark.xfail(strict=True, reason="measured: the right foot's friction ratio 0.76 (0.3 asked) at "
-                   "the return's onset, 25 N of load: a 25 Hz fore-aft and lateral force of about 10 N "
-                   "the loop keeps on the light foot (the hold, 79 N: 0.17)")
 def test_d_friction(weight_shift):
+    """Every contact's friction ratio at most 0.3 over the whole run (measured 0.12, the right foot
+    at the return's onset on 25 N; 0.89 with the least-norm splits, where its 25 N carried half
+    of every lateral force and a squeeze)."""
     _, m, _ = weight_shift
     for name, c in m["contacts"].items():
         assert c["friction_ratio_max"] <= 0.3, (name, c["friction_ratio_max"])

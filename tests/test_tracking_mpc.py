@@ -191,8 +191,8 @@ def test_d_mpc_plans_along_the_reference_and_never_falls_back(weight_shift_mpc):
 
 def test_d_light_foot_holds_without_the_squeeze(weight_shift_mpc, weight_shift):
     """In the hold at 80 % (2.0–3.0 s) the right foot carries 79 N. With the torque layer's
-    leaky reference and the load-weighted split, both the MPC and the tracking BFC keep its
-    friction ratio below 0.25 (measured 0.17 each; with the plain integral the BFC kept a
+    leaky reference and the load-weighted splits, both the MPC and the tracking BFC keep its
+    friction ratio below 0.25 (measured 0.05 each; with the plain integral the BFC kept a
     40-70 N squeeze there, 0.54, and the MPC 0.37: docs/results.md)."""
     _, log, _ = weight_shift_mpc
     _, _, bfc_log = weight_shift
@@ -205,25 +205,23 @@ def test_d_light_foot_holds_without_the_squeeze(weight_shift_mpc, weight_shift):
     assert mpc < 0.25 and bfc < 0.25, (mpc, bfc)
 
 
-@pytest.mark.xfail(strict=True, reason="measured 0.66 (RF, at the return's onset, 25 N of load): the "
-                   "light foot keeps a fore-aft and lateral force of about 10 N the reduced model does "
-                   "not predict (the load-weighted split asks it almost none)")
 def test_d_mpc_friction(weight_shift_mpc):
+    """Every contact's friction ratio at most 0.3 (measured 0.12; 0.79 with the least-norm splits)."""
     m, _, _ = weight_shift_mpc
     for name, c in m["contacts"].items():
         assert c["friction_ratio_max"] <= 0.3, (name, c["friction_ratio_max"])
 
 
 def test_d_mpc_cop_margins(weight_shift_mpc):
-    """Every CoP at least 10 mm inside its sole (measured 32 mm; with the torque layer's plain
+    """Every CoP at least 10 mm inside its sole (measured 48 mm; with the torque layer's plain
     reference integral the light foot's CoP reached its edge, -0.6 mm)."""
     m, _, _ = weight_shift_mpc
     for name, c in m["contacts"].items():
         assert c["cop_margin_min_m"] >= 0.010, (name, c["cop_margin_min_m"])
 
 
-@pytest.mark.xfail(strict=True, reason="measured 0.119 of the weight (RF and LF): the share's error is "
-                   "the tracking BFC's (0.119)")
+@pytest.mark.xfail(strict=True, reason="measured 0.120 of the weight (LF): the share's error is the "
+                   "tracking BFC's (0.120)")
 def test_d_mpc_normal_forces_follow_the_static_share(weight_shift_mpc):
     m, _, _ = weight_shift_mpc
     for name, c in m["motion"]["contacts"].items():

@@ -22,10 +22,12 @@ motion:
 # 80 % and the ankle torques roll the feet (their roll stiffness is about 150 N·m/rad);
 # docs/results.md, "Scenario (d)".
 split_weights: [1.0e4, 1.0e4, 1.0, 1.0e4, 1.0e4, 1.0e4]
-# The split's tangential weights follow the loads (bfc/load_weighted_split.py): a foot below
-# 0.6 of the mean normal load is asked less lateral force, as the square of its load. At the
-# return's onset the right foot carries 25 N; least norm asked it half the lateral force.
-split_load: {threshold: 0.6}
+# Light contacts (bfc/load_weighted_split.py): a foot below 0.9 of the mean normal load is
+# asked less tangential force, as the square of its load, by the reference's split, by the
+# internal-force regulator's split of the measured net wrench, and by the LQR along the path
+# (its tangential input weight times the load scale squared). At the return's onset the right
+# foot carries 25 N; the least-norm splits gave it half of every lateral force.
+split_load: {threshold: 0.9, input_power: 2.0}
 # The internal-force regulator, anchored at the reference's wrenches along the path: with
 # the paper's eq. (2) (measured wrenches) the internal force random-walks and the feet
 # slide (friction 1.12 at 80 %), as in (a) (docs/results.md, "Tangential contact models").

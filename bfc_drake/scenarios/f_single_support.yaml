@@ -38,3 +38,8 @@ stabilizer: !BalanceForceConfig
   p_contact: 1.0
   w_f: [0.0, 0.0, 0.5]
   w_t: [0.5, 0.5, 0.0]
+# (d)'s light-contact settings are not (f)'s: with the load-weighted splits or the torque
+# layer's leaky reference (each alone) the MPC file falls at 4.2 s, while the right foot is
+# unloaded, and the tracking BFC still slides (RF 1.10); docs/results.md, "Light contacts in (d)".
+split_load: {threshold: 0.0, input_power: 0.0}
+torque: {reference_leak: 0.0}
