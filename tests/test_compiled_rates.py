@@ -264,6 +264,32 @@ def test_a_weight_shift_is_the_numpy_reference():
         assert_same_references(fast, slow, np.linspace(-0.05, fast.end_time + 0.05, 23))
 
 
+def test_a_load_weighted_weight_shift_is_the_numpy_reference():
+    """The same shift with the load-weighted split (``bfc.load_weighted_split``: its second
+    pass on the compiled QP's rows): bit for bit the numpy reference, and not the least-norm
+    one (the right foot, unloaded toward 25 % of the weight, is asked less lateral force)."""
+    from bfc_drake.bfc.load_weighted_split import LoadWeighting
+
+    gains = design_balance_force_controller(MASS, INERTIA, COM, np.eye(3), feet(), wrench_weights=WEIGHTS)
+    goal = point_toward(COM, np.array([0.02, 0.1, 0.0]), 0.5)
+    path = CoMKeyframePath.from_moves(COM, [CoMMove(goal, 0.4, 0.1, "shift"), CoMMove(COM, 0.4, 0.0, "back")],
+                                      profile="minimum_snap")
+
+    weighted = LoadWeighting(threshold=0.9)
+
+    def build(compiled, weighting=weighted):
+        return MotionReference.from_gains(gains, path, wrench_weights=WEIGHTS, integration_step=0.001,
+                                          settle_time=0.1, compiled=compiled, load_weighting=weighting)
+
+    fast, slow = references(build)
+    assert_same_references(fast, slow, np.linspace(-0.05, fast.end_time + 0.05, 23))
+    plain = build(True, None)
+    t = 0.35  # the shift's end, decelerating: a lateral force on the light right foot
+    assert abs(fast.sample(t).wrenches_local[0, 1]) < 0.5 * abs(plain.sample(t).wrenches_local[0, 1])
+    # A friction margin takes the numpy path (its rows are not the compiled template's).
+    assert build(None, LoadWeighting(threshold=0.9, friction_margin=0.3))._compiled() is None
+
+
 def test_contacts_removed_added_and_holding_a_load_are_the_numpy_reference(monkeypatch):
     """A third contact put down with 20 % of the weight held, then a foot lifted while it holds
     it (the held load, the ramps, the split over the others and around the prescribed ones),

@@ -12,17 +12,21 @@ floating-point operations as the numpy formulas (``compiled_rates`` says how):
   ``SplitPlan``, which contacts the split carries and which the schedule prescribes;
 * the QP of ``equilibrium.distribute_wrenches`` per subset of contacts: the cost, the
   limits' rows and the constraint senses built once (``template``), the equality rows
-  and bounds per call (``compiled_rates.split_constraints``), the same daqp solve.
+  and bounds per call (``compiled_rates.split_constraints``), the same daqp solve; with a
+  load weighting (``bfc.load_weighted_split``, no friction margin) its second pass on the
+  same rows.
 
 Where daqp finds no split within the limits, the call is the numpy path's (its
 unconstrained least norm); the numpy path is also the only one for the ``min_friction``
-split and where the kernels' arithmetic is not numpy's (``compiled_rates.matches_numpy``).
+split, a load weighting with a friction margin, and where the kernels' arithmetic is not
+numpy's (``compiled_rates.matches_numpy``).
 """
 
 import daqp
 import numpy as np
 
 from bfc_drake.bfc.equilibrium import split_limits
+from bfc_drake.bfc.load_weighted_split import load_scale
 from bfc_drake.bfc.motion import compiled_rates
 
 __all__ = ["CompiledRates", "TimeData", "SplitPlan"]
@@ -170,6 +174,22 @@ class CompiledRates:
             A0, upper, lower, positions, rotations, com, index, self.mass, g_eff,
             self._zeros6 if applied is None else applied, applied is not None)
         sol, _, flag, _ = daqp.solve(H, f, A, bu, bl, sense)
+        if flag != 1:
+            return None
+        first = np.asarray(sol, float).reshape(len(idx), 6)
+        weighting = self.reference.load_weighting
+        if weighting is None:
+            return first
+        # ``load_weighted_wrenches``' second pass, in its operations: the same rows, the
+        # tangential weights times s(f_z) of the first pass (no margin rows: those references
+        # take the numpy path).
+        mean = max(float(first[:, 2].mean()), 0.0)
+        scale = load_scale(first[:, 2], weighting.threshold * mean, weighting.floor * mean)
+        if np.all(scale == 1.0):
+            return first
+        w = np.diag(H).reshape(len(idx), 6).copy()
+        w[:, 0:2] *= scale[:, None]
+        sol, _, flag, _ = daqp.solve(np.diag(w.reshape(-1)), f, A, bu, bl, sense)
         if flag != 1:
             return None
         return np.asarray(sol, float).reshape(len(idx), 6)

@@ -157,9 +157,9 @@ class MotionReference:
     shift). In the rest frames the split does not see the roll.
     `compiled`: whether the right-hand side runs in ``compiled_rates``' kernels (the same
     floating-point operations as the numpy formulas here, in a fraction of the time; the
-    ``least_norm`` split only, without `load_weighting`): None where they agree with numpy
-    bit for bit on this machine (``compiled_rates.matches_numpy``), False for the numpy
-    formulas.
+    ``least_norm`` split only, with a `load_weighting` without a friction margin): None where
+    they agree with numpy bit for bit on this machine (``compiled_rates.matches_numpy``),
+    False for the numpy formulas.
     `load_weighting`: the ``least_norm`` split's tangential weights follow the contacts'
     loads (``bfc.load_weighted_split``); None or inactive: the least-norm split.
     """
@@ -260,8 +260,9 @@ class MotionReference:
         path = self.__dict__.get("_compiled_path")
         if path is None:
             choice = getattr(self, "compiled", None)  # (a reference pickled before the option: None)
+            weighting = getattr(self, "load_weighting", None)
             use = (choice is not False and self.split == "least_norm"
-                   and getattr(self, "load_weighting", None) is None
+                   and (weighting is None or weighting.friction_margin <= 0.0)
                    and (choice is True or compiled_rates.matches_numpy()))
             path = self.__dict__["_compiled_path"] = CompiledRates(self) if use else False
         return path or None
