@@ -71,25 +71,24 @@ def test_e_the_hand_comes_down_touches_takes_its_load_and_leaves(hand_on_table):
     weight = m["motion"]["weight_n"]
     # 20 % of the weight at the end of its load ramp, within the F/T noise and the loop's error.
     assert add["load_at_ramp_end_n"] == pytest.approx(0.2 * weight, rel=0.15)
-    # The touch-down's peak against its final load (issue 19 (e)).
+    # The touch-down's peak against its final load.
     assert add["touch_down_peak_n"] <= 1.5 * add["load_at_ramp_end_n"] + 20.0
     assert remove["end_s"] is not None
     assert add["slip_since_join_max_m"] <= 0.001  # the hand's slip while it is on the table
 
 
-@pytest.mark.xfail(strict=True, reason="measured: friction 1.06 of mu (0.5 asked): the left foot and the "
-                   "left hand in the three-contact stance before the touch-down and after the lift (1.05, "
-                   "1.06; the regulator finds no distribution inside its limits there), the right foot and "
-                   "the left hand in the push (0.96); 0.40 with the hand down before the push")
+@pytest.mark.xfail(strict=True, reason="measured: friction 0.97 of mu (0.5 asked): the right hand at its "
+                   "touch-down (1.09 at 18 N, before the monitor counts it loaded), the right foot in the "
+                   "push (0.92 at 34 N), the left foot and hand in the three-contact stance (0.85, 0.77), "
+                   "where the net lateral force chatters at about 90 Hz (std 136 N)")
 def test_e_friction_within_half_mu(hand_on_table):
     m, _ = hand_on_table
     assert all(c["friction_ratio_max"] <= 0.5 * c["friction"] for c in m["contacts"].values())
 
 
-@pytest.mark.xfail(strict=True, reason="measured: the CoM 10.9 mm from its reference outside the push, at "
-                   "the end, in the three-contact stance after the lift (it drifts 3-4 mm a second there); "
-                   "4 mm with the hand down")
 def test_e_com_error_outside_the_push(hand_on_table):
+    """The CoM within 10 mm of its reference outside the push (measured 4.2 mm; 10.9 mm before the
+    light-contact settings, drifting in the three-contact stance after the lift)."""
     m, log = hand_on_table
     t = log["t"]
     push = (t >= 4.8) & (t <= 5.8)  # the push and 0.9 s after it

@@ -335,9 +335,8 @@ def hand_on_table_mpc(scenario_run):
 
 
 def test_e_mpc_puts_the_hand_down_loads_it_and_holds_the_com(hand_on_table_mpc):
-    """(e) with the MPC: the issue's targets for the hand (peak ≤ 1.5 × load + 20 N, slip ≤ 1 mm),
-    its 20 % load, and the CoM within 10 mm outside the push, which the tracking BFC alone
-    misses (10.9 mm, tests/test_hand_on_table_scenario.py)."""
+    """(e) with the MPC: the hand's targets (peak ≤ 1.5 × load + 20 N, slip ≤ 1 mm), its 20 %
+    load, and the CoM within 10 mm outside the push (measured 4.3 mm)."""
     m, log = hand_on_table_mpc
     assert not m["fell"] and m["completed"], m["fall_reason"]
     add, remove = m["motion"]["contact_events"]
@@ -352,8 +351,8 @@ def test_e_mpc_puts_the_hand_down_loads_it_and_holds_the_com(hand_on_table_mpc):
     assert stats["mpc_fallbacks"] == 0 and stats["mpc_active"] > 0
 
 
-@pytest.mark.xfail(strict=True, reason="measured: friction 1.14 of mu (0.5 asked), the right hand's (the "
-                   "tracking BFC alone: 1.06)")
+@pytest.mark.xfail(strict=True, reason="measured: friction 0.91 of mu (0.5 asked), the right foot's in the "
+                   "push (the tracking BFC alone: 0.97)")
 def test_e_mpc_friction_within_half_mu(hand_on_table_mpc):
     m, _ = hand_on_table_mpc
     assert all(c["friction_ratio_max"] <= 0.5 * c["friction"] for c in m["contacts"].values())

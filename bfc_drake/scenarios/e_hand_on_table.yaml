@@ -25,6 +25,12 @@ pushes:
 # weighted 1e4 in the split, as (d) and (f).
 internal_forces: {mode: regulated}
 split_weights: [1.0e4, 1.0e4, 1.0, 1.0e4, 1.0e4, 1.0e4]
+# Light contacts as (d) (bfc/load_weighted_split.py): the hand joining and leaving, and the
+# feet and the left hand of the three-contact stance, are asked tangential force by their
+# loads, and the torque layer's reference relaxes at 50 /s ((b): 20). With them (e) stands
+# (it slid LF and LH, CoM 12.2 mm off; docs/results.md, "Scenario (e)").
+split_load: {threshold: 0.9, input_power: 2.0}
+torque: {reference_leak: 50.0}
 motion:
   start: 0.1
   profile: minimum_snap
