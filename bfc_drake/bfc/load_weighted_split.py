@@ -86,6 +86,13 @@ class LoadWeighting:
     facets: int = 8
     input_power: float = 0.0
 
+    def scale(self, normal_forces) -> np.ndarray:
+        """s(f_z) (`load_scale`) of each of these normal forces, f_thr and f_floor the
+        threshold and the floor times their mean."""
+        fz = np.asarray(normal_forces, float)
+        mean = max(float(fz.mean()), 0.0)
+        return load_scale(fz, self.threshold * mean, self.floor * mean)
+
     @property
     def active(self) -> bool:
         """Whether the split differs from the least-norm one anywhere."""
@@ -146,8 +153,7 @@ def load_weighted_wrenches(mass: float, com_position, contacts: Sequence, weight
     if not weighting.active:
         return first
     n = len(contacts)
-    mean = max(float(first[:, 2].mean()), 0.0)
-    scale = load_scale(first[:, 2], weighting.threshold * mean, weighting.floor * mean)
+    scale = weighting.scale(first[:, 2])
     if weighting.friction_margin <= 0.0 and np.all(scale == 1.0):
         return first
     w = np.broadcast_to(np.asarray(DEFAULT_WRENCH_WEIGHTS if weights is None else weights, float),
@@ -174,9 +180,7 @@ def load_scheduled_input_weights(P: np.ndarray, wrenches_local, rotations, base_
     every contact is loaded at least the threshold."""
     if weighting is None or weighting.input_power <= 0.0 or weighting.threshold <= 0.0:
         return P
-    fz = np.asarray(wrenches_local, float)[:, 2]
-    mean = max(float(fz.mean()), 0.0)
-    scale = load_scale(fz, weighting.threshold * mean, weighting.floor * mean) ** weighting.input_power
+    scale = weighting.scale(np.asarray(wrenches_local, float)[:, 2]) ** weighting.input_power
     if np.all(scale == 1.0):
         return P
     out = np.array(P, float, copy=True)

@@ -56,7 +56,6 @@ from bfc_drake.bfc.internal_forces import (
     InternalDistribution,
     InternalForceConfig,
 )
-from bfc_drake.bfc.load_weighted_split import load_scale
 from bfc_drake.robot.humanoid import CONTACTS
 from bfc_drake.systems.event_log import SystemEventLog
 from bfc_drake.systems.sensors import CONTACT_STATE_SIZE
@@ -199,9 +198,7 @@ class InternalForceRegulator(LeafSystem):
         weighting or where every contact is loaded at least the threshold."""
         if self._weighting is None:
             return None
-        fz = wrenches[2::6]
-        mean = max(float(fz.mean()), 0.0)
-        scale = load_scale(fz, self._weighting.threshold * mean, self._weighting.floor * mean)
+        scale = self._weighting.scale(wrenches[2::6])
         if np.all(scale == 1.0):
             return None
         w = np.ones(len(wrenches))

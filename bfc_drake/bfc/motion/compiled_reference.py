@@ -26,7 +26,6 @@ import daqp
 import numpy as np
 
 from bfc_drake.bfc.equilibrium import split_limits
-from bfc_drake.bfc.load_weighted_split import load_scale
 from bfc_drake.bfc.motion import compiled_rates
 
 __all__ = ["CompiledRates", "TimeData", "SplitPlan"]
@@ -183,8 +182,7 @@ class CompiledRates:
         # ``load_weighted_wrenches``' second pass, in its operations: the same rows, the
         # tangential weights times s(f_z) of the first pass (no margin rows: those references
         # take the numpy path).
-        mean = max(float(first[:, 2].mean()), 0.0)
-        scale = load_scale(first[:, 2], weighting.threshold * mean, weighting.floor * mean)
+        scale = weighting.scale(first[:, 2])
         if np.all(scale == 1.0):
             return first
         w = np.diag(H).reshape(len(idx), 6).copy()

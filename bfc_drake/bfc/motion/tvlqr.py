@@ -193,12 +193,6 @@ class ScheduledGains:
         return (1.0 - a) * Ks[j] + a * Ks[j + 1]
 
 
-def _static_state(reference: MotionReference, com) -> ReducedState:
-    pos, rot, _ = reference.static_contact_poses(com)
-    return state_from_world(np.asarray(com, float), np.zeros(3), reference.base_rotation, np.zeros(3),
-                            pos, rot)
-
-
 def static_gain_at(reference: MotionReference, weights: BlendedLqrWeights, com
                    ) -> tuple[np.ndarray, np.ndarray]:
     """(K, S) of the static design (eqs. 14–22) at the equilibrium with the CoM at `com`; with
