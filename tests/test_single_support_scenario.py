@@ -1,5 +1,5 @@
-"""Contacts removed and added in the loop (issue 19 §2): the `motion.contacts` events, their
-checks, and scenario (f)'s single support closed-loop."""
+"""Contacts removed and added in the loop: the `motion.contacts` events, their checks, and
+scenario (f)'s single support closed-loop."""
 
 from __future__ import annotations
 
@@ -114,16 +114,31 @@ def test_f_com_error(single_support):
     assert m["motion"]["com_error_max_m"] <= 0.010
 
 
-@pytest.mark.xfail(strict=True, reason="measured: the right foot's final slip 4.3 mm (1 mm asked); it slides "
-                   "while lightly loaded, at 5-25 N with 10-15 N of lateral force, before its removal and "
-                   "after its touch-down (docs/results.md, 'Scenario (f)')")
-def test_f_no_slip(single_support):
+def test_f_no_contact_slides_after_its_touch_down(single_support):
+    """The put-back foot stays where it landed (≤ 1 mm since its join), the stance foot where
+    it started; neither reaches its friction limit while in the model."""
+    _, m, _ = single_support
+    add = m["motion"]["contact_events"][1]
+    assert add["slip_since_join_max_m"] <= 0.001
+    assert m["contacts"]["LF"]["slip_final_m"] <= 0.001
+    assert not any(c["slid"] for c in m["contacts"].values())
+
+
+def test_f_friction_ratio_within_the_target(single_support):
+    """Every contact's friction ratio ≤ 0.7 while in the model (measured: RF 0.697 at 15 N, in
+    the reference's own load dips as a segment toward the right foot begins; LF 0.13)."""
+    _, m, _ = single_support
+    assert all(c["friction_ratio_max"] <= 0.7 for c in m["contacts"].values())
+
+
+@pytest.mark.xfail(strict=True, reason="measured: the right foot's final displacement from its initial "
+                   "point is 1.22 mm (1 mm asked): it landed 1.17 mm from where it left (the free-contact "
+                   "task's tracking error at the touch-down) and slid 0.09 mm since")
+def test_f_every_contact_ends_within_1_mm_of_its_initial_point(single_support):
     _, m, _ = single_support
     assert all(c["slip_final_m"] < 0.001 for c in m["contacts"].values())
 
 
-@pytest.mark.xfail(strict=True, reason="measured verdict 'slid': the right foot's friction ratio reaches "
-                   "1.06 (its mu, 1.0) while in the model at 5-15 N, unloading and just after its touch-down")
 def test_f_verdict_is_stood(single_support):
     _, m, _ = single_support
     assert verdict_key(m) == "stood"

@@ -236,7 +236,7 @@ F_MPC = str(ROOT / "scenarios" / "f_single_support_mpc.yaml")
 
 @pytest.fixture(scope="module")
 def single_support():
-    """(f) with the MPC (it falls at 9.85 s, where the run stops): (scenario, handles, metrics)."""
+    """(f) with the MPC (it falls at 9.83 s, where the run stops): (scenario, handles, metrics)."""
     s = load_scenario(F_MPC)
     r = run(s, out_dir=None, record=False, progress=False)
     return s, r.handles, r.metrics
@@ -316,7 +316,7 @@ def test_in_single_support_the_plan_is_the_stance_foots_and_zero_on_the_free_one
     np.testing.assert_array_equal(full[:, 6:12], sol.plan)
 
 
-@pytest.mark.xfail(strict=True, reason="measured: falls at 9.85 s. After the touch-down (8.38 s) the right "
+@pytest.mark.xfail(strict=True, reason="measured: falls at 9.83 s. After the touch-down (8.38 s) the right "
                    "foot's rows bind at 64 N with 52 N of fore-aft force (0.81 of its normal against the "
                    "0.4 mu pyramid), no plan within |v| <= 10 meets them (slacks of kilonewtons), the plan "
                    "stays at its bound and the CoM leaves; the tracking BFC alone stands")

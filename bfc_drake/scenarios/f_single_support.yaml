@@ -26,7 +26,11 @@ motion:
   - {name: back, duration: 1.5}
   contacts:
   - {name: lift_right, contact: RF, action: remove, at: 3.6, ramp: 1.0, switch: 0.1, height: 0.03, travel: 0.5}
-  - {name: place_right, contact: RF, action: add, at: 7.3, travel: 1.5, seek: 0.01, switch: 0.1, ramp: 1.0}
+  # The join's floor 20 N, about what the free foot presses at its touch-down (10-30 N): with
+  # the default 10 N the join unloads the foot from 30 N to 5 N, where 3 N of lateral force
+  # is its friction limit.
+  - {name: place_right, contact: RF, action: add, at: 7.3, travel: 1.5, seek: 0.01, switch: 0.1, ramp: 1.0,
+     floor: 20.0}
   # The free foot presses with its task's stiffness (10 rad/s) through the whole body's
   # inertia: 1 cm below the site gives it 10-20 N; 10 N held 20 ms is 10 sigma of the F/T noise.
   touch_down: {touch_force: 10.0, release_force: 4.0}
@@ -38,8 +42,5 @@ stabilizer: !BalanceForceConfig
   p_contact: 1.0
   w_f: [0.0, 0.0, 0.5]
   w_t: [0.5, 0.5, 0.0]
-# (d)'s light-contact settings are not (f)'s: with the load-weighted splits or the torque
-# layer's leaky reference (each alone) the MPC file falls at 4.2 s, while the right foot is
-# unloaded, and the tracking BFC still slides (RF 1.10); docs/results.md, "Light contacts in (d)".
-split_load: {threshold: 0.0, input_power: 0.0}
-torque: {reference_leak: 0.0}
+# (d)'s light-contact settings (split_load, torque.reference_leak) are inherited: the right
+# foot, at 20-30 N at 95 %, no longer slides before its removal (docs/results.md, "Scenario (f)").

@@ -24,3 +24,9 @@ stabilizer: !HorizonBalanceForceConfig
   slack_linear: 1.0
   slack_quadratic: 0.1
   reference_inside_constraints: false  # the reference is the motion's
+# Without (d)'s light-contact settings: with them (the load-weighted splits, or the leaky
+# reference of the torque layer, each alone) the plan diverges at 3.0-3.7 s, while the right
+# foot carries 30-40 N: both feet's yaw rows and their opposite fore-aft rows double at each
+# 10 ms solve, and the robot falls at 4.2-4.4 s (docs/results.md, "With contact events").
+split_load: {threshold: 0.0, input_power: 0.0}
+torque: {reference_leak: 0.0}
