@@ -1,5 +1,5 @@
-"""A contact that starts free (issue 19 §2): scenario (e)'s hand put down on the table from the air,
-loaded, pushed, unloaded and lifted; its posture, its checks and its closed loop."""
+"""A contact that starts free: scenario (e)'s hand put down on the table from the air, loaded,
+pushed, unloaded and lifted; its posture, its checks and its closed loop."""
 
 from __future__ import annotations
 
@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from push_windows import friction_ratio_max_outside
 
 from bfc_drake import cli
 from bfc_drake.config.loading import load_scenario
@@ -77,17 +78,31 @@ def test_e_the_hand_comes_down_touches_takes_its_load_and_leaves(hand_on_table):
     assert add["slip_since_join_max_m"] <= 0.001  # the hand's slip while it is on the table
 
 
-@pytest.mark.xfail(strict=True, reason="measured: friction 0.97 of mu (0.5 asked): the right hand at its "
-                   "touch-down (1.09 at 18 N, before the monitor counts it loaded), the right foot in the "
-                   "push (0.92 at 34 N), the left foot and hand in the three-contact stance (0.85, 0.77), "
-                   "where the net lateral force chatters at about 90 Hz (std 136 N)")
+@pytest.mark.xfail(strict=True, reason="measured: friction 0.89 of mu (0.5 asked), the right foot in the "
+                   "push (at 34 N); outside the push 0.49 at most (the left hand)")
 def test_e_friction_within_half_mu(hand_on_table):
     m, _ = hand_on_table
     assert all(c["friction_ratio_max"] <= 0.5 * c["friction"] for c in m["contacts"].values())
 
 
+def test_e_friction_ratio_within_the_target_outside_the_push(hand_on_table):
+    """Every contact's friction ratio ≤ 0.7 outside the push and the 0.9 s after it (measured:
+    RF 0.23, LF 0.27, RH 0.25, LH 0.49; in the push the right foot reaches 0.89), and none slides."""
+    m, log = hand_on_table
+    assert max(friction_ratio_max_outside(log, 4.8, 5.8).values()) <= 0.7
+    assert m["verdict"] == "stood"
+
+
+def test_e_contacts_on_their_supports_at_the_end_moved_less_than_1_mm(hand_on_table):
+    """The feet and the left hand end within 1 mm of where they started (measured 0.05, 0.03,
+    0.38 mm); the right hand ends in the air, its slip on the table is its join's (≤ 1 mm)."""
+    m, _ = hand_on_table
+    assert all(m["contacts"][n]["slip_final_m"] <= 0.001 for n in ("RF", "LF", "LH"))
+    assert m["motion"]["contact_events"][0]["slip_since_join_max_m"] <= 0.001
+
+
 def test_e_com_error_outside_the_push(hand_on_table):
-    """The CoM within 10 mm of its reference outside the push (measured 4.2 mm; 10.9 mm before the
+    """The CoM within 10 mm of its reference outside the push (measured 4.4 mm; 10.9 mm before the
     light-contact settings, drifting in the three-contact stance after the lift)."""
     m, log = hand_on_table
     t = log["t"]

@@ -336,7 +336,7 @@ def hand_on_table_mpc(scenario_run):
 
 def test_e_mpc_puts_the_hand_down_loads_it_and_holds_the_com(hand_on_table_mpc):
     """(e) with the MPC: the hand's targets (peak ≤ 1.5 × load + 20 N, slip ≤ 1 mm), its 20 %
-    load, and the CoM within 10 mm outside the push (measured 4.3 mm)."""
+    load, and the CoM within 10 mm outside the push (measured 4.4 mm)."""
     m, log = hand_on_table_mpc
     assert not m["fell"] and m["completed"], m["fall_reason"]
     add, remove = m["motion"]["contact_events"]
@@ -351,8 +351,18 @@ def test_e_mpc_puts_the_hand_down_loads_it_and_holds_the_com(hand_on_table_mpc):
     assert stats["mpc_fallbacks"] == 0 and stats["mpc_active"] > 0
 
 
-@pytest.mark.xfail(strict=True, reason="measured: friction 0.91 of mu (0.5 asked), the right foot's in the "
-                   "push (the tracking BFC alone: 0.97)")
+def test_e_mpc_friction_ratio_within_the_target_outside_the_push(hand_on_table_mpc):
+    """Every contact's friction ratio ≤ 0.7 outside the push and the 0.9 s after it (measured 0.49
+    at most, the left hand), and none slides."""
+    from push_windows import friction_ratio_max_outside
+
+    m, log = hand_on_table_mpc
+    assert max(friction_ratio_max_outside(log, 4.8, 5.8).values()) <= 0.7
+    assert m["verdict"] == "stood"
+
+
+@pytest.mark.xfail(strict=True, reason="measured: friction 0.83 of mu (0.5 asked), the right foot's in the "
+                   "push (the tracking BFC alone: 0.89)")
 def test_e_mpc_friction_within_half_mu(hand_on_table_mpc):
     m, _ = hand_on_table_mpc
     assert all(c["friction_ratio_max"] <= 0.5 * c["friction"] for c in m["contacts"].values())

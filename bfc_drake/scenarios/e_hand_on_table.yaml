@@ -30,7 +30,10 @@ split_weights: [1.0e4, 1.0e4, 1.0, 1.0e4, 1.0e4, 1.0e4]
 # loads, and the torque layer's reference relaxes at 50 /s ((b): 20). With them (e) stands
 # (it slid LF and LH, CoM 12.2 mm off; docs/results.md, "Scenario (e)").
 split_load: {threshold: 0.9, input_power: 2.0}
-torque: {reference_leak: 50.0}
+# The torque layer's lambda 100 ((b): 200): with 200 the three-contact stance (before the
+# touch-down, after the lift) chatters sideways at about 90 Hz, the left foot at friction 0.85;
+# with 100, 0.22 (docs/results.md, "Scenario (e)").
+torque: {passivity_lambda: 100.0, reference_leak: 50.0}
 motion:
   start: 0.1
   profile: minimum_snap
@@ -46,7 +49,10 @@ motion:
   contacts:
   - {name: place_hand, contact: RH, action: add, at: 1.7, height: 0.05, travel: 1.5, seek: 0.01, switch: 0.1,
      ramp: 1.0, load: 0.2}
-  - {name: lift_hand, contact: RH, action: remove, at: 5.8, ramp: 1.0, switch: 0.1, height: 0.05, travel: 1.0}
+  # Unloaded to 20 N before its switch (10 N by default): at 6-10 N its lateral force reaches
+  # 0.78 of its normal force.
+  - {name: lift_hand, contact: RH, action: remove, at: 5.8, ramp: 1.0, switch: 0.1, height: 0.05, travel: 1.0,
+     floor: 20.0}
   touch_down: {touch_force: 10.0, release_force: 4.0}
 # (b)'s weights with the CoM position weight 3e5 ((b): 1e4), as (f): with 1e4 the CoM lags
 # 10.7 mm in the three-contact stance (docs/results.md, "Scenario (e)").
