@@ -7,9 +7,10 @@ scenario's values and on this package's code. `cached(kind, inputs, build)` retu
 
 Safety:
 - **Key.** SHA-256 of the entry's kind, the package's version, the package's own files
-  (every `.py` file and the models: a changed line of code or model invalidates every
-  entry) and the pickled `inputs`, which the caller makes exactly what `build` reads. A
-  changed input therefore never meets an old entry: it has another key.
+  (every `.py` file, the models and the robot presets: a changed line of code, model or
+  preset invalidates every entry) and the pickled `inputs`, which the caller makes
+  exactly what `build` reads. A changed input therefore never meets an old entry: it has
+  another key.
 - **Integrity.** An entry is a header (a magic, its key, the payload's length and
   SHA-256) and the payload. A truncated, corrupt or foreign file is not loaded: a warning
   on stderr, then the result is rebuilt and the entry rewritten.
@@ -81,15 +82,16 @@ def entries_used() -> list[str]:
 
 @functools.cache
 def code_fingerprint() -> bytes:
-    """SHA-256 of the package's version and of its files (sources and models), in a fixed
-    order: any change of code or model gives every entry a new key."""
+    """SHA-256 of the package's version and of its files (sources, models and robot presets),
+    in a fixed order: any change of code, model or preset gives every entry a new key."""
     h = hashlib.sha256()
     try:
         h.update(metadata.version("bfc_drake").encode())
     except metadata.PackageNotFoundError:
         h.update(b"unversioned")
     files = sorted(p for p in _PACKAGE.rglob("*")
-                   if p.is_file() and (p.suffix == ".py" or "models" in p.relative_to(_PACKAGE).parts)
+                   if p.is_file() and (p.suffix == ".py"
+                                       or {"models", "robots"} & set(p.relative_to(_PACKAGE).parts))
                    and "__pycache__" not in p.parts)
     for p in files:
         h.update(str(p.relative_to(_PACKAGE)).encode() + b"\0")

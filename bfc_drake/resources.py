@@ -5,12 +5,13 @@
 - `MESH_DIR`: the contact-patch meshes (`contact_model.patch_layout`).
 - `PACKAGE_XML`: the `package.xml` of the ROS package `bfc_models`, for Drake's
   `PackageMap` (`package://bfc_models/...` URLs).
+- `ROBOTS_DIR`: the robot presets (`<preset>.yaml`, `robot.presets`).
 - `SCENARIOS_DIR`: the shipped scenario files (YAML).
 - `DEFAULT_SCENARIO`: the scenario `bfc-drake run` takes when given none.
 
-The data is package data (`bfc_drake/models/`, `bfc_drake/scenarios/`, listed in
-`pyproject.toml`), so a wheel or a non-editable install carries it; the repository's
-top-level `models` and `scenarios` are links to these folders. Pure pathlib: importing
+The data is package data (`bfc_drake/models/`, `bfc_drake/robots/`, `bfc_drake/scenarios/`,
+listed in `pyproject.toml`), so a wheel or a non-editable install carries it; the
+repository's top-level `models` and `scenarios` are links to these folders. Pure pathlib: importing
 this module loads nothing else.
 """
 
@@ -21,5 +22,6 @@ _DATA_ROOT = Path(__file__).resolve().parent  # the package
 MODELS_DIR = _DATA_ROOT / "models"
 MESH_DIR = MODELS_DIR / "meshes"
 PACKAGE_XML = MODELS_DIR / "package.xml"
+ROBOTS_DIR = _DATA_ROOT / "robots"
 SCENARIOS_DIR = _DATA_ROOT / "scenarios"
 DEFAULT_SCENARIO = SCENARIOS_DIR / "stand_two_feet.yaml"

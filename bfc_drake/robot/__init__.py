@@ -1,7 +1,10 @@
-"""The robot: the humanoid model and its contacts' numbers.
+"""The robot: a robot as data, its presets, posture and reach, and its contacts' numbers.
 
-`humanoid` (the model file parsed into a plant, the contact specs `CONTACTS`, the
-kinematic reach, the initial posture's inverse kinematics; needs Drake) and
-`contact_model` (Table I's Kelvin–Voigt numbers <-> Drake's hydroelastic parameters,
-the patch layouts; pure numpy). Imports only `bfc_drake.math` and `bfc_drake.resources`.
+`record` (`Robot`, `ContactSpec`: the model file, the floating base, the contacts, the
+posture seed; `Robot.add_to(plant)`), `presets` (the YAML presets of `bfc_drake/robots/`,
+a scenario's `robot.preset`), `posture` (the seed's q and the initial posture's inverse
+kinematics), `reach` (the kinematic reach), `humanoid` (the humanoid preset under its
+former module names, for the tests and the studies) and `contact_model` (Table I's
+Kelvin–Voigt numbers <-> Drake's hydroelastic parameters, the patch layouts; pure numpy).
+Imports only `bfc_drake.math` and `bfc_drake.resources`.
 """

@@ -1,0 +1,78 @@
+"""The robot presets: `bfc_drake/robots/<preset>.yaml`, each a `Robot` record.
+
+A preset file holds a robot's numbers (`PresetFile`, read with Drake's typed loader):
+the model's URL and package files (paths relative to the preset file), the floating
+base, the contacts, the posture seed and the joints the model leaves unactuated.
+`load_preset(name)` returns its `Robot`, once per process (the record's caches, such as
+the kinematic reach, key on it). A scenario names its preset in `robot.preset`
+(`config.schema.RobotConfig`; an unknown one is refused by `config.validation`).
+"""
+
+import dataclasses as dc
+import functools
+import typing
+
+from pydrake.common.yaml import yaml_load_typed
+
+from bfc_drake.resources import ROBOTS_DIR
+from bfc_drake.robot.record import DEFAULT_MIRRORED_JOINTS, ContactSpec, Robot
+
+
+@dc.dataclass
+class ContactEntry:
+    """One contact of a preset file: `record.ContactSpec`'s fields."""
+
+    name: str = ""
+    kind: str = "sole"
+    side: str = ""
+    body: str = ""
+    frame: str = ""
+    weld: str = ""
+    size: list[float] = dc.field(default_factory=list)
+    frame_pose: typing.Optional[list[float]] = None
+
+
+@dc.dataclass
+class PresetFile:
+    """A preset file: `record.Robot`'s fields, as YAML."""
+
+    model: str = ""
+    package_xmls: list[str] = dc.field(default_factory=list)
+    base_body: str = ""
+    contacts: list[ContactEntry] = dc.field(default_factory=list)
+    side_prefixes: dict[str, str] = dc.field(default_factory=dict)
+    mirrored_side: str = ""
+    mirrored_joints: list[str] = dc.field(default_factory=lambda: list(DEFAULT_MIRRORED_JOINTS))
+    posture_seed: dict[str, float] = dc.field(default_factory=dict)
+    reaching_arm: dict[str, float] = dc.field(default_factory=dict)
+    actuated_joints: list[str] = dc.field(default_factory=list)
+    drop_mimic_tags: bool = False
+
+
+def preset_names() -> tuple[str, ...]:
+    """The presets shipped with the package, sorted."""
+    return tuple(sorted(p.stem for p in ROBOTS_DIR.glob("*.yaml")))
+
+
+@functools.cache
+def load_preset(name: str) -> Robot:
+    """The `Robot` of preset `name` (`bfc_drake/robots/<name>.yaml`).
+
+    Raises:
+        ValueError: for a name that is not a shipped preset (`preset_names`).
+    """
+    if name not in preset_names():
+        raise ValueError(f"unknown robot preset '{name}', allowed: {list(preset_names())}")
+    path = ROBOTS_DIR / f"{name}.yaml"
+    f = yaml_load_typed(schema=PresetFile, filename=str(path))
+    contacts = {c.name: ContactSpec(
+        name=c.name, kind=c.kind, body=c.body, frame=c.frame, weld=c.weld, size=tuple(c.size),
+        side=c.side, frame_pose=None if c.frame_pose is None else tuple(c.frame_pose))
+        for c in f.contacts}
+    return Robot(
+        name=name, model_url=f.model,
+        package_xmls=tuple(str((path.parent / p).resolve()) for p in f.package_xmls),
+        base_body=f.base_body, contacts=contacts, posture_seed=dict(f.posture_seed),
+        reaching_arm=dict(f.reaching_arm), side_prefixes=dict(f.side_prefixes),
+        mirrored_side=f.mirrored_side, mirrored_joints=tuple(f.mirrored_joints),
+        actuated_joints=tuple(f.actuated_joints), drop_mimic_tags=f.drop_mimic_tags)

@@ -1,0 +1,171 @@
+"""`Robot`: everything the project reads about a robot, as one frozen record.
+
+A robot is a model file (SDFormat or URDF, by a `package://` URL and the `package.xml`
+files that resolve it), its floating base body, its contacts (`ContactSpec`: which link
+and frame carry each, the F/T weld, the size of its face), the joint angles that seed
+the initial posture's inverse kinematics and the joints the model does not actuate by
+itself. The presets (`robot.presets`, the YAML files of `bfc_drake/robots/`) give the
+records; a scenario names one in its `robot:` block (`config.schema.RobotConfig`).
+
+`Robot.add_to(plant)` parses the model into a plant and adds what the model lacks (a
+contact frame given as a pose on its link, an actuator on a joint the model leaves
+unactuated; a URDF's `<mimic>` tags dropped); `make_controller_plant()` is the
+controller's own continuous plant of the robot alone.
+"""
+
+import dataclasses as dc
+import re
+import xml.etree.ElementTree as ET
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.multibody.parsing import PackageMap, Parser
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import FixedOffsetFrame
+
+# A joint whose name contains one of these takes the opposite angle on the mirrored side
+# (the default of `Robot.mirrored_joints`: the humanoid's roll joints).
+DEFAULT_MIRRORED_JOINTS = ("roll",)
+_MIMIC_TAG = re.compile(r"<mimic\b[^>]*?(/>|>.*?</mimic>)", re.DOTALL)
+
+
+@dc.dataclass(frozen=True)
+class ContactSpec:
+    """Where a contact lives on the robot.
+
+    Args:
+        name: the contact's name in a scenario (RF, LF, RH, LH).
+        kind: `sole` or `palm`: the shape of its patches (`contact_model.patch_layout`)
+            and its role (a sole is a foot, a palm a hand that reaches to a support).
+        body: the link that carries the contact face.
+        frame: the contact frame: at the centre of the face, z along the normal from the
+            environment into the limb; the F/T reading's and the CoP's frame.
+        weld: the weld joint whose reaction is the F/T sensor's reading (its child is
+            `body`, its frame the contact frame).
+        size: the contact face's extent (x, y) in the contact frame (m).
+        side: `r` or `l`, the limb's side (its joints' prefix, `Robot.side_prefixes`).
+        frame_pose: the contact frame's pose on `body` (x, y, z in m, roll, pitch, yaw in
+            degrees) when the model has no such frame (`Robot.add_to` adds it); None: the
+            model defines `frame` (the humanoid's welded sole and palm frames).
+    """
+
+    name: str
+    kind: str
+    body: str
+    frame: str
+    weld: str
+    size: tuple[float, float]
+    side: str = ""
+    frame_pose: tuple[float, ...] | None = None
+
+    @property
+    def half_size(self) -> tuple[float, float]:
+        return self.size[0] / 2, self.size[1] / 2
+
+
+@dc.dataclass(frozen=True)
+class Robot:
+    """A robot as data (module docstring).
+
+    Args:
+        name: the preset's name (`humanoid`).
+        model_url: the model file, as a `package://` URL.
+        package_xmls: the `package.xml` files that resolve the model's URLs (absolute
+            paths).
+        base_body: the floating base body.
+        contacts: {name: ContactSpec}, in a fixed order (the order of the kinematic
+            reach's contact pairs, `robot.reach`).
+        posture_seed: the joint angles (rad) of the inverse kinematics' seed and
+            posture reference, by joint-name suffix: each is set on every side's joint
+            (`side_prefixes`), negated on the mirrored side for `mirrored_joints`.
+        reaching_arm: the angles that replace the seed's on the side of a palm contact:
+            an arm reaching forward to a support.
+        side_prefixes: {side: the prefix of its joints' names}.
+        mirrored_side: the side whose `mirrored_joints` take the opposite angle.
+        mirrored_joints: the suffixes' parts that mark a mirrored joint (roll, yaw).
+        actuated_joints: joints `add_to` gives an actuator when the model has none on
+            them (a URDF without transmissions); empty: the model's own actuators.
+        drop_mimic_tags: parse the model with its URDF `<mimic>` tags removed (Drake
+            makes them coupler constraints, which only a discrete SAP plant takes).
+    """
+
+    name: str
+    model_url: str
+    package_xmls: tuple[str, ...]
+    base_body: str
+    contacts: Mapping[str, ContactSpec]
+    posture_seed: Mapping[str, float]
+    reaching_arm: Mapping[str, float]
+    side_prefixes: Mapping[str, str]
+    mirrored_side: str
+    mirrored_joints: tuple[str, ...] = DEFAULT_MIRRORED_JOINTS
+    actuated_joints: tuple[str, ...] = ()
+    drop_mimic_tags: bool = False
+
+    def __hash__(self) -> int:
+        # The record's caches (`robot.reach.kinematic_reach`) key on it; equal records
+        # have one name and model.
+        return hash((self.name, self.model_url))
+
+    def specs(self, names: Sequence[str]) -> list[ContactSpec]:
+        """The `ContactSpec`s of the contacts `names`, in that order."""
+        return [self.contacts[n] for n in names]
+
+    def seed_angles(self, reaching: Sequence[str] = ()) -> dict[str, float]:
+        """{joint name: angle} of the seed, the sides in `reaching` with `reaching_arm`'s
+        angles (the model's joints only are set: `posture.nominal_positions`)."""
+        out = {}
+        for side, prefix in self.side_prefixes.items():
+            sign = -1.0 if side == self.mirrored_side else 1.0
+            posture = dict(self.posture_seed, **(self.reaching_arm if side in reaching else {}))
+            for joint, value in posture.items():
+                mirrored = any(part in joint for part in self.mirrored_joints)
+                out[f"{prefix}{joint}"] = value * sign if mirrored else value
+        return out
+
+    def model_path(self) -> Path:
+        """The model file on disk (its `package://` URL resolved by the package files)."""
+        package, _, relative = self.model_url.removeprefix("package://").partition("/")
+        packages = PackageMap.MakeEmpty()
+        for xml in self.package_xmls:
+            packages.AddPackageXml(str(xml))
+        return Path(packages.GetPath(package)) / relative
+
+    def link_names(self) -> tuple[str, ...]:
+        """The model's link names, read from its file (SDFormat or URDF `<link name>`)."""
+        root = ET.parse(self.model_path()).getroot()
+        return tuple(link.get("name") for link in root.iter("link"))
+
+    def add_to(self, plant: MultibodyPlant):
+        """Parse the robot into `plant` (not finalized) and return its model instance,
+        with the frames and actuators the model lacks (module docstring)."""
+        parser = Parser(plant)
+        for xml in self.package_xmls:
+            parser.package_map().AddPackageXml(str(xml))
+        if self.drop_mimic_tags:
+            path = self.model_path()
+            text = _MIMIC_TAG.sub("", path.read_text())
+            (robot,) = parser.AddModelsFromString(text, path.suffix.lstrip("."))
+        else:
+            (robot,) = parser.AddModels(url=self.model_url)
+        for spec in self.contacts.values():
+            if spec.frame_pose is not None:
+                xyz, rpy_deg = np.asarray(spec.frame_pose[:3], float), np.asarray(spec.frame_pose[3:], float)
+                body = plant.GetBodyByName(spec.body, robot)
+                plant.AddFrame(FixedOffsetFrame(spec.frame, body.body_frame(),
+                                                RigidTransform(RollPitchYaw(np.radians(rpy_deg)), xyz)))
+        actuated = {plant.get_joint_actuator(i).joint().name()
+                    for i in plant.GetJointActuatorIndices(robot)}
+        for name in self.actuated_joints:
+            if name not in actuated:
+                plant.AddJointActuator(name, plant.GetJointByName(name, robot))
+        return robot
+
+    def make_controller_plant(self) -> MultibodyPlant:
+        """A continuous plant with only the robot: the controller's own model."""
+        plant = MultibodyPlant(time_step=0.0)
+        self.add_to(plant)
+        plant.Finalize()
+        return plant
