@@ -46,6 +46,7 @@ FILES = {
     "base_wrong_tag.yaml": "base: {a}\nname: v\nplant: !QpConfig {}\n",
     "base_bad_field.yaml": "base: {a}\nname: v\nmodel_error: {stifness: 0.5}\n",
     "depth_0.yaml": "name: d0\n",
+    "robot_unknown.yaml": "name: x\nrobot: {preset: nao}\n",
     **{f"depth_{i}.yaml": f"base: depth_{i - 1}.yaml\nname: d{i}\n" for i in range(1, 6)},
 }
 
@@ -73,6 +74,18 @@ CASES = [
     ("tag_union_foreign", "tag_union_foreign.yaml", [],
      "field 'stabilizer': unknown type tag !PlantConfig; expected one of !HoldConfig, "
      "!BalanceForceConfig, !FeetDampingConfig, !ConstrainedBalanceForceConfig, !HorizonBalanceForceConfig"),
+    # -- the robot
+    ("robot_preset_unknown_in_file", "robot_unknown.yaml", [],
+     "field 'robot.preset': unknown robot preset 'nao', allowed: ['humanoid'] (the files of bfc_drake/robots/)"),
+    ("robot_preset_unknown_set", STAND, ["robot.preset=talos"],
+     "field 'robot.preset': unknown robot preset 'talos', allowed: ['humanoid'] (the files of "
+     "bfc_drake/robots/)"),
+    ("robot_preset_a_path", STAND, ["robot.preset=../models/humanoid"],
+     "field 'robot.preset': unknown robot preset '../models/humanoid', allowed: ['humanoid'] (the files of "
+     "bfc_drake/robots/)"),
+    ("robot_preset_number", STAND, ["robot.preset=3"], "field 'robot.preset': expected a string, got 3"),
+    ("robot_unknown_field", STAND, ["robot.model=g1.urdf"],
+     "field 'robot.model': unknown field (allowed: ['preset'])"),
     # -- work that grows with a value
     ("horizon_1e6", CONSTRAINED, ["stabilizer.horizon=1e6"],
      f"field 'stabilizer.horizon': must be at most 10000 {CP}s (10 s at control_period 0.001 s; the "
@@ -228,7 +241,7 @@ def _typed_blocks():
 
 def test_every_typed_block_is_covered():
     names = {field for field, _ in _typed_blocks()}
-    assert names == {"plant", "supports[0]", "contacts[0]", "initial", "model_error", "pushes[0]",
+    assert names == {"robot", "plant", "supports[0]", "contacts[0]", "initial", "model_error", "pushes[0]",
                      "sensor_noise", "estimation", "stabilizer", "baseline", "qp", "torque",
                      "internal_forces", "split_load", "monitor", "motion"}
 

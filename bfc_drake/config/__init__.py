@@ -23,7 +23,7 @@ _SCHEMA = (
     "BalanceForceConfig", "ConstrainedBalanceForceConfig", "ContactConfig", "EstimationConfig",
     "FeetDampingConfig", "HoldConfig", "HorizonBalanceForceConfig", "InitialConfig", "ModelErrorConfig",
     "MonitorConfig",
-    "PlantConfig", "PushConfig", "Scenario", "SensorNoiseConfig", "StabilizerConfig",
+    "PlantConfig", "PushConfig", "RobotConfig", "Scenario", "SensorNoiseConfig", "StabilizerConfig",
     "SupportConfig", "TorqueConfig", "WholeBodyQpConfig",
 )
 _HOMES = {

@@ -76,11 +76,10 @@ class ConstraintQpConfig:
     reference_inside_constraints: bool = True
 
 
-def validate_wrench_limit_fields(st, contact_names, err) -> None:
+def validate_wrench_limit_fields(st, contact_specs, err) -> None:
     """The checks of the wrench limits a QP around the LQR keeps (the constrained BFC's and
-    the MPC BFC's fields friction_margin, friction_facets, min_normal_force, cop_margin)."""
-    from bfc_drake.robot.humanoid import CONTACTS  # humanoid.py needs Drake: imported only when used
-
+    the MPC BFC's fields friction_margin, friction_facets, min_normal_force, cop_margin);
+    `contact_specs`: the active contacts' `robot.record.ContactSpec`s (their faces' sizes)."""
     f = "stabilizer."
     if not 0.0 <= st.friction_margin < 1.0:
         err(f + "friction_margin", f"must lie in [0, 1), got {st.friction_margin}")
@@ -89,16 +88,17 @@ def validate_wrench_limit_fields(st, contact_names, err) -> None:
             f"0.12 % of the cone; each adds a QP row a contact and point), got {st.friction_facets}")
     if st.min_normal_force < 0:
         err(f + "min_normal_force", f"must be non-negative, got {st.min_normal_force}")
-    smallest = min((min(CONTACTS[n].half_size) for n in contact_names if n in CONTACTS), default=None)
+    smallest = min((min(c.half_size) for c in contact_specs), default=None)
     if st.cop_margin < 0 or (smallest is not None and st.cop_margin >= smallest):
         err(f + "cop_margin", f"must lie in [0, {smallest}) (the smallest half size of the active "
             f"soles and palms, m), got {st.cop_margin}")
 
 
-def validate_constraint_qp(st: ConstraintQpConfig, contact_names, control_period: float, err) -> None:
-    """Value checks; `err(field, message)` raises ScenarioError naming `stabilizer.<field>`."""
+def validate_constraint_qp(st: ConstraintQpConfig, contact_specs, control_period: float, err) -> None:
+    """Value checks; `err(field, message)` raises ScenarioError naming `stabilizer.<field>`.
+    `contact_specs`: the active contacts' `robot.record.ContactSpec`s."""
     f = "stabilizer."
-    validate_wrench_limit_fields(st, contact_names, err)
+    validate_wrench_limit_fields(st, contact_specs, err)
     if not st.horizon >= control_period * (1 - 1e-9):
         err(f + "horizon", f"must be at least one control period ({control_period} s), got {st.horizon}")
     periods = st.horizon / control_period
@@ -112,7 +112,7 @@ def validate_constraint_qp(st: ConstraintQpConfig, contact_names, control_period
             f"{st.horizon_points}")
     # The prediction times are rounded to control periods and merged: at most one a period.
     points = min(st.horizon_points, max(1, round(periods)))
-    n = len(contact_names)
+    n = len(contact_specs)
     rows = points * n * (5 + st.friction_facets)
     limit, form = (MAX_RELAXED_QP_ROWS, "relaxed ") if st.soft_weight > 0 else (MAX_QP_ROWS, "")
     if rows > limit:

@@ -46,7 +46,7 @@ def _design_error_fields(exc: Exception) -> list[str] | None:
         return ["stabilizer.w_f", "stabilizer.w_t"]
     if isinstance(exc, LqrError):
         return ["stabilizer.q_com", "stabilizer.q_contact", "stabilizer.p_contact"]
-    from bfc_drake.robot.humanoid import InitialPostureError  # noqa: PLC0415 - needs Drake
+    from bfc_drake.robot.posture import InitialPostureError  # noqa: PLC0415 - needs Drake
 
     if isinstance(exc, EquilibriumError | InfeasibleWrenchError):
         return ["initial.com", "contacts[*].position", "contacts[*].friction"]

@@ -79,8 +79,9 @@ def _multiple(value: float, period: float) -> bool:
     return k >= 1 and abs(value - k * period) <= 1e-9 * max(1.0, value)
 
 
-def validate_horizon_qp(st: HorizonQpConfig, contact_names, control_period: float, err) -> None:
-    """Value checks before any work; `err(field, message)` names `stabilizer.<field>`."""
+def validate_horizon_qp(st: HorizonQpConfig, contact_specs, control_period: float, err) -> None:
+    """Value checks before any work; `err(field, message)` names `stabilizer.<field>`.
+    `contact_specs`: the active contacts' `robot.record.ContactSpec`s."""
     f = "stabilizer."
     if not (st.node_period > 0 and _multiple(st.node_period, control_period)):
         err(f + "node_period", f"must be a positive multiple of the control period ({control_period:g} s), "
@@ -95,7 +96,7 @@ def validate_horizon_qp(st: HorizonQpConfig, contact_names, control_period: floa
             and st.solve_period <= st.node_period * (1 + 1e-9)):
         err(f + "solve_period", f"must be a multiple of the control period ({control_period:g} s) and at "
             f"most node_period ({st.node_period:g} s), got {st.solve_period}")
-    validate_wrench_limit_fields(st, contact_names, err)
+    validate_wrench_limit_fields(st, contact_specs, err)
     if not st.max_correction > 0:
         err(f + "max_correction", f"must be positive, got {st.max_correction}")
     if not st.slack_linear >= 0:
@@ -109,7 +110,7 @@ def validate_horizon_qp(st: HorizonQpConfig, contact_names, control_period: floa
             "MPC's solvers besides daqp)")
     if not (isinstance(st.max_iterations, int) and 1 <= st.max_iterations <= MAX_ITERATIONS):
         err(f + "max_iterations", f"must lie in [1, {MAX_ITERATIONS}], got {st.max_iterations}")
-    n = len(contact_names)
+    n = len(contact_specs)
     variables = st.moves * 6 * n + st.nodes * n
     rows = st.nodes * n * (5 + st.friction_facets)
     if rows * variables > MAX_QP_ENTRIES:

@@ -46,7 +46,7 @@ names, a `toward` that is no contact of the scenario, durations out of their bou
 path that ends after the run, a target outside the support polygon (the convex hull of
 the contacts' soles and palms, projected on the ground; a CoM beyond it cannot be held at
 rest on any contact set of the scenario), a target height beyond `MAX_HEIGHT_CHANGE`, and
-a target farther from a contact than the robot reaches (`humanoid.kinematic_reach`, the
+a target farther from a contact than the robot reaches (`reach.kinematic_reach`, the
 check of `initial.com`). The reduced model's own check (each contact's wrench along the
 path against its f_min, sole and friction cone, `motion.feasibility.check_feasibility`)
 runs when the controller is built, and its failure names the keyframe
@@ -246,8 +246,9 @@ def validate_motion(s, err, rotation_of) -> None:
     """Refuse a bad `motion:` block of scenario `s` by field (module docstring).
 
     `err(field, msg)` raises; `rotation_of(rpy_deg)` is the contacts' rotation."""
-    from bfc_drake.robot.humanoid import CONTACTS, kinematic_reach  # noqa: PLC0415 - needs Drake
+    from bfc_drake.robot.reach import kinematic_reach  # noqa: PLC0415 - needs Drake
 
+    robot = s.robot.load()
     m = s.motion
     if m.profile not in PROFILES:
         err("motion.profile", f"unknown profile '{m.profile}', allowed: {list(PROFILES)}")
@@ -292,9 +293,9 @@ def validate_motion(s, err, rotation_of) -> None:
         err("motion.keyframes", f"the path ends at {end:g} s, after the run's duration ({s.duration:g} s)")
     positions = {c.name: np.asarray(c.position, float) for c in s.contacts}
     targets = keyframe_targets(m, s.initial.com, positions)
-    corners = np.concatenate([_sole_corners(c.position, rotation_of(c.rpy_deg), CONTACTS[c.name].half_size)
-                              for c in s.contacts])
-    reach = kinematic_reach()
+    corners = np.concatenate([_sole_corners(c.position, rotation_of(c.rpy_deg),
+                                            robot.contacts[c.name].half_size) for c in s.contacts])
+    reach = kinematic_reach(robot)
     com0 = np.asarray(s.initial.com, float)
     for i, (kf, p) in enumerate(zip(m.keyframes, targets, strict=True)):
         f = f"motion.keyframes[{i}]"
@@ -322,8 +323,9 @@ def _validate_touch_down(s, err) -> None:
     """`motion.touch_down` of scenario `s`, with or without contact events: each field
     finite and positive (`release_force` may be 0), and within what it can mean (module
     docstring)."""
-    from bfc_drake.robot.humanoid import CONTACTS, kinematic_reach  # noqa: PLC0415 - needs Drake
+    from bfc_drake.robot.reach import kinematic_reach  # noqa: PLC0415 - needs Drake
 
+    robot = s.robot.load()
     td = s.motion.touch_down
     f = "motion.touch_down"
     for k in ("touch_force", "release_force", "height_tolerance", "lateral_tolerance", "debounce", "timeout"):
@@ -331,7 +333,7 @@ def _validate_touch_down(s, err) -> None:
         zero = k == "release_force"
         if not np.isfinite(v) or v < 0 or (v == 0 and not zero):
             err(f"{f}.{k}", f"must be a positive number{' or 0' if zero else ''}, got {v}")
-    weight = kinematic_reach().mass * GRAVITY
+    weight = kinematic_reach(robot).mass * GRAVITY
     if td.touch_force > weight:
         err(f"{f}.touch_force", f"must be at most the robot's weight, {weight:.0f} N (a landing contact "
             "carries no reference load before it joins, and cannot press harder than the weight without "
@@ -342,7 +344,7 @@ def _validate_touch_down(s, err) -> None:
     if td.height_tolerance > MAX_LIFT_HEIGHT:
         err(f"{f}.height_tolerance", f"must be at most {MAX_LIFT_HEIGHT} m, the highest lift (a wider "
             f"tolerance accepts the frame anywhere along its approach), got {td.height_tolerance:g}")
-    lateral, widest = max((max(CONTACTS[c.name].half_size), c.name) for c in s.contacts)
+    lateral, widest = max((max(robot.contacts[c.name].half_size), c.name) for c in s.contacts)
     if td.lateral_tolerance > lateral:
         err(f"{f}.lateral_tolerance", f"must be at most {lateral:g} m, the half-length of the scenario's "
             f"largest sole or palm ({widest}'s: a frame farther from its site lands beside it, not on it), "
@@ -370,8 +372,7 @@ def motion_end(motion: MotionConfig, contact_names) -> tuple[float, str]:
 
 def _validate_contact_events(s, err, rotation_of, keyframe_names) -> None:
     """The `motion.contacts` events of scenario `s` (module docstring)."""
-    from bfc_drake.robot.humanoid import CONTACTS  # noqa: PLC0415 - needs Drake
-
+    contacts = s.robot.load().contacts
     m = s.motion
     names = [c.name for c in s.contacts]
     by_name = {c.name: c for c in s.contacts}
@@ -405,7 +406,7 @@ def _validate_contact_events(s, err, rotation_of, keyframe_names) -> None:
             "the robot")
     if free:
         corners = np.concatenate([_sole_corners(by_name[c].position, rotation_of(by_name[c].rpy_deg),
-                                                CONTACTS[c].half_size) for c in standing])
+                                                contacts[c].half_size) for c in standing])
         com0 = np.asarray(s.initial.com, float)[:2]
         d = support_polygon_distance(corners, com0) if len(corners) >= 3 else -1.0
         if d < 0.0:
@@ -453,7 +454,7 @@ def _validate_contact_events(s, err, rotation_of, keyframe_names) -> None:
                 err(f"{f}.contact", f"event '{ev.name}' removes {ev.contact}, the last contact that carries "
                     "the robot")
             corners = np.concatenate([_sole_corners(by_name[c].position, rotation_of(by_name[c].rpy_deg),
-                                                    CONTACTS[c].half_size) for c in others])
+                                                    contacts[c].half_size) for c in others])
             p = path.position(ev.at)
             d = support_polygon_distance(corners, p[:2]) if len(corners) >= 3 else -np.inf
             if d < 0.0:

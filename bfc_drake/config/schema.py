@@ -18,7 +18,9 @@ from bfc_drake.config.constrained import ConstraintQpConfig
 from bfc_drake.config.horizon import HorizonQpConfig
 from bfc_drake.config.motion import MotionConfig
 
-CONTACT_NAMES = ("RF", "LF", "RH", "LH")
+if typing.TYPE_CHECKING:
+    from bfc_drake.robot.record import Robot
+
 SUPPORT_KINDS = ("floor", "table", "panel")
 LAYOUTS = ("corners", "corners_1x1_patches", "corners_2x1", "corners_2x2", "corners_2x2_merged", "flat")
 FRICTION_MODELS = ("stiction", "regularized", "compliant_shear")
@@ -29,11 +31,30 @@ DEFAULT_STICTION_TOLERANCE = 1.0e-4
 
 
 @dc.dataclass
+class RobotConfig:
+    """The robot of a scenario (`robot:`): a preset, `bfc_drake/robots/<preset>.yaml`.
+
+    Args:
+        preset: the preset's name (`robot.presets.preset_names`; `humanoid`, the model of
+            `models/humanoid.sdf`, by default).
+    """
+
+    preset: str = "humanoid"
+
+    def load(self) -> "Robot":
+        """The preset's `robot.record.Robot` (once per process, `robot.presets.load_preset`).
+        Raises ValueError for an unknown preset (a loaded scenario has a known one)."""
+        from bfc_drake.robot.presets import load_preset  # noqa: PLC0415 - needs Drake: only when used
+
+        return load_preset(self.preset)
+
+
+@dc.dataclass
 class ContactConfig:
     """One active contact (paper §V, Table I).
 
     Args:
-        name: RF, LF, RH or LH.
+        name: one of the robot's contacts (the humanoid's: RF, LF, RH or LH).
         support: name of the visible support it rests on (see `SupportConfig`).
         position: world position of the contact frame origin on the undeformed
             support surface (m).
@@ -341,6 +362,7 @@ class Scenario:
     Args:
         name: short name, used for the run folder.
         description: free text.
+        robot: the robot (`RobotConfig`: a preset; the humanoid by default).
         duration: simulated time (s).
         time_step: plant time step (s); discrete SAP.
         control_period: controller period (s); a multiple of `time_step`.
@@ -404,6 +426,7 @@ class Scenario:
 
     name: str = "stand_two_feet"
     description: str = ""
+    robot: RobotConfig = dc.field(default_factory=RobotConfig)
     duration: float = 5.0
     time_step: float = 1.0e-3
     control_period: float = 1.0e-3

@@ -2,11 +2,12 @@
 
 `validate(scenario, label)` runs after the schema check and Drake's typed loader
 (`loading`: types and finiteness): first the values types alone cannot express
-(positive times and gains, known names, layouts and models, contacts on known
-supports, the constrained BFC's block, `constrained.validate_constraint_qp`), then
+(a known robot preset, positive times and gains, known names, layouts and models,
+contacts on known supports, the constrained BFC's block,
+`constrained.validate_constraint_qp`), then
 `check_values`: the length and range of every stabilizer field (the `baseline` block
 included), the QP, torque, estimation and initial fields, the run name (a safe file
-name), push bodies (the robot's links, read from `models/humanoid.sdf`), each contact
+name), push bodies (the robot's links, read from its model file), each contact
 against its support: on its surface (within `SURFACE_TOLERANCE`), inside its extent
 and with its normal, the stance against the robot's reach (`_check_reach`), and the
 work a run costs (plant steps, supports, pushes). Each failure calls
@@ -31,7 +32,6 @@ from bfc_drake.config.errors import ScenarioError
 from bfc_drake.config.horizon import HorizonQpConfig, validate_horizon_qp
 from bfc_drake.config.motion import validate_motion
 from bfc_drake.config.schema import (
-    CONTACT_NAMES,
     CONTROLLER_MODELS,
     FRICTION_MODELS,
     LAYOUTS,
@@ -61,15 +61,24 @@ MAX_PLANT_STEPS = 3_600_000
 MAX_SUPPORTS = 16
 MAX_PUSHES = 100
 # m: the IK places contacts within 1e-5 m and the CoM within 1e-4 m of their targets;
-# a stance beyond `humanoid.kinematic_reach()` by more than this has no posture.
+# a stance beyond the robot's `reach.kinematic_reach` by more than this has no posture.
 REACH_SLACK = 1e-3
 
 
 @functools.cache
-def robot_bodies() -> tuple[str, ...]:
-    """The humanoid's link names (the bodies a push may act on), from its SDFormat file."""
-    root = ET.parse(MODELS_DIR / "humanoid.sdf").getroot()
-    return tuple(link.get("name") for link in root.iter("link"))
+def robot_bodies(robot) -> tuple[str, ...]:
+    """The link names of `robot` (a `robot.record.Robot`): the bodies a push may act on,
+    from its model file."""
+    return robot.link_names()
+
+
+def model_label(robot) -> str:
+    """The robot's model file as the messages name it: relative to the package data
+    (`models/humanoid.sdf`), else its URL."""
+    path = robot.model_path()
+    if path.is_relative_to(MODELS_DIR.parent):
+        return str(path.relative_to(MODELS_DIR.parent))
+    return robot.model_url
 
 
 @functools.cache
@@ -100,6 +109,12 @@ def validate(s: Scenario, label: str = "<scenario>") -> None:
         if not math.isfinite(v) or (v <= 0 if strict else v < 0):
             err(field, f"must be {'positive' if strict else 'non-negative'}, got {v}")
 
+    from bfc_drake.robot.presets import preset_names  # noqa: PLC0415 - needs Drake: only when used
+
+    if s.robot.preset not in preset_names():
+        err("robot.preset", f"unknown robot preset '{s.robot.preset}', allowed: {list(preset_names())} "
+            "(the files of bfc_drake/robots/)")
+    robot = s.robot.load()
     positive("duration", s.duration)
     positive("time_step", s.time_step)
     positive("control_period", s.control_period)
@@ -135,8 +150,8 @@ def validate(s: Scenario, label: str = "<scenario>") -> None:
         supports[sup.name] = sup
     for i, c in enumerate(s.contacts):
         f = f"contacts[{i}]"
-        if c.name not in CONTACT_NAMES:
-            err(f"{f}.name", f"unknown contact '{c.name}', allowed: {list(CONTACT_NAMES)}")
+        if c.name not in robot.contacts:
+            err(f"{f}.name", f"unknown contact '{c.name}', allowed: {list(robot.contacts)}")
         if c.name in names[:i]:
             err(f"{f}.name", f"contact '{c.name}' appears twice (also contacts[{names.index(c.name)}])")
         if c.support not in supports:
@@ -215,10 +230,11 @@ def _validate_stabilizer(s: Scenario, err) -> None:
         v = getattr(st, field.name)
         if isinstance(v, float) and v < 0 and field.name.startswith(("k", "q", "w")):
             err(f"stabilizer.{field.name}", f"must be non-negative, got {v}")
+    specs = s.robot.load().specs([c.name for c in s.contacts])
     if isinstance(st, ConstraintQpConfig):
-        validate_constraint_qp(st, [c.name for c in s.contacts], s.control_period, err)
+        validate_constraint_qp(st, specs, s.control_period, err)
     if isinstance(st, HorizonQpConfig):
-        validate_horizon_qp(st, [c.name for c in s.contacts], s.control_period, err)
+        validate_horizon_qp(st, specs, s.control_period, err)
 
 
 def _vec(err, field, v):
@@ -258,7 +274,7 @@ def check_values(s: Scenario, err) -> None:
     _check_contacts_on_supports(s, err)
     _check_reach(s, err)
     _check_split(s, err)
-    bodies = robot_bodies()
+    bodies = robot_bodies(s.robot.load())
     for i, p in enumerate(s.pushes):
         if p.body not in bodies:
             err(f"pushes[{i}].body", f"unknown body '{p.body}'; valid bodies: {', '.join(bodies)}")
@@ -305,7 +321,7 @@ def _check_contacts_on_supports(s: Scenario, err) -> None:
 def _check_reach(s: Scenario, err) -> None:
     """Refuse a stance no posture can take, before the inverse kinematics tries.
 
-    The bounds are `humanoid.kinematic_reach()`'s (from the model, valid in every
+    The bounds are the robot's `reach.kinematic_reach` (from the model, valid in every
     configuration), with `REACH_SLACK` for the IK's tolerances: two contact frames
     farther apart than the tree path between them (`contacts[j].position`), a CoM target
     farther from a contact frame than its mass-weighted path to every body's CoM
@@ -314,9 +330,11 @@ def _check_reach(s: Scenario, err) -> None:
     places its target) beyond either bound (`contacts[i].stiffness`).
     """
     from bfc_drake.robot.contact_model import static_normal_forces  # noqa: PLC0415 - numpy only
-    from bfc_drake.robot.humanoid import kinematic_reach  # noqa: PLC0415 - needs Drake: only when used
+    from bfc_drake.robot.reach import kinematic_reach  # noqa: PLC0415 - needs Drake: only when used
 
-    reach = kinematic_reach()
+    robot = s.robot.load()
+    reach = kinematic_reach(robot)
+    model = model_label(robot)
     names = [c.name for c in s.contacts]
     order = {name: k for k, name in enumerate(reach.com)}
     p = [np.asarray(c.position, float) for c in s.contacts]
@@ -337,14 +355,14 @@ def _check_reach(s: Scenario, err) -> None:
             if d > pair_reach(i, j) + REACH_SLACK:
                 err(f"contacts[{j}].position", f"contact {names[j]} is {d:.3f} m from {names[i]} "
                     f"(contacts[{i}]), beyond the {pair_reach(i, j):.3f} m the limbs reach between them "
-                    "(the kinematic chain from one contact frame to the other, models/humanoid.sdf)")
+                    f"(the kinematic chain from one contact frame to the other, {model})")
     for i in range(len(p)):
         d = dist(com, p[i])
         if d > reach.com[names[i]] + REACH_SLACK:
             err("initial.com", f"the CoM target {list(s.initial.com)} is {d:.3f} m from contact "
                 f"{names[i]} (contacts[{i}]), beyond the {reach.com[names[i]]:.3f} m the robot reaches "
                 "from it (the mass-weighted length of the chains from that contact frame to every "
-                "body's CoM, models/humanoid.sdf)")
+                f"body's CoM, {model})")
     if not s.initial.preload:
         return
     with np.errstate(all="ignore"):  # a tiny stiffness: an infinite deflection is refused below
@@ -416,14 +434,15 @@ def _check_split(s: Scenario, err) -> None:
         return
     from bfc_drake.bfc.errors import InfeasibleWrenchError  # noqa: PLC0415
     from bfc_drake.bfc.friction_split import UnboundedSqueezeError, min_friction_wrenches  # noqa: PLC0415
-    from bfc_drake.robot.humanoid import CONTACTS, kinematic_reach  # noqa: PLC0415 - needs Drake
+    from bfc_drake.robot.reach import kinematic_reach  # noqa: PLC0415 - needs Drake
 
+    robot = s.robot.load()
     fc = s.internal_forces
     try:
         min_friction_wrenches(
-            kinematic_reach().mass, s.initial.com, [c.position for c in s.contacts],
+            kinematic_reach(robot).mass, s.initial.com, [c.position for c in s.contacts],
             [_rotation(c.rpy_deg) for c in s.contacts], [c.friction for c in s.contacts],
-            [CONTACTS[c.name].half_size for c in s.contacts], cop_margin=fc.split_region_margin,
+            [robot.contacts[c.name].half_size for c in s.contacts], cop_margin=fc.split_region_margin,
             min_normal_force=fc.min_normal_force)
     except (InfeasibleWrenchError, UnboundedSqueezeError) as e:
         which = "cop_margin" if fc.split_cop_margin is None else "split_cop_margin"
