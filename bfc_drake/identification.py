@@ -42,7 +42,6 @@ from bfc_drake.plant.compliant_shear import PadConfig, ShearPads, ShearSpring
 from bfc_drake.plant.environment import static_contact_loads
 from bfc_drake.plant.posture import initial_posture
 from bfc_drake.plant.slip import tangential_slip
-from bfc_drake.robot.humanoid import BASE_BODY, make_controller_plant
 
 
 def contact_wrench(plant, plant_context, contact, body) -> np.ndarray:
@@ -131,7 +130,7 @@ def measure_contact_stiffness(
     cp = (make_plant or make_contact_plant)(single, time_step=0.0, with_supports=with_supports)
     plant, contact = cp.plant, cp.contacts[contact_name]
     body = cp.patch_body(contact_name)
-    base = plant.GetBodyByName(BASE_BODY)
+    base = plant.GetBodyByName(cp.robot_spec.base_body)
     root = cp.diagram.CreateDefaultContext()
     ctx = plant.GetMyMutableContextFromRoot(root)
     X_WC0 = body.EvalPoseInWorld(ctx)
@@ -194,7 +193,7 @@ def _rigid_kick_response(scenario: Scenario, cp: ContactPlant, q0, kick, duratio
     """Per contact: (depth, roll, pitch), their rates and (F_z, −M_x, −M_y), per step."""
     plant = cp.plant
     sim, ctx = locked_robot_simulator(cp, q0)
-    base = plant.GetBodyByName(BASE_BODY)
+    base = plant.GetBodyByName(cp.robot_spec.base_body)
     v = np.zeros(plant.num_velocities())
     iv = base.floating_velocities_start_in_v()
     v[iv:iv + 2] = kick[:2]
@@ -254,7 +253,7 @@ def measure_contact_damping(scenario: Scenario, duration: float = 0.3, omega: fl
     (measured and predicted also k_roll, c_roll, k_pitch, c_pitch).
     """
     cp = (make_plant or make_contact_plant)(scenario)
-    q0 = initial_posture(scenario, make_controller_plant()).q
+    q0 = initial_posture(scenario, scenario.robot.load().make_controller_plant()).q
     roll = _rigid_kick_response(scenario, cp, q0, (omega, 0.0, v_z), duration)
     pitch = _rigid_kick_response(scenario, cp, q0, (0.0, omega, v_z), duration)
 
@@ -311,7 +310,7 @@ def measure_creep(scenario: Scenario, load_ratio: float = 0.3, direction=(1.0, 0
 
     cp = make_contact_plant(scenario)
     plant = cp.plant
-    q0 = initial_posture(scenario, make_controller_plant()).q
+    q0 = initial_posture(scenario, scenario.robot.load().make_controller_plant()).q
     loads = static_contact_loads(scenario)
     names = [c.name for c in scenario.contacts]
     mu = {c.name: c.friction for c in scenario.contacts}
@@ -436,7 +435,7 @@ def measure_shear_stiffness(scenario: Scenario, springs: dict[str, ShearSpring] 
     `pad_slip_max` (x, y in m, yaw in rad) and the deflection `range` of each run.
     """
     cp, pads = make_shear_contact_plant(scenario, springs=springs, pad=pad)
-    q0 = initial_posture(scenario, make_controller_plant()).q
+    q0 = initial_posture(scenario, scenario.robot.load().make_controller_plant()).q
     runs = {
         "x": _tangential_release(scenario, cp, pads, q0, (offset, 0.0, 0.0), duration),
         "y": _tangential_release(scenario, cp, pads, q0, (0.0, offset, 0.0), duration),

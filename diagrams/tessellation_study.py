@@ -32,6 +32,7 @@ from bfc_drake.identification import measure_contact_stiffness
 from bfc_drake.plant.assembly import make_contact_plant
 from bfc_drake.resources import SCENARIOS_DIR
 from bfc_drake.robot.contact_model import patch_layout, read_obj_triangles
+from bfc_drake.robot.humanoid import SOLE_SIZE
 
 CONTACTS = [("stand_two_feet", "RF"), ("stand_four_table", "RH"), ("stand_four_noncoplanar", "LH")]
 REFERENCE = "corners_2x2"
@@ -74,7 +75,7 @@ def main():
           + " | ".join(f"{c} k_z, k_roll, k_pitch (Δ %)" for _, c in CONTACTS) + " |")
     print("|---|---|---|---|---|" + "---|" * len(CONTACTS))
     for lay in LAYOUTS:
-        tri = sum(len(read_obj_triangles(p.mesh)) for p in patch_layout("sole", lay))
+        tri = sum(len(read_obj_triangles(p.mesh)) for p in patch_layout("sole", lay, SOLE_SIZE))
         cells = []
         for _, contact in CONTACTS:
             m, r = stiffness[lay, contact], stiffness[REFERENCE, contact]

@@ -227,7 +227,7 @@ def leaf():
     from bfc_drake.config.loading import load_scenario
     from bfc_drake.plant.assembly import assemble_plant
     from bfc_drake.plant.posture import initial_posture
-    from bfc_drake.robot.humanoid import make_controller_plant
+    from bfc_drake.robot.humanoid import BASE_BODY, HUMANOID, make_controller_plant
     from bfc_drake.systems.constrained_balance_force import ConstrainedBalanceForceController
 
     s = load_scenario(SCENARIOS / "a_two_feet_push_constrained.yaml", ["record=false"])
@@ -236,7 +236,7 @@ def leaf():
     posture = initial_posture(s, cp)
     builder = DiagramBuilder()
     ctrl = builder.AddNamedSystem("stabilizer", ConstrainedBalanceForceController(
-        cp, ["RF", "LF"], posture.q, {n: g.stiffness for n, g in contacts.items()},
+        cp, HUMANOID.specs(["RF", "LF"]), BASE_BODY, posture.q, {n: g.stiffness for n, g in contacts.items()},
         {c.name: c.friction for c in s.contacts}, s.model_error, s.stabilizer, s.control_period))
     diagram = builder.Build()
     return diagram, ctrl, s

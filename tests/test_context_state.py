@@ -20,7 +20,7 @@ from bfc_drake.config.loading import load_scenario
 from bfc_drake.experiments.compare import controller_variants
 from bfc_drake.loop import metrics
 from bfc_drake.loop.diagram import build_diagram, set_initial_state
-from bfc_drake.robot.humanoid import BASE_BODY
+from bfc_drake.robot.humanoid import BASE_BODY, HUMANOID
 from bfc_drake.systems.event_log import EVENT_CAP, ContextStore, SystemEventLog, run_events
 from bfc_drake.systems.internal_force_regulator import InternalForceRegulator
 from bfc_drake.systems.sensors import CONTACT_STATE_SIZE
@@ -301,7 +301,7 @@ def test_constrained_controller_counters_and_events_are_per_context():
 
 
 def test_internal_force_regulator_events_are_per_context():
-    reg = InternalForceRegulator(["RF", "LF"], {"RF": 1.0, "LF": 1.0}, 1e-3,
+    reg = InternalForceRegulator(HUMANOID.specs(["RF", "LF"]), {"RF": 1.0, "LF": 1.0}, 1e-3,
                                  InternalForceConfig(mode="regulated"))
     states = np.zeros(2 * CONTACT_STATE_SIZE)
     for k, y in enumerate((-0.1, 0.1)):

@@ -27,6 +27,7 @@ HANDS = {"RH": [0.35, -0.25, 0.75], "LH": [0.35, 0.25, 0.75]}
 SOLE = (0.115, 0.065, 0.7)
 PALM = (0.0525, 0.0675, 0.7)
 SPECS = {"RF": SOLE, "LF": SOLE, "RH": PALM, "LH": PALM}
+KINDS = {"RF": "sole", "LF": "sole", "RH": "palm", "LH": "palm"}  # the humanoid's contacts
 TABLE_I_A = {"RF": (3e4, 1e3, 400.0, 15.0), "LF": (3e4, 1e3, 400.0, 15.0)}
 PERIOD = 1e-3
 F_STATIC = MASS * GRAVITY / 2.0  # 377.685 N per foot
@@ -70,7 +71,7 @@ def rot_x(angle):
 
 def make(names=("RF", "LF"), config=None, stiffness=None, period=PERIOD):
     return FeetDampingStabilizer(list(names), MASS, COM, {n: SPECS[n] for n in names},
-                                 config or FeetDampingConfig(), period,
+                                 config or FeetDampingConfig(), period, contact_kinds=KINDS,
                                  contact_stiffness=stiffness)
 
 

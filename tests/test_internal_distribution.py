@@ -21,6 +21,7 @@ from bfc_drake.bfc.internal_forces import (
     least_internal_distribution,
 )
 from bfc_drake.math.wrenches import contact_wrench_cone
+from bfc_drake.robot.humanoid import HUMANOID
 from bfc_drake.systems.internal_force_regulator import InternalForceRegulator
 
 
@@ -132,7 +133,7 @@ def test_a_binding_limit_goes_to_daqp():
     feet = np.array([[0.0, -0.1, -0.78], [0.0, 0.1, -0.78]])
     flat = np.array([np.eye(3), np.eye(3)])
     config = InternalForceConfig(mode="regulated")
-    reg = InternalForceRegulator(["RF", "LF"], {"RF": 1.0, "LF": 1.0}, 1e-3, config)
+    reg = InternalForceRegulator(HUMANOID.specs(["RF", "LF"]), {"RF": 1.0, "LF": 1.0}, 1e-3, config)
     F_m = np.zeros(12)
     F_m[2], F_m[8] = 500.0, 255.4
     F_m[0] = 450.0  # 450 N sideways on 755 N: the even split exceeds the lighter foot's pyramid
@@ -155,8 +156,8 @@ def test_the_moving_anchors_subsets_are_the_distribution_of_those_contacts():
     feet = np.array([[0.0, -0.1, -0.78], [0.0, 0.1, -0.78], [0.3, 0.0, -0.2]])
     rot = np.array([np.eye(3)] * 3)
     config = InternalForceConfig(mode="regulated")
-    reg = InternalForceRegulator(["RF", "LF", "RH"], {"RF": 1.0, "LF": 1.0, "RH": 0.8}, 1e-3, config,
-                                 moving_anchor=True)
+    reg = InternalForceRegulator(HUMANOID.specs(["RF", "LF", "RH"]), {"RF": 1.0, "LF": 1.0, "RH": 0.8}, 1e-3,
+                                 config, moving_anchor=True)
     F_m = np.zeros(18)
     F_m[2], F_m[8], F_m[14] = 380.0, 370.0, 6.0
     anchor = F_m.copy()

@@ -17,6 +17,7 @@ from bfc_drake.config.errors import ScenarioError
 from bfc_drake.config.loading import load_scenario
 from bfc_drake.loop.simulate import run
 from bfc_drake.math.wrenches import contact_wrench_cone
+from bfc_drake.robot.humanoid import HUMANOID
 from bfc_drake.systems.internal_force_regulator import InternalForceRegulator
 from bfc_drake.systems.sensors import CONTACT_STATE_SIZE
 
@@ -85,8 +86,8 @@ def test_distribution_is_none_when_no_split_fits():
 def _regulator_context(config, wrenches, anchor=None):
     """The regulator on FEET, its inputs fixed; with `anchor`, a moving anchor read from its input."""
     builder = DiagramBuilder()
-    reg = builder.AddSystem(InternalForceRegulator(["RF", "LF"], {"RF": 1.0, "LF": 1.0}, 1e-3, config,
-                                                   anchor=anchor, moving_anchor=anchor is not None))
+    reg = builder.AddSystem(InternalForceRegulator(HUMANOID.specs(["RF", "LF"]), {"RF": 1.0, "LF": 1.0}, 1e-3,
+                                                   config, anchor=anchor, moving_anchor=anchor is not None))
     diagram = builder.Build()
     ctx = diagram.CreateDefaultContext()
     rc = reg.GetMyMutableContextFromRoot(ctx)

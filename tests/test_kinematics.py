@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from bfc_drake.plant.kinematics import RobotKinematics
-from bfc_drake.robot.humanoid import make_controller_plant, nominal_positions
+from bfc_drake.robot.humanoid import BASE_BODY, HUMANOID, make_controller_plant, nominal_positions
 
 NAMES = ["RF", "LF", "RH", "LH"]
 
@@ -16,7 +16,7 @@ NAMES = ["RF", "LF", "RH", "LH"]
 @pytest.fixture(scope="module")
 def kin():
     plant = make_controller_plant()
-    return RobotKinematics(plant, NAMES)
+    return RobotKinematics(plant, HUMANOID.specs(NAMES), BASE_BODY)
 
 
 def random_state(kin, seed, speed=1.0):
@@ -148,7 +148,6 @@ def test_biased_positions_rotate_the_base_only():
     # The BFC's reference x* is built from these (the state as the estimator sees it).
     from pydrake.math import RollPitchYaw
 
-    from bfc_drake.robot.humanoid import BASE_BODY
     from bfc_drake.systems.sensors import bias_rotation, biased_positions
 
     plant = make_controller_plant()
@@ -157,7 +156,7 @@ def test_biased_positions_rotate_the_base_only():
     base = plant.GetBodyByName(BASE_BODY)
     plant.SetPositions(ctx, q)
     X = base.EvalPoseInWorld(ctx)
-    plant.SetPositions(ctx, biased_positions(plant, q, (0.0, 5.0, 0.0)))
+    plant.SetPositions(ctx, biased_positions(plant, q, (0.0, 5.0, 0.0), BASE_BODY))
     Xb = base.EvalPoseInWorld(ctx)
     R_bias = bias_rotation((0.0, 5.0, 0.0))
     np.testing.assert_allclose(Xb.rotation().matrix(), R_bias @ X.rotation().matrix(), atol=1e-12)
@@ -165,7 +164,7 @@ def test_biased_positions_rotate_the_base_only():
     np.testing.assert_allclose(RollPitchYaw(R_bias).vector(), [0, np.radians(5), 0], atol=1e-12)
     joints = np.ones(plant.num_positions(), bool)
     joints[base.floating_positions_start():base.floating_positions_start() + 7] = False
-    np.testing.assert_array_equal(biased_positions(plant, q, (0, 5, 0))[joints], q[joints])
+    np.testing.assert_array_equal(biased_positions(plant, q, (0, 5, 0), BASE_BODY)[joints], q[joints])
 
 
 @pytest.mark.parametrize("seed", [1, 7])
@@ -192,10 +191,10 @@ def test_shared_kinematics_are_memoized_per_state():
     results, another state recomputes them, and the Coriolis matrix's perturbed
     positions leave the shared context alone."""
     plant = make_controller_plant()
-    a = RobotKinematics.shared(plant, NAMES)
-    assert RobotKinematics.shared(plant, NAMES) is a
-    assert RobotKinematics.shared(plant, NAMES[:2]) is not a
-    assert RobotKinematics.shared(make_controller_plant(), NAMES) is not a
+    a = RobotKinematics.shared(plant, HUMANOID.specs(NAMES), BASE_BODY)
+    assert RobotKinematics.shared(plant, HUMANOID.specs(NAMES), BASE_BODY) is a
+    assert RobotKinematics.shared(plant, HUMANOID.specs(NAMES[:2]), BASE_BODY) is not a
+    assert RobotKinematics.shared(make_controller_plant(), HUMANOID.specs(NAMES), BASE_BODY) is not a
     q, v = random_state(a, 3)
     x = np.concatenate([q, v])
     a.set_state(x)
@@ -206,7 +205,7 @@ def test_shared_kinematics_are_memoized_per_state():
     a.set_state(x.copy())
     assert a.dynamics()[0] is M and a.contacts() is contacts and a.coriolis_matrix(M, Cv) is C
     np.testing.assert_array_equal(plant.GetPositions(a.context), q)  # Ṁ left it alone
-    fresh = RobotKinematics(plant, NAMES)
+    fresh = RobotKinematics(plant, HUMANOID.specs(NAMES), BASE_BODY)
     plant.SetPositionsAndVelocities(fresh.context, x)
     np.testing.assert_array_equal(fresh.contacts()[2].J_rel, contacts[2].J_rel)
     x2 = x.copy()
@@ -247,7 +246,7 @@ def test_base_pose_velocity_and_com_velocity_from_the_state_equal_drakes(kin, se
     i = kin.plant.GetBodyByName("pelvis").floating_positions_start()
     q[i:i + 4] *= 1.03
     for memoized in (False, True):
-        k = RobotKinematics(kin.plant, NAMES)
+        k = RobotKinematics(kin.plant, HUMANOID.specs(NAMES), BASE_BODY)
         plant, ctx = k.plant, k.context
         if memoized:
             k.set_state(np.concatenate([q, v]))

@@ -121,9 +121,11 @@ def test_the_tracking_bfc_on_a_still_reference_is_the_papers_bfc(still):
     ctx = h.diagram.CreateDefaultContext()
     set_initial_state(h, ctx)
     tracking = h.stabilizer
+    robot = h.station.robot_spec
     static = BalanceForceController(
-        h.controller_plant, h.contact_names, h.q0, {n: c.stiffness for n, c in h.contacts.items()},
-        {n: c.friction for n, c in h.contacts.items()}, s.model_error, s.stabilizer,
+        h.controller_plant, robot.specs(h.contact_names), robot.base_body, h.q0,
+        {n: c.stiffness for n, c in h.contacts.items()}, {n: c.friction for n, c in h.contacts.items()},
+        s.model_error, s.stabilizer,
         split_weights=s.split_weights)
     sctx, tctx = static.CreateDefaultContext(), tracking.CreateDefaultContext()
     est_ctx = h.estimator.GetMyContextFromRoot(ctx)

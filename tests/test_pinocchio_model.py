@@ -35,7 +35,7 @@ from pydrake.multibody.tree import JacobianWrtVariable
 from bfc_drake.config.errors import ScenarioError
 from bfc_drake.config.loading import load_scenario
 from bfc_drake.plant.kinematics import PinocchioKinematics, RobotKinematics, make_kinematics
-from bfc_drake.robot.humanoid import CONTACTS, make_controller_plant
+from bfc_drake.robot.humanoid import BASE_BODY, CONTACTS, HUMANOID, make_controller_plant
 
 NAMES = ["RF", "LF", "RH", "LH"]
 SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
@@ -92,7 +92,7 @@ def mass_matrix_derivative_by_autodiff(plant, x):
 
 
 def test_every_term_equals_drakes_at_random_states(plant):
-    kin = make_kinematics(plant, NAMES, "pinocchio")
+    kin = make_kinematics(plant, HUMANOID.specs(NAMES), BASE_BODY, "pinocchio")
     assert isinstance(kin, PinocchioKinematics)
     ctx = plant.CreateDefaultContext()
     W, kV, zero = plant.world_frame(), JacobianWrtVariable.kV, np.zeros(3)
@@ -132,8 +132,8 @@ def test_every_term_equals_drakes_at_random_states(plant):
 def test_the_backends_give_the_controllers_the_same_numbers(plant):
     """The public outputs of both backends, and the Coriolis matrix of the torque layer:
     C v = bias, Ṁ − 2C skew, and the two C's within the Drake backend's Ṁ difference."""
-    pin_kin = make_kinematics(plant, NAMES, "pinocchio")
-    drake_kin = make_kinematics(plant, NAMES, "drake")
+    pin_kin = make_kinematics(plant, HUMANOID.specs(NAMES), BASE_BODY, "pinocchio")
+    drake_kin = make_kinematics(plant, HUMANOID.specs(NAMES), BASE_BODY, "drake")
     rng = np.random.default_rng(5)
     for i, x in enumerate(random_states(plant, count=6, seed=7)):
         pin_kin.set_state(x)
@@ -161,7 +161,7 @@ def test_the_backends_give_the_controllers_the_same_numbers(plant):
 
 
 def test_pinocchio_kinematics_are_memoized_and_keep_the_drake_context(plant):
-    kin = make_kinematics(plant, NAMES, "pinocchio")
+    kin = make_kinematics(plant, HUMANOID.specs(NAMES), BASE_BODY, "pinocchio")
     x = next(random_states(plant, count=1, seed=3))
     kin.set_state(x)
     M = kin.dynamics()[0]
@@ -170,7 +170,7 @@ def test_pinocchio_kinematics_are_memoized_and_keep_the_drake_context(plant):
     assert kin.dynamics()[0] is M and kin._terms() is terms
     np.testing.assert_array_equal(plant.GetPositionsAndVelocities(kin.context), x)
     # A context set by hand (not memoized) reads the context, as the Drake backend does.
-    fresh = make_kinematics(plant, NAMES, "pinocchio")
+    fresh = make_kinematics(plant, HUMANOID.specs(NAMES), BASE_BODY, "pinocchio")
     plant.SetPositionsAndVelocities(fresh.context, x)
     assert_close(fresh.contact_states(), kin.contact_states(), "by hand")
 
@@ -200,14 +200,15 @@ def test_a_joint_actuators_reflected_inertia_is_pinocchios_armature():
 def test_one_backend_per_controller_plant():
     plant = make_controller_plant()
     RobotKinematics.set_backend(plant, "pinocchio")
-    a = RobotKinematics.shared(plant, NAMES)
+    a = RobotKinematics.shared(plant, HUMANOID.specs(NAMES), BASE_BODY)
     assert isinstance(a, PinocchioKinematics)
-    assert RobotKinematics.shared(plant, NAMES[:2]).backend == "pinocchio"
+    assert RobotKinematics.shared(plant, HUMANOID.specs(NAMES[:2]), BASE_BODY).backend == "pinocchio"
     with pytest.raises(ValueError, match="already use the 'pinocchio' model"):
         RobotKinematics.set_backend(plant, "drake")
     with pytest.raises(ValueError, match="unknown controller model 'mujoco'"):
         RobotKinematics.set_backend(make_controller_plant(), "mujoco")
-    assert type(RobotKinematics.shared(make_controller_plant(), NAMES)) is RobotKinematics
+    other = make_controller_plant()
+    assert type(RobotKinematics.shared(other, HUMANOID.specs(NAMES), BASE_BODY)) is RobotKinematics
 
 
 def test_an_unknown_controller_model_names_the_file_and_the_field():

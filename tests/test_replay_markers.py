@@ -8,7 +8,7 @@ from pydrake.multibody.plant import ExternallyAppliedSpatialForce, MultibodyPlan
 from pydrake.systems.analysis import Simulator
 
 from bfc_drake.cli.run import CAMERA_VIEWS
-from bfc_drake.robot.humanoid import CONTACTS, add_robot
+from bfc_drake.robot.humanoid import CONTACTS, HUMANOID, add_robot
 from bfc_drake.systems import replay_markers as rm
 from bfc_drake.systems.replay_markers import FRICTION_BINS, ReplayMarkers, friction_bin
 
@@ -60,7 +60,7 @@ def plant():
 def _markers(plant, meshcat, pushes=("pelvis",)):
     names = ["RF", "LF"]
     supports = {n: RigidTransform([0.0, -0.1 if n == "RF" else 0.1, 0.0]) for n in names}
-    return ReplayMarkers(meshcat, plant, names, supports, {"RF": 0.8, "LF": 0.5},
+    return ReplayMarkers(meshcat, plant, HUMANOID.specs(names), supports, {"RF": 0.8, "LF": 0.5},
                          com_reference=[0.02, 0.0, 0.78], push_bodies=pushes)
 
 
@@ -183,8 +183,8 @@ def test_a_moving_reference_draws_its_path_and_the_sphere_follows_it(plant):
     names = ["RF", "LF"]
     supports = {n: RigidTransform([0.0, -0.1 if n == "RF" else 0.1, 0.0]) for n in names}
     path = np.stack([np.array([0.02, y, 0.78]) for y in np.linspace(0.0, 0.08, 9)])
-    system = ReplayMarkers(mc, plant, names, supports, {"RF": 0.8, "LF": 0.5}, com_reference=path[0],
-                           push_bodies=(), reference_path=path)
+    system = ReplayMarkers(mc, plant, HUMANOID.specs(names), supports, {"RF": 0.8, "LF": 0.5},
+                           com_reference=path[0], push_bodies=(), reference_path=path)
     sim = Simulator(system)
     ctx = sim.get_mutable_context()
     _fix(plant, system, ctx, [np.zeros(6), np.zeros(6)])
@@ -207,8 +207,8 @@ def test_contact_events_show_which_contacts_the_model_holds(plant):
     names = ["RF", "LF"]
     supports = {n: RigidTransform([0.0, -0.1 if n == "RF" else 0.1, 0.0]) for n in names}
     path = np.stack([np.array([0.02, 0.0, 0.78])] * 2)
-    system = ReplayMarkers(mc, plant, names, supports, {"RF": 0.8, "LF": 0.5}, com_reference=path[0],
-                           push_bodies=(), reference_path=path, contact_events=True)
+    system = ReplayMarkers(mc, plant, HUMANOID.specs(names), supports, {"RF": 0.8, "LF": 0.5},
+                           com_reference=path[0], push_bodies=(), reference_path=path, contact_events=True)
     sim = Simulator(system)
     ctx = sim.get_mutable_context()
     _fix(plant, system, ctx, [np.zeros(6), np.zeros(6)])

@@ -2,13 +2,13 @@
 
 import numpy as np
 
-from bfc_drake.robot.humanoid import make_controller_plant
+from bfc_drake.robot.humanoid import HUMANOID, make_controller_plant
 from bfc_drake.systems.sensors import NOISE_BLOCK, ForceTorqueSensors, tick_noise
 
 
 def _sensors(period=1e-3, seed=3):
     plant = make_controller_plant()
-    return ForceTorqueSensors(plant, ["RF", "LF"], period, force_std=2.0,
+    return ForceTorqueSensors(plant, HUMANOID.specs(["RF", "LF"]), period, force_std=2.0,
                               torque_std=0.5, seed=seed)
 
 

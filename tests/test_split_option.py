@@ -21,7 +21,7 @@ from bfc_drake.config.loading import load_scenario
 from bfc_drake.loop.simulate import run
 from bfc_drake.math.constants import GRAVITY
 from bfc_drake.plant.environment import static_contact_loads
-from bfc_drake.robot.humanoid import CONTACTS, contact_pose_target, kinematic_reach
+from bfc_drake.robot.humanoid import CONTACTS, HUMANOID, contact_pose_target, kinematic_reach
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / "scenarios"
@@ -146,8 +146,9 @@ def test_anchored_regulator_falls_back_with_the_anchors_internal_wrench():
     P = internal_projector(FEET, FLAT)
     for anchor, expected in ((None, F_m - P @ F_m), (F_a, F_m - P @ F_m + P @ F_a)):
         builder = DiagramBuilder()
-        reg = builder.AddSystem(InternalForceRegulator(["RF", "LF"], {"RF": 1.0, "LF": 1.0}, 1e-3,
-                                                       InternalForceConfig(mode="regulated"), anchor=anchor))
+        reg = builder.AddSystem(InternalForceRegulator(
+            HUMANOID.specs(["RF", "LF"]), {"RF": 1.0, "LF": 1.0}, 1e-3, InternalForceConfig(mode="regulated"),
+            anchor=anchor))
         ctx = builder.Build().CreateDefaultContext()
         rc = reg.GetMyMutableContextFromRoot(ctx)
         reg.GetInputPort("contact_states").FixValue(rc, states)

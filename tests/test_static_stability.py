@@ -28,7 +28,7 @@ def test_stance_is_statically_stable_or_says_so(path):
     s = load_scenario(path)
     positions, normals, kn, kr, kp = [], [], [], [], []
     for c in s.contacts:
-        patches = patch_layout(CONTACTS[c.name].kind, s.contact_layout)
+        patches = patch_layout(CONTACTS[c.name].kind, s.contact_layout, CONTACTS[c.name].size)
         params = hydroelastic_parameters(c.stiffness, c.damping, patches, s.time_step)
         k = effective_stiffness(params, patches, s.time_step, s.contact_surface_representation)
         X = contact_pose_target(c.position, c.rpy_deg)

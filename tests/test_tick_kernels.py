@@ -215,10 +215,10 @@ def test_push_outputs_between_and_during_pushes():
 
 def test_the_kinematics_stacked_views_are_the_contact_states():
     from bfc_drake.plant.kinematics import RobotKinematics
-    from bfc_drake.robot.humanoid import make_controller_plant
+    from bfc_drake.robot.humanoid import BASE_BODY, HUMANOID, make_controller_plant
 
     plant = make_controller_plant()
-    kin = RobotKinematics(plant, ["RF", "LF"])
+    kin = RobotKinematics(plant, HUMANOID.specs(["RF", "LF"]), BASE_BODY)
     rng = np.random.default_rng(5)
     x = plant.GetPositionsAndVelocities(plant.CreateDefaultContext())
     x[plant.num_positions():] = 0.3 * rng.standard_normal(plant.num_velocities())
@@ -233,7 +233,7 @@ def test_the_kinematics_stacked_views_are_the_contact_states():
     R, w = kin.base_pose_velocity()
     assert _same(com_state, np.concatenate([p, v, R.ravel(), w]))
     # The same numbers from a context set by hand (no memo).
-    fresh = RobotKinematics(plant, ["RF", "LF"])
+    fresh = RobotKinematics(plant, HUMANOID.specs(["RF", "LF"]), BASE_BODY)
     plant.SetPositionsAndVelocities(fresh.context, x)
     assert _same(fresh.contact_states(), flat) and _same(fresh.com_state(), com_state)
 
@@ -243,11 +243,11 @@ def test_measured_wrenches_are_the_true_ones_plus_the_ticks_noise(noisy):
     from pydrake.math import RigidTransform, RollPitchYaw
     from pydrake.multibody.math import SpatialForce
 
-    from bfc_drake.robot.humanoid import make_controller_plant
+    from bfc_drake.robot.humanoid import HUMANOID, make_controller_plant
     from bfc_drake.systems.sensors import NOISE_BLOCK, ForceTorqueSensors
 
     plant = make_controller_plant()
-    sensors = ForceTorqueSensors(plant, ["RF", "LF"], 1e-3, force_std=2.0 if noisy else 0.0,
+    sensors = ForceTorqueSensors(plant, HUMANOID.specs(["RF", "LF"]), 1e-3, force_std=2.0 if noisy else 0.0,
                                  torque_std=0.5 if noisy else 0.0, seed=7)
     ctx = sensors.CreateDefaultContext()
     rng = np.random.default_rng(3)

@@ -93,9 +93,11 @@ def test_on_a_still_reference_its_plans_are_the_static_mpcs(still):
     ctx = h.diagram.CreateDefaultContext()
     set_initial_state(h, ctx)
     tracking = h.stabilizer
+    robot = h.station.robot_spec
     static = HorizonBalanceForceController(
-        h.controller_plant, h.contact_names, h.q0, {n: c.stiffness for n, c in h.contacts.items()},
-        {n: c.friction for n, c in h.contacts.items()}, s.model_error, s.stabilizer,
+        h.controller_plant, robot.specs(h.contact_names), robot.base_body, h.q0,
+        {n: c.stiffness for n, c in h.contacts.items()}, {n: c.friction for n, c in h.contacts.items()},
+        s.model_error, s.stabilizer,
         control_period=s.control_period, split_weights=s.split_weights)
     np.testing.assert_array_equal(static.qp.A, tracking.qp.A)
     np.testing.assert_array_equal(static.qp.d, tracking.qp.d)

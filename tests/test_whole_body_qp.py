@@ -12,7 +12,7 @@ import pytest
 from bfc_drake.config.schema import Scenario, WholeBodyQpConfig
 from bfc_drake.math.wrenches import contact_wrench_cone
 from bfc_drake.plant.posture import initial_posture
-from bfc_drake.robot.humanoid import CONTACTS, make_controller_plant
+from bfc_drake.robot.humanoid import BASE_BODY, CONTACTS, HUMANOID, make_controller_plant
 from bfc_drake.systems.sensors import unpack_wrenches
 from bfc_drake.systems.whole_body_qp import WholeBodyQP
 
@@ -36,8 +36,9 @@ def setup():
     posture = initial_posture(Scenario(), plant)
     limits = [(*CONTACTS[n].half_size, 1.0) for n in NAMES]
     # Posture weight 0: the contact tasks alone fix the legs, so they must be met exactly.
-    kin_qp = WholeBodyQP(plant, NAMES, posture.q, WholeBodyQpConfig(posture_weight=0.0))
-    force_qp = WholeBodyQP(plant, NAMES, posture.q, WholeBodyQpConfig(), contact_force_mode=True,
+    specs = HUMANOID.specs(NAMES)
+    kin_qp = WholeBodyQP(plant, specs, BASE_BODY, posture.q, WholeBodyQpConfig(posture_weight=0.0))
+    force_qp = WholeBodyQP(plant, specs, BASE_BODY, posture.q, WholeBodyQpConfig(), contact_force_mode=True,
                            contact_limits=limits)
     rng = np.random.default_rng(0)
     v = 0.1 * rng.standard_normal(plant.num_velocities())

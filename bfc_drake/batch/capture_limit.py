@@ -51,8 +51,8 @@ does not bind.
 
 **Choices and approximations.** z is the CoM's initial height (`scenario.initial.com`)
 above the lowest contact (the floor for every scenario of the paper). P is the convex
-hull of the ground projections of every contact face's corners (`CONTACTS[name].size`
-at the contact's pose): for the paper's (a) the two soles. With hands on a table or a
+hull of the ground projections of every contact face's corners (the size of the robot's
+`ContactSpec`, at the contact's pose): for the paper's (a) the two soles. With hands on a table or a
 panel, (b) and (c), that hull is the static support region of vertical contact forces,
 not the LIP's CoP region (a hand's horizontal force at 0.75 m acts on the CoM's
 rotation unlike a foot's), so their limits are indicative only. The LIP ignores the
@@ -304,22 +304,23 @@ def direction_limits(mass: float, com_xy, height: float, polygon, duration: floa
 
 
 @functools.cache
-def robot_mass() -> float:
-    """The humanoid's total mass (kg), from its model (`CalcTotalMass`)."""
-    from bfc_drake.robot.humanoid import make_controller_plant
-
-    plant = make_controller_plant()
+def robot_mass(robot) -> float:
+    """The total mass (kg) of `robot` (a `robot.record.Robot`), from its model
+    (`CalcTotalMass`)."""
+    plant = robot.make_controller_plant()
     return float(plant.CalcTotalMass(plant.CreateDefaultContext()))
 
 
 def contact_face_corners(scenario) -> np.ndarray:
     """The world corners (4 per contact, rows x, y, z) of every contact face of `scenario`,
-    each face `CONTACTS[name].size` centred on its contact frame's origin, in its x-y plane."""
-    from bfc_drake.robot.humanoid import CONTACTS, contact_pose_target
+    each face the size of its robot's `ContactSpec`, centred on its contact frame's origin,
+    in its x-y plane."""
+    from bfc_drake.robot.posture import contact_pose_target
 
+    specs = scenario.robot.load().contacts
     corners = []
     for c in scenario.contacts:
-        hx, hy = CONTACTS[c.name].half_size
+        hx, hy = specs[c.name].half_size
         X_WC = contact_pose_target(c.position, c.rpy_deg)
         for sx, sy in ((1, 1), (-1, 1), (-1, -1), (1, -1)):
             corners.append(X_WC.multiply(np.array([sx * hx, sy * hy, 0.0])))
@@ -339,8 +340,8 @@ def scenario_capture_limits(scenario, directions_deg, push_duration: float | Non
     if not height > 0:
         raise ValueError(f"the CoM ({com[2]:g} m) is not above the lowest contact")
     friction = min(c.friction for c in scenario.contacts)
-    return direction_limits(robot_mass(), com[:2], height, convex_hull(corners[:, :2]), push_duration,
-                            friction, directions_deg)
+    return direction_limits(robot_mass(scenario.robot.load()), com[:2], height, convex_hull(corners[:, :2]),
+                            push_duration, friction, directions_deg)
 
 
 def _set_options(command: str) -> list[str]:

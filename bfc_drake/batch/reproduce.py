@@ -179,7 +179,6 @@ def _load_log(run_dir):
 def _figures(out: Path, logs: dict, scenarios: dict) -> list[dict]:
     """The counterparts of Figs. 3–8 from the runs' logs; each {file, caption}."""
     from bfc_drake.loop import plots
-    from bfc_drake.robot.humanoid import CONTACTS
 
     figures = []
 
@@ -197,7 +196,9 @@ def _figures(out: Path, logs: dict, scenarios: dict) -> list[dict]:
 
     def cop(name, runs, exp, contact, caption):
         if any(contact in np.asarray(log["contact_names"]).tolist() for log in runs.values()):
-            plots.cop_plot(runs, contact, out / name, CONTACTS[contact].half_size, pushes(exp))
+            scenario = next(s for (e, _), s in scenarios.items() if e == exp)  # the runs' robot
+            half_size = scenario.robot.load().contacts[contact].half_size
+            plots.cop_plot(runs, contact, out / name, half_size, pushes(exp))
             figures.append({"file": name, "caption": caption})
 
     com("fig3_com_error_a.png", overlay("a"), "a", "(a) CoM x error, the BFCs vs baseline (cf. Fig. 3)")

@@ -310,10 +310,9 @@ def comparison_markdown(comparison: dict) -> str:
 def _triangles(layout: str, scenario: Scenario) -> int:
     """Triangles of one contact's rigid patches (the first contact's) in `layout`."""
     from bfc_drake.robot.contact_model import patch_layout, read_obj_triangles
-    from bfc_drake.robot.humanoid import CONTACTS
 
-    kind = CONTACTS[scenario.contacts[0].name].kind
-    return int(sum(len(read_obj_triangles(p.mesh)) for p in patch_layout(kind, layout)))
+    spec = scenario.robot.load().contacts[scenario.contacts[0].name]
+    return int(sum(len(read_obj_triangles(p.mesh)) for p in patch_layout(spec.kind, layout, spec.size)))
 
 
 def markdown(report: dict) -> str:

@@ -38,7 +38,6 @@ from bfc_drake.config.schema import (
 from bfc_drake.loop import interrupt, plots
 from bfc_drake.loop.simulate import run
 from bfc_drake.resources import SCENARIOS_DIR
-from bfc_drake.robot.humanoid import CONTACTS
 
 LABELS = {"bfc": "balance-force (BFC)", "regulated": "regulated BFC", "constrained": "constrained BFC",
           "mpc": "MPC BFC", "feet_damping": "feet damping (baseline)"}
@@ -241,7 +240,8 @@ def compare(scenario: Scenario, out_dir: Path, progress: bool = True,
     plots.com_error_plot(logs, out / "com_error_x.png", scenario.pushes,
                          title=f"{scenario.name}: CoM position error (x), cf. Fig. 3")
     foot = "RF" if "RF" in [c.name for c in scenario.contacts] else scenario.contacts[0].name
-    plots.cop_plot(logs, foot, out / f"cop_x_{foot}.png", CONTACTS[foot].half_size, scenario.pushes)
+    plots.cop_plot(logs, foot, out / f"cop_x_{foot}.png", scenario.robot.load().contacts[foot].half_size,
+                   scenario.pushes)
     rows = {k: _row(r.metrics) for k, r in runs.items()}
     (out / "comparison.json").write_text(json.dumps({"scenario": scenario.name, "controllers": list(rows),
                                                      "runs": rows}, indent=2))

@@ -55,7 +55,6 @@ from bfc_drake.config.schema import (
 from bfc_drake.loop.station import Station
 from bfc_drake.plant.contacts import Contact
 from bfc_drake.plant.kinematics import RobotKinematics
-from bfc_drake.robot.humanoid import make_controller_plant
 from bfc_drake.systems.actuation_hold import ControlHold
 from bfc_drake.systems.balance_force import BalanceForceController, single_rigid_body
 from bfc_drake.systems.constrained_balance_force import ConstrainedBalanceForceController
@@ -85,10 +84,14 @@ def make_stabilizer(scenario: Scenario, controller_plant, q0, contacts: dict[str
     `TrackingHorizonBalanceForceController`) or feet damping.
 
     `contacts`: the station's records (`Station.contacts`); each stabilizer's
-    arguments (names, stiffness, friction, CoP box) are built from them.
+    arguments (names, stiffness, friction, CoP box) are built from them, its contacts'
+    specs and base body from the scenario's robot (`Scenario.robot`), whose model
+    `controller_plant` holds.
     """
     st = scenario.stabilizer
     names = list(contacts)
+    robot = scenario.robot.load()
+    specs, base = robot.specs(names), robot.base_body
     if isinstance(st, HoldConfig):
         return HoldStabilizer(len(names), st.kp, st.kd, st.kp_rot, st.kd_rot)
     stiffness = {n: c.stiffness for n, c in contacts.items()}
@@ -101,7 +104,7 @@ def make_stabilizer(scenario: Scenario, controller_plant, q0, contacts: dict[str
         from bfc_drake.config.motion import contact_schedule  # noqa: PLC0415
 
         tracking = dict(
-            path=tracking_path(scenario.motion, controller_plant, q0, contacts,
+            path=tracking_path(scenario.motion, controller_plant, q0, contacts, base,
                                scenario.estimation.base_rpy_bias_deg),
             gain_fraction_step=scenario.motion.gain_fraction_step, table_step=scenario.motion.table_step,
             base_rpy_bias_deg=scenario.estimation.base_rpy_bias_deg, split_weights=scenario.split_weights,
@@ -112,67 +115,71 @@ def make_stabilizer(scenario: Scenario, controller_plant, q0, contacts: dict[str
         )
         if isinstance(st, HorizonBalanceForceConfig):
             return TrackingHorizonBalanceForceController(
-                controller_plant, names, q0, contact_stiffness=stiffness, contact_friction=friction,
+                controller_plant, specs, base, q0, contact_stiffness=stiffness, contact_friction=friction,
                 model_error=scenario.model_error, config=st, control_period=scenario.control_period,
                 **tracking)
         return TrackingBalanceForceController(
-            controller_plant, names, q0, contact_stiffness=stiffness, contact_friction=friction,
+            controller_plant, specs, base, q0, contact_stiffness=stiffness, contact_friction=friction,
             model_error=scenario.model_error, config=st, **tracking)
     if isinstance(st, BalanceForceConfig):
         return BalanceForceController(
-            controller_plant, names, q0, contact_stiffness=stiffness, contact_friction=friction,
+            controller_plant, specs, base, q0, contact_stiffness=stiffness, contact_friction=friction,
             model_error=scenario.model_error, config=st,
             base_rpy_bias_deg=scenario.estimation.base_rpy_bias_deg, split_weights=scenario.split_weights,
             **split,
         )
     if isinstance(st, HorizonBalanceForceConfig):
         return HorizonBalanceForceController(
-            controller_plant, names, q0, contact_stiffness=stiffness, contact_friction=friction,
+            controller_plant, specs, base, q0, contact_stiffness=stiffness, contact_friction=friction,
             model_error=scenario.model_error, config=st, control_period=scenario.control_period,
             base_rpy_bias_deg=scenario.estimation.base_rpy_bias_deg, **split,
         )
     if isinstance(st, ConstrainedBalanceForceConfig):
         return ConstrainedBalanceForceController(
-            controller_plant, names, q0, contact_stiffness=stiffness, contact_friction=friction,
+            controller_plant, specs, base, q0, contact_stiffness=stiffness, contact_friction=friction,
             model_error=scenario.model_error, config=st, control_period=scenario.control_period,
             base_rpy_bias_deg=scenario.estimation.base_rpy_bias_deg, **split,
         )
     if isinstance(st, FeetDampingConfig):
-        mass, _, p_com, _, _ = single_rigid_body(controller_plant, q0)
-        specs = {n: c.limits for n, c in contacts.items()}
+        mass, _, p_com, _, _ = single_rigid_body(controller_plant, q0, base)
+        limits = {n: c.limits for n, c in contacts.items()}
         # (k_z, c_z, k_pitch, c_pitch) of each contact, for its ZMP lag
         normal_pitch = {n: (k.linear_stiffness[2], k.linear_damping[2], k.angular_stiffness[1],
                             k.angular_damping[1]) for n, k in stiffness.items()}
-        return FeetDampingStabilizer(names, mass, p_com, specs, st, scenario.control_period,
+        return FeetDampingStabilizer(names, mass, p_com, limits, st, scenario.control_period,
+                                     contact_kinds={c.name: c.kind for c in specs},
                                      contact_stiffness=normal_pitch)
     raise TypeError(f"unsupported stabilizer {type(st).__name__}")
 
 
-def tracking_path(motion: MotionConfig, controller_plant, q0, contacts: dict[str, Contact],
+def tracking_path(motion: MotionConfig, controller_plant, q0, contacts: dict[str, Contact], base_body: str,
                   base_rpy_bias_deg=(0.0, 0.0, 0.0)):
     """The CoM path of `motion` from the CoM the controller designs at (its initial
-    posture, with the estimator's bias), toward the contacts' frames at that posture."""
+    posture, with the estimator's bias), toward the contacts' frames at that posture;
+    `base_body`: the robot's floating base."""
     from bfc_drake.config.motion import motion_path  # noqa: PLC0415
     from bfc_drake.systems.sensors import biased_positions  # noqa: PLC0415
 
-    q = biased_positions(controller_plant, q0, base_rpy_bias_deg)
-    _, _, p_com, _, ctx = single_rigid_body(controller_plant, q)
+    q = biased_positions(controller_plant, q0, base_rpy_bias_deg, base_body)
+    _, _, p_com, _, ctx = single_rigid_body(controller_plant, q, base_body)
     positions = {n: controller_plant.GetFrameByName(c.frame).CalcPoseInWorld(ctx).translation()
                  for n, c in contacts.items()}
     return motion_path(motion, p_com, positions)
 
 
-def split_anchor(scenario: Scenario, stabilizer, controller_plant, q0, contacts: dict[str, Contact]):
+def split_anchor(scenario: Scenario, stabilizer, controller_plant, q0, contacts: dict[str, Contact],
+                 base_body: str):
     """The internal-force regulator's anchor: None with `split: least_norm` (the least
     internal wrench); with `min_friction`, the static min_friction split (n, 6): the
     stabilizer's own x* wrenches where it has them (`gains.wrenches_local`, the BFC's),
-    else `friction_split.min_friction_wrenches` at the initial posture."""
+    else `friction_split.min_friction_wrenches` at the initial posture (`base_body`: the
+    robot's floating base)."""
     if scenario.split != "min_friction":
         return None
     gains = getattr(stabilizer, "gains", None)
     if gains is not None and getattr(gains, "wrenches_local", None) is not None:
         return np.asarray(gains.wrenches_local, float)
-    mass, _, p_com, _, ctx = single_rigid_body(controller_plant, q0)
+    mass, _, p_com, _, ctx = single_rigid_body(controller_plant, q0, base_body)
     poses = [controller_plant.GetFrameByName(c.frame).CalcPoseInWorld(ctx) for c in contacts.values()]
     fc = scenario.internal_forces
     return min_friction_wrenches(
@@ -281,9 +288,10 @@ def add_controller(builder: DiagramBuilder, station: Station, scenario: Scenario
     `stabilizer`. `contact_force_mode`: the QP also produces the contact wrenches the
     torque layer assumes (the feet-damping baseline); None = when the scenario's
     stabilizer is `FeetDampingConfig`. The systems' contact arguments come from the
-    station's records (`Station.contacts`, in the scenario's order). The estimator, the
-    QP and the torque layer share one `RobotKinematics` of a new controller plant, on the
-    scenario's `controller_model`.
+    station's records (`Station.contacts`, in the scenario's order) and its robot
+    (`Station.robot_spec`: the contacts' specs, the base body). The estimator, the QP and
+    the torque layer share one `RobotKinematics` of a new controller plant of that robot,
+    on the scenario's `controller_model`.
 
     Raises, before adding anything: `ScenarioError` for a scenario a file would be
     refused for (`config.api_checks.validate_scenario`); `ValueError` for a station that
@@ -296,7 +304,9 @@ def add_controller(builder: DiagramBuilder, station: Station, scenario: Scenario
     n = len(names)
     force_mode = (isinstance(scenario.stabilizer, FeetDampingConfig)
                   if contact_force_mode is None else contact_force_mode)
-    controller_plant = make_controller_plant()
+    robot = station.robot_spec
+    specs, base = robot.specs(names), robot.base_body
+    controller_plant = robot.make_controller_plant()
     # The estimator, the QP and the torque layer share this plant's kinematics, on the
     # scenario's model (`controller_model`).
     RobotKinematics.set_backend(controller_plant, scenario.controller_model)
@@ -311,7 +321,7 @@ def add_controller(builder: DiagramBuilder, station: Station, scenario: Scenario
 
     estimator = builder.AddNamedSystem(
         "state_estimator",
-        StateEstimator(controller_plant, names, scenario.estimation.base_rpy_bias_deg),
+        StateEstimator(controller_plant, specs, base, scenario.estimation.base_rpy_bias_deg),
     )
     if stabilizer is None:
         stabilizer = make_stabilizer(scenario, controller_plant, q0, contacts)
@@ -327,13 +337,13 @@ def add_controller(builder: DiagramBuilder, station: Station, scenario: Scenario
     limits = [c.limits for c in contacts.values()]
     qp = builder.AddNamedSystem(
         "whole_body_qp",
-        WholeBodyQP(controller_plant, names, q0, scenario.qp, contact_force_mode=force_mode,
+        WholeBodyQP(controller_plant, specs, base, q0, scenario.qp, contact_force_mode=force_mode,
                     contact_limits=limits),
     )
     torque = builder.AddNamedSystem(
         "passivity_torque",
         PassivityTorqueController(
-            controller_plant, names, scenario.control_period, scenario.torque.passivity_lambda,
+            controller_plant, specs, base, scenario.control_period, scenario.torque.passivity_lambda,
             scenario.torque.use_measured_wrenches, scenario.torque.reset_base_reference,
             scenario.torque.reference_leak,
         ),
@@ -376,9 +386,9 @@ def add_controller(builder: DiagramBuilder, station: Station, scenario: Scenario
         # (the split the reference was built with, `split_weights` included).
         moving = reference is not None
         anchor = (reference.table.at(0.0).wrenches_local if moving
-                  else split_anchor(scenario, stabilizer, controller_plant, q0, contacts))
+                  else split_anchor(scenario, stabilizer, controller_plant, q0, contacts, base))
         regulator = builder.AddNamedSystem("internal_force_regulator", InternalForceRegulator(
-            names, {n: c.friction for n, c in contacts.items()}, scenario.control_period,
+            specs, {n: c.friction for n, c in contacts.items()}, scenario.control_period,
             scenario.internal_forces, anchor=anchor, moving_anchor=moving,
             load_weighting=scenario.split_load))
         if moving:

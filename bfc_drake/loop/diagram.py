@@ -117,7 +117,7 @@ def add_replay_markers(builder: DiagramBuilder, scenario: Scenario, meshcat: Mes
     moving reference's CoM and path (with a `motion:` block)."""
     events = controller.reference is not None and controller.reference.table.reference.schedule is not None
     markers = builder.AddNamedSystem("replay_markers", ReplayMarkers(
-        meshcat, station.plant, list(station.contacts),
+        meshcat, station.plant, station.robot_spec.specs(station.contacts),
         supports={n: c.X_WC for n, c in station.contacts.items()},
         friction={n: c.friction for n, c in station.contacts.items()},
         com_reference=station.posture.com, push_bodies=[p.body for p in scenario.pushes],

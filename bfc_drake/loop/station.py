@@ -4,7 +4,8 @@ examples/hardware_sim `MakeHardwareStation` and the manipulation course's statio
 `add_station(builder, scenario)` adds a Diagram named `station` that holds
 
     MultibodyPlant `plant` (hydroelastic, discrete SAP or lagged) <-> SceneGraph `scene_graph`
-      the robot, the visible supports, one compliant half space per contact
+      the scenario's robot (`Scenario.robot`, a `robot.record.Robot`), the visible
+      supports, one compliant half space per contact
       (and, with `plant.friction_model: compliant_shear`, the shear pads)
     ForceTorqueSensors `ft_sensors`: the weld reactions as contact wrenches, seeded noise
     PushGenerator `push` -> the plant's applied spatial forces
@@ -43,7 +44,8 @@ from bfc_drake.plant import compliant_shear
 from bfc_drake.plant.assembly import assemble_plant
 from bfc_drake.plant.contacts import Contact
 from bfc_drake.plant.posture import initial_posture
-from bfc_drake.robot.humanoid import InitialPosture, make_controller_plant
+from bfc_drake.robot.posture import InitialPosture
+from bfc_drake.robot.record import Robot
 from bfc_drake.systems.push import PushGenerator
 from bfc_drake.systems.replay_markers import RECORDING_FPS, camera_pose
 from bfc_drake.systems.sensors import ForceTorqueSensors
@@ -56,13 +58,15 @@ class Station:
     """Handles of the station sub-Diagram (module docstring): its systems and ports.
 
     The port fields are the station Diagram's exported ports: connect them in the
-    outer builder. `posture` is the initial state (`diagram.set_initial_state`).
+    outer builder. `posture` is the initial state (`diagram.set_initial_state`);
+    `robot_spec` the robot (its model is `robot`, its contacts' specs those of `contacts`).
     """
 
     diagram: Diagram
     plant: MultibodyPlant
     scene_graph: SceneGraph
     robot: ModelInstanceIndex
+    robot_spec: Robot
     contacts: dict[str, Contact]  # one record per contact, in the scenario's order
     sensors: ForceTorqueSensors
     push: PushGenerator
@@ -94,7 +98,8 @@ def add_station(builder: DiagramBuilder, scenario: Scenario, meshcat: Meshcat | 
                 camera: str = "three_quarter") -> Station:
     """Add the station of `scenario` (module docstring) to `builder`, as a Diagram.
 
-    The initial posture is solved here (IK on a robot-only plant, `initial_posture`).
+    The robot is the scenario's (`Scenario.robot`, loaded from its preset). The initial
+    posture is solved here (IK on a robot-only plant, `initial_posture`).
     With a `meshcat`: a `MeshcatVisualizer` (robot, supports) at the recording rate,
     and the camera set to `camera` (`three_quarter`, `side` or `front`,
     `replay_markers.camera_pose`).
@@ -110,14 +115,13 @@ def add_station(builder: DiagramBuilder, scenario: Scenario, meshcat: Meshcat | 
                          "builder (build another diagram for another scenario)")
     inner = DiagramBuilder()
     parts = assemble_plant(inner, scenario)
-    plant, robot = parts.plant, parts.robot
-    posture = initial_posture(scenario, make_controller_plant())
-    names = list(parts.contacts)
+    plant, robot, robot_spec = parts.plant, parts.robot, parts.robot_spec
+    posture = initial_posture(scenario, robot_spec.make_controller_plant())
     noise = scenario.sensor_noise
     sensors = inner.AddNamedSystem(
         "ft_sensors",
-        ForceTorqueSensors(plant, names, scenario.control_period, noise.force_std,
-                           noise.torque_std, noise.seed),
+        ForceTorqueSensors(plant, robot_spec.specs(parts.contacts), scenario.control_period,
+                           noise.force_std, noise.torque_std, noise.seed),
     )
     push = inner.AddNamedSystem("push", PushGenerator(plant, scenario.pushes))
     inner.Connect(plant.get_reaction_forces_output_port(), sensors.GetInputPort("reaction_forces"))
@@ -146,7 +150,7 @@ def add_station(builder: DiagramBuilder, scenario: Scenario, meshcat: Meshcat | 
     builder.AddNamedSystem(STATION_NAME, diagram)
     out = diagram.GetOutputPort
     return Station(
-        diagram=diagram, plant=plant, scene_graph=parts.scene_graph, robot=robot,
+        diagram=diagram, plant=plant, scene_graph=parts.scene_graph, robot=robot, robot_spec=robot_spec,
         contacts=parts.contacts, sensors=sensors, push=push, posture=posture,
         actuation_input=diagram.GetInputPort("actuation"), state_output=out("state"),
         measured_wrenches=out("measured_wrenches"), true_wrenches=out("true_wrenches"),

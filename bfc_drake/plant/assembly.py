@@ -25,7 +25,7 @@ from bfc_drake.plant.environment import (
     apply_collision_filters,
     scene_graph_config,
 )
-from bfc_drake.robot.humanoid import add_robot
+from bfc_drake.robot.record import Robot
 
 
 def make_plant_config(scenario: Scenario) -> MultibodyPlantConfig:
@@ -56,6 +56,7 @@ class PlantParts:
     scene_graph: SceneGraph
     robot: ModelInstanceIndex
     contacts: dict[str, Contact]  # by name, in the scenario's order
+    robot_spec: Robot  # the scenario's robot, whose model `robot` is
     shear_pads: compliant_shear.ShearPads | None = None  # with the compliant_shear pads
 
 
@@ -63,8 +64,8 @@ def assemble_plant(builder: DiagramBuilder, scenario: Scenario, *, time_step: fl
                    with_supports: bool = True, shear_pads: bool | None = None,
                    shear_springs: dict | None = None,
                    pad: compliant_shear.PadConfig | None = None) -> PlantParts:
-    """The plant and SceneGraph of `scenario`, in `builder`: robot, visible supports,
-    (shear pads,) compliant contacts; finalized, collision filters applied.
+    """The plant and SceneGraph of `scenario`, in `builder`: its robot (`Scenario.robot`),
+    visible supports, (shear pads,) compliant contacts; finalized, collision filters applied.
 
     Args:
         time_step: overrides the scenario's (0 = continuous; pads without springs).
@@ -81,7 +82,8 @@ def assemble_plant(builder: DiagramBuilder, scenario: Scenario, *, time_step: fl
         config.time_step = time_step
     plant, scene_graph = AddMultibodyPlant(config, scene_graph_config(), builder)
     plant.set_name("plant")
-    robot = add_robot(plant)
+    robot_spec = scenario.robot.load()
+    robot = robot_spec.add_to(plant)
     if with_supports:
         add_supports(plant, scenario)
     pads = compliant_shear.add_shear_pads(plant, scenario, shear_springs, pad) if shear_pads else None
@@ -90,7 +92,7 @@ def assemble_plant(builder: DiagramBuilder, scenario: Scenario, *, time_step: fl
     apply_collision_filters(plant, scene_graph, robot, contacts)
     if pads is not None and plant.time_step() > 0:
         compliant_shear.connect_shear_pads(builder, plant, pads)
-    return PlantParts(plant, scene_graph, robot, contacts, pads)
+    return PlantParts(plant, scene_graph, robot, contacts, robot_spec, pads)
 
 
 @dc.dataclass
@@ -102,6 +104,7 @@ class ContactPlant:
     scene_graph: object
     robot: object
     contacts: dict[str, Contact]
+    robot_spec: Robot  # the scenario's robot, whose model `robot` is
     patch_bodies: dict | None = None  # name -> body carrying the patches; None = sole/palm
     shear_pads: compliant_shear.ShearPads | None = None  # with the pads
 
@@ -126,7 +129,7 @@ def make_contact_plant(scenario: Scenario, time_step: float | None = None,
     diagram = builder.Build()
     pads = parts.shear_pads
     return ContactPlant(diagram, parts.plant, parts.scene_graph, parts.robot, parts.contacts,
-                        pads.pads if pads is not None else None, pads)
+                        parts.robot_spec, pads.pads if pads is not None else None, pads)
 
 
 def make_shear_contact_plant(scenario: Scenario, time_step: float | None = None,

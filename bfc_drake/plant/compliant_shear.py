@@ -51,7 +51,6 @@ from bfc_drake.robot.contact_model import (
     hydroelastic_parameters,
     patch_layout,
 )
-from bfc_drake.robot.humanoid import CONTACTS
 
 MODEL_INSTANCE = "shear_pads"
 AXES = ("x", "y", "yaw")
@@ -121,8 +120,10 @@ def shear_springs_like_model(scenario: Scenario, stiffness: dict[str, ContactSti
 def predicted_rotational_stiffness(scenario: Scenario) -> dict[str, ContactStiffness]:
     """`contact_model.effective_stiffness` of each contact, before any plant exists."""
     out = {}
+    robot = scenario.robot.load()
     for c in scenario.contacts:
-        patches = patch_layout(CONTACTS[c.name].kind, scenario.contact_layout)
+        spec = robot.contacts[c.name]
+        patches = patch_layout(spec.kind, scenario.contact_layout, spec.size)
         params = hydroelastic_parameters(c.stiffness, c.damping, patches, scenario.time_step,
                                          friction=c.friction)
         out[c.name] = effective_stiffness(params, patches, scenario.time_step,
@@ -157,8 +158,9 @@ def add_shear_pads(plant, scenario: Scenario, springs: dict[str, ShearSpring] | 
     instance = plant.AddModelInstance(MODEL_INSTANCE)
     dt = plant.time_step()
     pads, joints = {}, {}
+    robot = scenario.robot.load()
     for c in scenario.contacts:
-        spec = CONTACTS[c.name]
+        spec = robot.contacts[c.name]
         link = plant.GetBodyByName(spec.body)
         zero = SpatialInertia.Zero()
         bx = plant.AddRigidBody(f"{c.name}_shear_x", instance, zero)

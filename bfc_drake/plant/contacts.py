@@ -2,8 +2,8 @@
 
 A contact's numbers come from three places: the scenario's `ContactConfig` (the
 input: where the contact is placed, Table I's stiffness and damping, its friction),
-the robot's `ContactSpec` (`robot.humanoid.CONTACTS`: which link and frame carry it,
-the size of its face) and what the environment registered for it in the plant
+the robot's `ContactSpec` (`robot.record`, the scenario's robot's `contacts`: which link
+and frame carry it, the size of its face) and what the environment registered for it in the plant
 (`environment.add_contacts`: the undeformed support surface, the hydroelastic
 parameters, the 6-D stiffness and damping they give, the geometry ids). A `Contact`
 holds all of it. It is built once per contact when the plant is assembled

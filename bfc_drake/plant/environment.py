@@ -36,7 +36,7 @@ from bfc_drake.robot.contact_model import (
     patch_layout,
     static_normal_forces,
 )
-from bfc_drake.robot.humanoid import CONTACTS, contact_pose_target, make_controller_plant
+from bfc_drake.robot.posture import contact_pose_target
 
 # The smallest static load a regularized contact's Hunt–Crossley dissipation is
 # calibrated at (N): d = (c − δt·k)/f_n diverges for an unloaded contact.
@@ -86,9 +86,10 @@ def static_normal_loads(scenario: Scenario, mass: float, targets, loaded=None) -
     out = np.zeros(len(keep))
     if scenario.split == "min_friction":
         fc = scenario.internal_forces
+        specs = scenario.robot.load().contacts
         out[idx] = min_friction_wrenches(
             mass, com, positions, [t.rotation().matrix() for t in targets],
-            [c.friction for c in contacts], [CONTACTS[c.name].half_size for c in contacts],
+            [c.friction for c in contacts], [specs[c.name].half_size for c in contacts],
             cop_margin=fc.split_region_margin, min_normal_force=fc.min_normal_force)[:, 2]
     else:
         out[idx] = static_normal_forces(mass, com, positions, [t.rotation().col(2) for t in targets])
@@ -98,7 +99,7 @@ def static_normal_loads(scenario: Scenario, mass: float, targets, loaded=None) -
 def static_contact_loads(scenario: Scenario) -> dict[str, float]:
     """Each contact's normal load in the scenario's initial stance (N), as the preload
     uses it (`static_normal_loads`, the scenario's split)."""
-    cp = make_controller_plant()
+    cp = scenario.robot.load().make_controller_plant()
     mass = cp.CalcTotalMass(cp.CreateDefaultContext())
     targets = [contact_pose_target(c.position, c.rpy_deg) for c in scenario.contacts]
     fn = static_normal_loads(scenario, mass, targets)
@@ -138,14 +139,15 @@ def add_contacts(
 
     `patch_bodies` gives, per contact name, the body that carries its patches (the
     pads of `compliant_shear.add_shear_pads`, whose frame is the contact frame at
-    rest); by default the sole or palm link.
+    rest); by default the sole or palm link of the scenario's robot (`Scenario.robot`).
     """
     out = {}
     v_s = scenario.plant.resolved_stiction_tolerance()
     loads = static_contact_loads(scenario) if v_s is not None else {}
+    robot = scenario.robot.load()
     for c in scenario.contacts:
-        spec = CONTACTS[c.name]
-        patches = patch_layout(spec.kind, scenario.contact_layout)
+        spec = robot.contacts[c.name]
+        patches = patch_layout(spec.kind, scenario.contact_layout, spec.size)
         params = hydroelastic_parameters(
             c.stiffness,
             c.damping,

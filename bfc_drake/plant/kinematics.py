@@ -17,7 +17,7 @@ and the BFC's outputs u_i = (p̈_rel, ω̇_rel) (eq. 7) map to accelerations thr
 These depend on the joints alone: the base columns of J_rel vanish (tested).
 
 **Computed once per tick** (docs/results.md, "Performance: compiled kernels"):
-`RobotKinematics.shared(plant, contact_names)` is one instance per controller plant
+`RobotKinematics.shared(plant, contacts, base_body)` is one instance per controller plant
 and contact list, which every system of a closed loop uses. Its results are
 memoized per state: `set_state(x)` with the state of the last call (bit for bit)
 keeps them, another state clears them. So the
@@ -41,6 +41,7 @@ estimator, QP and torque layer, uses the same.
 
 import dataclasses as dc
 import weakref
+from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
@@ -55,7 +56,7 @@ from bfc_drake.math.compiled_kernels import (
     perturbed_positions,
 )
 from bfc_drake.math.compiled_kernels import generalized_contact_forces as compiled_generalized_contact_forces
-from bfc_drake.robot.humanoid import BASE_BODY, CONTACTS
+from bfc_drake.robot.record import ContactSpec
 
 
 @dc.dataclass
@@ -101,7 +102,7 @@ class StackedContacts(NamedTuple):
         return self.flat.reshape(-1, 18)[:, 15:18]
 
 
-_SHARED = weakref.WeakKeyDictionary()  # plant -> {contact names: RobotKinematics}
+_SHARED = weakref.WeakKeyDictionary()  # plant -> {(contacts, base body): RobotKinematics}
 _BACKENDS = weakref.WeakKeyDictionary()  # plant -> its backend (`set_backend`), "drake" if unset
 
 
@@ -112,13 +113,13 @@ class RobotKinematics:
     backend = "drake"
 
     @classmethod
-    def shared(cls, plant, contact_names) -> "RobotKinematics":
-        """The one instance for `plant` and these contacts (created on first use), of
-        the plant's backend (`set_backend`; whichever class this is called on)."""
+    def shared(cls, plant, contacts: Sequence[ContactSpec], base_body: str) -> "RobotKinematics":
+        """The one instance for `plant`, these contacts and this base (created on first
+        use), of the plant's backend (`set_backend`; whichever class this is called on)."""
         per_plant = _SHARED.setdefault(plant, {})
-        key = tuple(contact_names)
+        key = (tuple(contacts), base_body)
         if key not in per_plant:
-            per_plant[key] = make_kinematics(plant, key, _BACKENDS.get(plant, "drake"))
+            per_plant[key] = make_kinematics(plant, *key, _BACKENDS.get(plant, "drake"))
         return per_plant[key]
 
     @staticmethod
@@ -134,16 +135,19 @@ class RobotKinematics:
                              f"model, not '{backend}': set the backend before the systems are built")
         _BACKENDS[plant] = backend
 
-    def __init__(self, plant, contact_names):
+    def __init__(self, plant, contacts: Sequence[ContactSpec], base_body: str):
+        """`contacts`: the robot's `ContactSpec`s of the contacts, in order (their frames);
+        `base_body`: the robot's floating base body."""
         self.plant = plant
         self.context = plant.CreateDefaultContext()
         self._scratch = plant.CreateDefaultContext()  # Ṁ's perturbed positions
         self._x = None  # the state of the memo, a private copy
         self._x_bytes = b""
         self._memo = {}
-        self.contact_names = list(contact_names)
-        self.frames = [plant.GetFrameByName(CONTACTS[n].frame) for n in self.contact_names]
-        self.base = plant.GetBodyByName(BASE_BODY)
+        self.contact_specs = tuple(contacts)
+        self.contact_names = [c.name for c in self.contact_specs]
+        self.frames = [plant.GetFrameByName(c.frame) for c in self.contact_specs]
+        self.base = plant.GetBodyByName(base_body)
         self.base_frame = self.base.body_frame()
         self.world = plant.world_frame()
         self.nq = plant.num_positions()
@@ -415,12 +419,12 @@ class PinocchioKinematics(RobotKinematics):
 
     backend = "pinocchio"
 
-    def __init__(self, plant, contact_names):
-        super().__init__(plant, contact_names)
+    def __init__(self, plant, contacts: Sequence[ContactSpec], base_body: str):
+        super().__init__(plant, contacts, base_body)
         # Imported here: a Drake-model controller does not load Pinocchio.
         from bfc_drake.plant.pinocchio_model import PinocchioRobotModel  # noqa: PLC0415
 
-        self.model = PinocchioRobotModel(plant, [CONTACTS[n].frame for n in self.contact_names])
+        self.model = PinocchioRobotModel(plant, [c.frame for c in self.contact_specs])
 
     @property
     def context(self):
@@ -483,8 +487,9 @@ class PinocchioKinematics(RobotKinematics):
         return self._terms().Mdot
 
 
-def make_kinematics(plant, contact_names, backend: str = "drake") -> RobotKinematics:
+def make_kinematics(plant, contacts: Sequence[ContactSpec], base_body: str,
+                    backend: str = "drake") -> RobotKinematics:
     """A new (not shared) kinematics of `plant` on `backend` (`CONTROLLER_MODELS`)."""
     if backend not in CONTROLLER_MODELS:
         raise ValueError(f"unknown controller model '{backend}', allowed: {list(CONTROLLER_MODELS)}")
-    return (PinocchioKinematics if backend == "pinocchio" else RobotKinematics)(plant, contact_names)
+    return (PinocchioKinematics if backend == "pinocchio" else RobotKinematics)(plant, contacts, base_body)

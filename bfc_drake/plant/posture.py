@@ -5,11 +5,12 @@ from pydrake.multibody.plant import MultibodyPlant
 from bfc_drake.config.motion import initially_free_contacts
 from bfc_drake.config.schema import Scenario
 from bfc_drake.plant.environment import static_normal_loads
-from bfc_drake.robot.humanoid import InitialPosture, contact_pose_target, solve_initial_posture
+from bfc_drake.robot.posture import InitialPosture, contact_pose_target, solve_initial_posture
 
 
 def initial_posture(scenario: Scenario, controller_plant: MultibodyPlant) -> InitialPosture:
-    """IK from the contact placements, each pressed by its static deflection (its static
+    """IK of the scenario's robot (`Scenario.robot`, whose model `controller_plant` holds)
+    from the contact placements, each pressed by its static deflection (its static
     normal load, `environment.static_normal_loads`, over its stiffness); a contact that
     starts free (its first `motion.contacts` event an addition) is placed its event's
     `height` above its site along the site's normal, and carries nothing."""
@@ -28,6 +29,6 @@ def initial_posture(scenario: Scenario, controller_plant: MultibodyPlant) -> Ini
         targets[name] = type(X)(X.rotation(), X.translation() + height * X.rotation().col(2))
     free_yaw = [c.name for c in scenario.contacts if c.free_yaw]
     return solve_initial_posture(
-        controller_plant, targets, scenario.initial.com, scenario.initial.base_rpy_deg,
+        scenario.robot.load(), controller_plant, targets, scenario.initial.com, scenario.initial.base_rpy_deg,
         free_yaw=free_yaw,
     )

@@ -47,9 +47,8 @@ from bfc_drake.math.constants import GRAVITY
 from bfc_drake.math.so3 import skew
 from bfc_drake.resources import MESH_DIR
 
-# Contact faces (x, y sizes in the contact frame), from the robot model.
-SOLE_SIZE = (0.23, 0.13)
-PALM_SIZE = (0.105, 0.135)
+# The face meshes (`models/meshes/`, by kind) are made for the humanoid's faces, a
+# 0.23 × 0.13 m sole and a 0.105 × 0.135 m palm (`models/tools/make_model.py`).
 # The corner layouts (docs/results.md, "Performance"): four 2 × 2 cm patches centred on
 # the corners of the sole or palm. `corners` (the default): 1 × 1 cells
 # (2 triangles a patch), the four patches in one mesh per face (one geometry pair per
@@ -77,10 +76,10 @@ class Patch:
     offset: tuple[float, float]
 
 
-def patch_layout(kind: str, layout: str) -> list[Patch]:
-    """The patches of a `sole` or `palm` face for a layout: `corners` (and its finer
-    `corners_2x1`, `corners_2x2`) or `flat`."""
-    size = SOLE_SIZE if kind == "sole" else PALM_SIZE
+def patch_layout(kind: str, layout: str, size: tuple[float, float]) -> list[Patch]:
+    """The patches of a `sole` or `palm` face of `size` (x, y in the contact frame, m) for a
+    layout: `corners` (and its finer `corners_2x1`, `corners_2x2`) or `flat`. The size
+    places the patches of the layouts of one mesh per patch at the face's corners."""
     if layout in CORNER_FACE_MESHES:
         return [Patch(MESH_DIR / CORNER_FACE_MESHES[layout][kind], (0.0, 0.0))]
     if layout in CORNER_PATCH_MESHES:

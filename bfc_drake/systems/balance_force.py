@@ -12,6 +12,7 @@ accelerations in the CoM frame (eq. 7) for the whole-body QP.
 """
 
 import time
+from collections.abc import Sequence
 
 import numpy as np
 from pydrake.systems.framework import LeafSystem
@@ -23,7 +24,7 @@ from bfc_drake.bfc.model import ReducedContact, ReducedState
 from bfc_drake.math.compiled_kernels import all_finite
 from bfc_drake.math.compiled_kernels import blended_error as compiled_blended_error
 from bfc_drake.robot.contact_model import controller_stiffness_matrices
-from bfc_drake.robot.humanoid import BASE_BODY, CONTACTS
+from bfc_drake.robot.record import ContactSpec
 from bfc_drake.systems.event_log import SystemEventLog
 from bfc_drake.systems.sensors import COM_STATE_SIZE, CONTACT_STATE_SIZE, biased_positions
 
@@ -36,12 +37,13 @@ def blended_error_arguments(gains) -> tuple:
             np.asarray(gains.z_index, np.int64))
 
 
-def single_rigid_body(plant, q0):
-    """(mass, inertia about the CoM in the base frame, p_com, R_base) at q0 (§III.C)."""
+def single_rigid_body(plant, q0, base_body: str):
+    """(mass, inertia about the CoM in the base frame, p_com, R_base) at q0 (§III.C), of
+    the robot whose floating base is `base_body` (the bodies of its model instance)."""
     ctx = plant.CreateDefaultContext()
     plant.SetPositions(ctx, q0)
-    base = plant.GetBodyByName(BASE_BODY)
-    bodies = [b for b in plant.GetBodyIndices(plant.GetModelInstanceByName("humanoid"))]
+    base = plant.GetBodyByName(base_body)
+    bodies = [b for b in plant.GetBodyIndices(base.model_instance())]
     M_Bo_B = plant.CalcSpatialInertia(ctx, base.body_frame(), bodies)
     mass = M_Bo_B.get_mass()
     p_BoScm_B = M_Bo_B.get_com()
@@ -56,11 +58,14 @@ class BalanceForceController(LeafSystem):
 
     EVENT_SOURCE = "BalanceForceController"  # the "system" of its events
 
-    def __init__(self, controller_plant, contact_names, q0, contact_stiffness, contact_friction,
-                 model_error, config, base_rpy_bias_deg=(0.0, 0.0, 0.0), split: str = "least_norm",
+    def __init__(self, controller_plant, contacts: Sequence[ContactSpec], base_body: str, q0,
+                 contact_stiffness, contact_friction, model_error, config,
+                 base_rpy_bias_deg=(0.0, 0.0, 0.0), split: str = "least_norm",
                  split_cop_margin: float = 0.0, split_min_normal_force: float = 0.0,
                  split_weights=None, free_contacts=None, split_load=None):
-        """`split`: the scenario's (`least_norm`: eq. 14's equilibrium wrenches by
+        """`contacts`: the robot's `ContactSpec`s of the contacts, in order (their frames and
+        faces); `base_body`: its floating base.
+        `split`: the scenario's (`least_norm`: eq. 14's equilibrium wrenches by
         `bfc.equilibrium.distribute_wrenches`, weighted by `split_weights` (None: its
         default); `min_friction`: by `friction_split.min_friction_wrenches`, the CoP
         regions shrunk by `split_cop_margin`, f_z ≥ `split_min_normal_force`).
@@ -74,15 +79,16 @@ class BalanceForceController(LeafSystem):
         self._split = split
         self.split_weights = None if split_weights is None else tuple(float(v) for v in split_weights)
         self.split_load = split_load if split_load is not None and split_load.active else None
-        self._names = list(contact_names)
+        self._contacts = list(contacts)
+        self._names = [c.name for c in self._contacts]
         n = len(self._names)
         # The reference is the initial state as the controller estimates it: with an
         # orientation bias, x* is biased too (a real robot knows no better).
-        q0 = biased_positions(controller_plant, q0, base_rpy_bias_deg)
-        mass, inertia, p_com, R, ctx = single_rigid_body(controller_plant, q0)
+        q0 = biased_positions(controller_plant, q0, base_rpy_bias_deg, base_body)
+        mass, inertia, p_com, R, ctx = single_rigid_body(controller_plant, q0, base_body)
         specs = []
-        for name in self._names:
-            spec = CONTACTS[name]
+        for spec in self._contacts:
+            name = spec.name
             X_WC = controller_plant.GetFrameByName(spec.frame).CalcPoseInWorld(ctx)
             K = controller_stiffness_matrices(
                 contact_stiffness[name], model_error.stiffness, model_error.damping,

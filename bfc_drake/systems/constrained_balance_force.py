@@ -51,18 +51,18 @@ class ConstrainedBalanceForceController(BalanceForceController):
 
     EVENT_SOURCE = "ConstrainedBalanceForceController"
 
-    def __init__(self, controller_plant, contact_names, q0, contact_stiffness, contact_friction,
+    def __init__(self, controller_plant, contacts, base_body, q0, contact_stiffness, contact_friction,
                  model_error, config, control_period, base_rpy_bias_deg=(0.0, 0.0, 0.0),
                  split: str = "least_norm", split_cop_margin: float = 0.0,
                  split_min_normal_force: float = 0.0, split_load=None):
         """`config` is a `config.schema.ConstrainedBalanceForceConfig`; its `bfc` builds the LQR;
         `split` as `BalanceForceController`'s (with `reference_inside_constraints`, the
         reference distribution inside the constraints is split the same way)."""
-        super().__init__(controller_plant, contact_names, q0, contact_stiffness, contact_friction,
+        super().__init__(controller_plant, contacts, base_body, q0, contact_stiffness, contact_friction,
                          model_error, config.bfc, base_rpy_bias_deg, split, split_cop_margin,
                          split_min_normal_force, split_load=split_load)
         self.config = config
-        self.limits = contact_wrench_limits(self._names, contact_friction, config)
+        self.limits = contact_wrench_limits(self._contacts, contact_friction, config)
         if config.reference_inside_constraints:
             self._redesign_reference(config.bfc)
         self.qp = build_constraint_qp(self.gains, self.limits, control_period, config.horizon,

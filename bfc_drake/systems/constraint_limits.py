@@ -1,20 +1,23 @@
 """What the constrained and the MPC BFC share: their contacts' wrench limits, and the BFC's
 reference designed again inside them (`bfc.constrained.reference_inside_limits`)."""
 
+from collections.abc import Sequence
+
 from bfc_drake.bfc.constrained import WrenchLimits, reference_inside_limits
 from bfc_drake.bfc.errors import InfeasibleWrenchError
 from bfc_drake.bfc.friction_split import UnboundedSqueezeError
-from bfc_drake.robot.humanoid import CONTACTS
+from bfc_drake.robot.record import ContactSpec
 
 
-def contact_wrench_limits(names, contact_friction: dict, config) -> tuple[WrenchLimits, ...]:
+def contact_wrench_limits(contacts: Sequence[ContactSpec], contact_friction: dict,
+                          config) -> tuple[WrenchLimits, ...]:
     """One `WrenchLimits` a contact, from a config with friction_margin, min_normal_force,
-    cop_margin and friction_facets (the sole's or palm's size from `CONTACTS`)."""
+    cop_margin and friction_facets (the sole's or palm's size from its `ContactSpec`)."""
     return tuple(
-        WrenchLimits(mu=float(contact_friction[name]), half_size=CONTACTS[name].half_size,
+        WrenchLimits(mu=float(contact_friction[c.name]), half_size=c.half_size,
                      friction_margin=config.friction_margin, min_normal_force=config.min_normal_force,
                      cop_margin=config.cop_margin, facets=config.friction_facets)
-        for name in names)
+        for c in contacts)
 
 
 def redesign_inside_limits(controller, bfc) -> None:

@@ -88,7 +88,6 @@ from bfc_drake.baseline.zmp_lag import ZmpLagEstimate, zmp_lag_from_contact
 from bfc_drake.config.schema import FeetDampingConfig
 from bfc_drake.math.constants import GRAVITY
 from bfc_drake.math.so3 import axis_sine, cross
-from bfc_drake.robot.humanoid import CONTACTS
 from bfc_drake.systems.event_log import ContextStore, SystemEventLog
 from bfc_drake.systems.sensors import COM_STATE_SIZE, CONTACT_STATE_SIZE
 
@@ -129,7 +128,7 @@ class FeetDampingStabilizer(LeafSystem):
     """
 
     def __init__(self, contact_names, mass, com_reference, contact_specs, config=None,
-                 period=1e-3, *, contact_stiffness=None):
+                 period=1e-3, *, contact_kinds, contact_stiffness=None):
         """Build the stabilizer.
 
         Args:
@@ -139,6 +138,9 @@ class FeetDampingStabilizer(LeafSystem):
             contact_specs: name -> (half_x, half_y, mu) of each contact face.
             config: `FeetDampingConfig` (defaults if None).
             period: control period [s] of the periodic update.
+            contact_kinds: name -> "sole" or "palm" (the robot's `ContactSpec.kind`): the
+                soles are the feet of the ZMP and of omega_z, the palms the hands
+                (`config.damp_hands`); a name it lacks is neither.
             contact_stiffness: optional name -> (k_z, c_z, k_rot, c_rot) per contact
                 (normal stiffness [N/m] and damping [N·s/m], rotational stiffness
                 [N·m/rad] and damping [N·m·s/rad]).
@@ -182,7 +184,7 @@ class FeetDampingStabilizer(LeafSystem):
         self._specs = [tuple(float(v) for v in contact_specs[c]) for c in self._names]
         self.omega = omega_lip(self._c_ref[2] - cfg.zmp_height)
 
-        kinds = [CONTACTS[c].kind if c in CONTACTS else "" for c in self._names]
+        kinds = [contact_kinds.get(c, "") for c in self._names]
         self._feet = [i for i, k in enumerate(kinds) if k == "sole"]
         self._damped = [i for i, k in enumerate(kinds) if cfg.damp_hands or k != "palm"]
         self._dfz = None  # (index of LF, index of RF) when both feet are contacts

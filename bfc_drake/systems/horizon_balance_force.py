@@ -78,7 +78,7 @@ class HorizonPlan:
         with a `bfc`)."""
         t0 = time.perf_counter()
         self.config = config
-        self.limits = contact_wrench_limits(self._names, contact_friction, config)
+        self.limits = contact_wrench_limits(self._contacts, contact_friction, config)
         if config.reference_inside_constraints:
             redesign_inside_limits(self, config.bfc)
         self.layout = MpcLayout.uniform(config.node_period, config.nodes, config.moves)
@@ -211,13 +211,13 @@ class HorizonBalanceForceController(HorizonPlan, BalanceForceController):
 
     EVENT_SOURCE = "HorizonBalanceForceController"
 
-    def __init__(self, controller_plant, contact_names, q0, contact_stiffness, contact_friction,
+    def __init__(self, controller_plant, contacts, base_body, q0, contact_stiffness, contact_friction,
                  model_error, config, control_period, base_rpy_bias_deg=(0.0, 0.0, 0.0),
                  split: str = "least_norm", split_cop_margin: float = 0.0,
                  split_min_normal_force: float = 0.0, split_weights=None, split_load=None):
         """`config` is a `config.schema.HorizonBalanceForceConfig`; its `bfc` builds the LQR;
         the rest as `BalanceForceController`'s."""
-        super().__init__(controller_plant, contact_names, q0, contact_stiffness, contact_friction,
+        super().__init__(controller_plant, contacts, base_body, q0, contact_stiffness, contact_friction,
                          model_error, config.bfc, base_rpy_bias_deg, split, split_cop_margin,
                          split_min_normal_force, split_weights, split_load=split_load)
         self.declare_horizon_plan(config, contact_friction, control_period)

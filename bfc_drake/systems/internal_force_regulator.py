@@ -46,6 +46,7 @@ random-walk as with eq. (2): 140 N of squeeze on scenario (f)'s right foot at 10
 """
 
 import itertools
+from collections.abc import Sequence
 
 import numpy as np
 from pydrake.common.value import AbstractValue
@@ -56,7 +57,7 @@ from bfc_drake.bfc.internal_forces import (
     InternalDistribution,
     InternalForceConfig,
 )
-from bfc_drake.robot.humanoid import CONTACTS
+from bfc_drake.robot.record import ContactSpec
 from bfc_drake.systems.event_log import SystemEventLog
 from bfc_drake.systems.sensors import CONTACT_STATE_SIZE
 
@@ -64,10 +65,11 @@ from bfc_drake.systems.sensors import CONTACT_STATE_SIZE
 class InternalForceRegulator(LeafSystem):
     """Measured net wrench, distributed internal wrench: the F of eq. (2)."""
 
-    def __init__(self, contact_names, contact_friction: dict, period: float,
+    def __init__(self, contacts: Sequence[ContactSpec], contact_friction: dict, period: float,
                  config: InternalForceConfig, length: float = INTERNAL_WRENCH_LENGTH, anchor=None,
                  moving_anchor: bool = False, load_weighting=None):
-        """`anchor`: F_a, (n, 6) contact-frame wrenches whose internal part F_d keeps (the
+        """`contacts`: the robot's `ContactSpec`s of the contacts, in order (their faces).
+        `anchor`: F_a, (n, 6) contact-frame wrenches whose internal part F_d keeps (the
         scenario's `split: min_friction`: its static min_friction split, the BFC's x*
         wrenches); None, the least internal wrench (`split: least_norm`).
         `moving_anchor`: F_a is read every tick from the input `anchor_wrenches` (6n;
@@ -81,16 +83,16 @@ class InternalForceRegulator(LeafSystem):
         self._weighting = (load_weighting if load_weighting is not None and load_weighting.threshold > 0.0
                            else None)
         self._anchor = None if anchor is None else np.asarray(anchor, float).reshape(-1).copy()
-        self._names = list(contact_names)
+        self._names = [c.name for c in contacts]
         n = len(self._names)
         self._n = n
         self._config = config
         self._period = period
         self._length = length
         self._limits = []
-        for name in self._names:
-            hx, hy = CONTACTS[name].half_size
-            self._limits.append((contact_friction[name] * (1.0 - config.friction_margin),
+        for spec in contacts:
+            hx, hy = spec.half_size
+            self._limits.append((contact_friction[spec.name] * (1.0 - config.friction_margin),
                                  max(hx - config.cop_margin, 1e-3), max(hy - config.cop_margin, 1e-3)))
         # The distribution's rows depend only on the limits: built here, once for all the
         # contacts and, with a moving anchor, once for every set of them that the anchor

@@ -9,6 +9,8 @@ C α = bias and Ṁ − 2C skew (`RobotKinematics.coriolis_matrix`), as the pass
 argument for δτ needs. Drake writes eq. (2) as M v̇ + C v = τ_g + Bu + Jᵀ F, so G = −τ_g.
 """
 
+from collections.abc import Sequence
+
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
@@ -19,16 +21,20 @@ from bfc_drake.math.compiled_kernels import (
     reference_velocity_update,
 )
 from bfc_drake.plant.kinematics import RobotKinematics
+from bfc_drake.robot.record import ContactSpec
 from bfc_drake.systems.event_log import SystemEventLog
 
 
 class PassivityTorqueController(LeafSystem):
     """Joint torques from reference accelerations and measured wrenches."""
 
-    def __init__(self, controller_plant, contact_names, period, passivity_lambda,
-                 use_measured_wrenches=True, reset_base_reference=True, reference_leak=0.0):
+    def __init__(self, controller_plant, contacts: Sequence[ContactSpec], base_body: str, period,
+                 passivity_lambda, use_measured_wrenches=True, reset_base_reference=True,
+                 reference_leak=0.0):
+        """`contacts`: the robot's `ContactSpec`s of the contacts, in order; `base_body`: its
+        floating base."""
         super().__init__()
-        self._kin = RobotKinematics.shared(controller_plant, contact_names)
+        self._kin = RobotKinematics.shared(controller_plant, contacts, base_body)
         self._B = controller_plant.MakeActuationMatrix()  # nv × nu, a selection
         self._lambda = passivity_lambda
         self._use_wrenches = use_measured_wrenches
@@ -37,7 +43,7 @@ class PassivityTorqueController(LeafSystem):
         base = self._kin.base_v if reset_base_reference else slice(0, 0)
         self._base_start, self._base_stop = base.start, base.stop  # the reset's v range
         self._leak = reference_leak
-        self._n = len(contact_names)
+        self._n = len(contacts)
         nx = controller_plant.num_multibody_states()
         self._nq = controller_plant.num_positions()
         nv = controller_plant.num_velocities()

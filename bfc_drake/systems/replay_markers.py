@@ -24,6 +24,8 @@ Markers are drawn on top of the robot (no depth test), since the CoM and the
 arrows sit inside its links. `camera_pose` gives a camera that frames the robot.
 """
 
+from collections.abc import Sequence
+
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.geometry import Box, Cylinder, Meshcat, MeshcatCone, Rgba, Sphere
@@ -31,7 +33,7 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 from pydrake.systems.framework import LeafSystem
 
-from bfc_drake.robot.humanoid import CONTACTS
+from bfc_drake.robot.record import ContactSpec
 
 RECORDING_FPS = 32.0  # frames per second of the recordings (`simulate.run`)
 FRICTION_BINS = 10  # colour steps of a force arrow between friction ratio 0 and μ
@@ -105,17 +107,19 @@ class ReplayMarkers(LeafSystem):
     initialization publish clears the Meshcat's markers and them together.
     """
 
-    def __init__(self, meshcat: Meshcat, plant, contact_names, supports: dict, friction: dict,
-                 com_reference, push_bodies=(), publish_period: float = 1.0 / RECORDING_FPS,
+    def __init__(self, meshcat: Meshcat, plant, contacts: Sequence[ContactSpec], supports: dict,
+                 friction: dict, com_reference, push_bodies=(), publish_period: float = 1.0 / RECORDING_FPS,
                  newtons_per_meter: float = 1000.0, push_newtons_per_meter: float = 500.0,
                  prefix: str = PREFIX, reference_path=None, contact_events: bool = False):
-        """`reference_path`: a moving CoM reference's points (k, 3), world: drawn as a line
+        """`contacts`: the robot's `ContactSpec`s of the contacts, in order (their frames, kinds
+        and faces). `reference_path`: a moving CoM reference's points (k, 3), world: drawn as a line
         with its ground projection, and the reference sphere then follows the input
         `reference_com` (3); None: the static `com_reference`. `contact_events`: an input
         `active_contacts` (n, the reference's) shows which contacts are in the model."""
         super().__init__()
         self._meshcat = meshcat
-        self._names = list(contact_names)
+        self._specs = {c.name: c for c in contacts}
+        self._names = list(self._specs)
         self._supports = {n: RigidTransform(supports[n]) for n in self._names}
         self._mu = {n: float(friction[n]) for n in self._names}
         self._com_ref = np.asarray(com_reference, float)
@@ -125,12 +129,12 @@ class ReplayMarkers(LeafSystem):
         ctx = plant.CreateDefaultContext()
         self._contact_body = []
         for n in self._names:
-            frame = plant.GetFrameByName(CONTACTS[n].frame)
+            frame = plant.GetFrameByName(self._specs[n].frame)
             X_BC = frame.CalcPose(ctx, frame.body().body_frame())
             self._contact_body.append((int(frame.body().index()), X_BC))
         bodies = list(dict.fromkeys(push_bodies))
         self._push_bodies = {int(plant.GetBodyByName(b).index()): b for b in bodies}
-        soles = [self._supports[n].translation()[2] for n in self._names if CONTACTS[n].kind == "sole"]
+        soles = [self._supports[n].translation()[2] for n in self._names if self._specs[n].kind == "sole"]
         self._ground_z = min(soles) if soles else 0.0
         self._shown: dict[str, bool] = {}
         self._bin: dict[str, int] = {}
@@ -195,7 +199,7 @@ class ReplayMarkers(LeafSystem):
 
     def _add_support(self, name, key: str = "support", rgba: Rgba = SUPPORT_RGBA):
         """The sole or palm rectangle as four thin bars, 1 mm above the support."""
-        hx, hy = CONTACTS[name].half_size
+        hx, hy = self._specs[name].half_size
         w, h = 0.006, 0.002
         bars = {"x+": ([hx, 0, 0], [w, 2 * hy + w, h]), "x-": ([-hx, 0, 0], [w, 2 * hy + w, h]),
                 "y+": ([0, hy, 0], [2 * hx + w, w, h]), "y-": ([0, -hy, 0], [2 * hx + w, w, h])}

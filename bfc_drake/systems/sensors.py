@@ -10,6 +10,8 @@ the environment applies to the robot at the contact frame, in the contact frame,
 with seeded white noise.
 """
 
+from collections.abc import Sequence
+
 import numpy as np
 from pydrake.common.eigen_geometry import Quaternion
 from pydrake.common.value import AbstractValue
@@ -19,7 +21,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from bfc_drake.math.compiled_kernels import add_row, sensor_wrenches
 from bfc_drake.plant.kinematics import RobotKinematics
-from bfc_drake.robot.humanoid import BASE_BODY, CONTACTS
+from bfc_drake.robot.record import ContactSpec
 from bfc_drake.systems.context_memo import ContextMemo
 
 COM_STATE_SIZE = 18  # p_com, v_com, R_base (row-major), ω_base (world)
@@ -31,26 +33,29 @@ def bias_rotation(base_rpy_bias_deg) -> np.ndarray:
     return RollPitchYaw(np.radians(base_rpy_bias_deg)).ToRotationMatrix().matrix()
 
 
-def biased_positions(plant, q: np.ndarray, base_rpy_bias_deg) -> np.ndarray:
-    """Positions q as the estimator sees them at rest (`biased_state` with v = 0)."""
+def biased_positions(plant, q: np.ndarray, base_rpy_bias_deg, base_body: str) -> np.ndarray:
+    """Positions q as the estimator sees them at rest (`biased_state` with v = 0);
+    `base_body`: the robot's floating base."""
     x = np.concatenate([q, np.zeros(plant.num_velocities())])
-    return biased_state(plant, x, bias_rotation(base_rpy_bias_deg))[:plant.num_positions()]
+    return biased_state(plant, x, bias_rotation(base_rpy_bias_deg),
+                        base_state_indices(plant, base_body))[:plant.num_positions()]
 
 
-def base_state_indices(plant) -> tuple[int, int]:
-    """(first index of the base quaternion in x, first index of its velocities in x)."""
-    base = plant.GetBodyByName(BASE_BODY)
+def base_state_indices(plant, base_body: str) -> tuple[int, int]:
+    """(first index of the base quaternion in x, first index of its velocities in x) of
+    the floating body `base_body`."""
+    base = plant.GetBodyByName(base_body)
     return base.floating_positions_start(), plant.num_positions() + base.floating_velocities_start_in_v()
 
 
-def biased_state(plant, x: np.ndarray, R_bias: np.ndarray, indices=None) -> np.ndarray:
+def biased_state(plant, x: np.ndarray, R_bias: np.ndarray, indices: tuple[int, int]) -> np.ndarray:
     """The state as seen through an orientation bias: the world rotated about the base.
 
     The base orientation becomes R_bias·R and its world-frame velocities are
-    rotated alike; the base position is kept. `indices`: `base_state_indices(plant)`,
-    precomputed (the estimator's per-tick call).
+    rotated alike; the base position is kept. `indices`: `base_state_indices(plant,
+    base_body)`, precomputed (the estimator's per-tick call).
     """
-    iq, iv = base_state_indices(plant) if indices is None else indices
+    iq, iv = indices
     x = x.copy()
     quat = x[iq:iq + 4]
     R = RotationMatrix(_quat(quat)).matrix()
@@ -69,13 +74,16 @@ def _quat(q):
 class StateEstimator(LeafSystem):
     """Estimated state, CoM state and contact states in the CoM frame."""
 
-    def __init__(self, controller_plant, contact_names, base_rpy_bias_deg=(0.0, 0.0, 0.0)):
+    def __init__(self, controller_plant, contacts: Sequence[ContactSpec], base_body: str,
+                 base_rpy_bias_deg=(0.0, 0.0, 0.0)):
+        """`contacts`: the robot's `ContactSpec`s of the contacts, in order; `base_body`:
+        its floating base."""
         super().__init__()
         self._plant = controller_plant
-        self._kin = RobotKinematics.shared(controller_plant, contact_names)
+        self._kin = RobotKinematics.shared(controller_plant, contacts, base_body)
         self._R_bias = bias_rotation(base_rpy_bias_deg)
         self._biased = bool(np.any(np.asarray(base_rpy_bias_deg) != 0.0))
-        self._base_indices = base_state_indices(controller_plant)
+        self._base_indices = base_state_indices(controller_plant, base_body)
         nx = controller_plant.num_multibody_states()
         self._state_in = self.DeclareVectorInputPort("plant_state", nx)
         state = {self.input_port_ticket(self._state_in.get_index())}
@@ -85,7 +93,7 @@ class StateEstimator(LeafSystem):
         self.DeclareVectorOutputPort(
             "com_state", COM_STATE_SIZE, self._calc_com_state, prerequisites_of_calc=state)
         self.DeclareVectorOutputPort(
-            "contact_states", CONTACT_STATE_SIZE * len(contact_names), self._calc_contact_states,
+            "contact_states", CONTACT_STATE_SIZE * len(contacts), self._calc_contact_states,
             prerequisites_of_calc=state,
         )
 
@@ -143,14 +151,17 @@ class ForceTorqueSensors(LeafSystem):
     the reading is the contact wrench itself.
     """
 
-    def __init__(self, plant, contact_names, period, force_std=0.0, torque_std=0.0, seed=0):
+    def __init__(self, plant, contacts: Sequence[ContactSpec], period, force_std=0.0, torque_std=0.0,
+                 seed=0):
+        """`contacts`: the robot's `ContactSpec`s of the contacts, in order (their welds and
+        links)."""
         super().__init__()
-        self._names = list(contact_names)
+        self._names = [c.name for c in contacts]
         n = len(self._names)
-        self._joint_index = [int(plant.GetJointByName(CONTACTS[c].weld).index()) for c in self._names]
-        self._body_index = [int(plant.GetBodyByName(CONTACTS[c].body).index()) for c in self._names]
+        self._joint_index = [int(plant.GetJointByName(c.weld).index()) for c in contacts]
+        self._body_index = [int(plant.GetBodyByName(c.body).index()) for c in contacts]
         g = plant.gravity_field().gravity_vector()
-        self._weight = [self._child_weight(plant, c, g) for c in self._names]
+        self._weight = [self._child_weight(plant, c.body, g) for c in contacts]
         self._mg_W = np.array([w[0] for w in self._weight])  # (n, 3)
         self._p_CScm = np.array([w[1] for w in self._weight])  # (n, 3)
         self._std = np.concatenate([np.full(3, force_std), np.full(3, torque_std)] * n)
@@ -176,13 +187,13 @@ class ForceTorqueSensors(LeafSystem):
         )
 
     @staticmethod
-    def _child_weight(plant, name, g):
+    def _child_weight(plant, body: str, g):
         """(m·g in world, CoM in the link frame) of everything below the sensor weld.
 
         The sole or palm link, and whatever hangs from it (the pads of
         `compliant_shear`, at rest): a real sensor is tared with its foot attached.
         """
-        link = plant.GetBodyByName(CONTACTS[name].body)
+        link = plant.GetBodyByName(body)
         joints = [plant.get_joint(j) for j in plant.GetJointIndices()]
         below, frontier = [], [link.index()]
         while frontier:  # the subtree of the link: bodies whose parent joint hangs from it

@@ -90,7 +90,7 @@ class TrackingBalanceForceController(BalanceForceController):
 
     EVENT_SOURCE = "TrackingBalanceForceController"
 
-    def __init__(self, controller_plant, contact_names, q0, contact_stiffness, contact_friction,
+    def __init__(self, controller_plant, contacts, base_body, q0, contact_stiffness, contact_friction,
                  model_error, config, path, gain_fraction_step: float = 0.1, table_step: float = 0.005,
                  base_rpy_bias_deg=(0.0, 0.0, 0.0), split: str = "least_norm",
                  split_cop_margin: float = 0.0, split_min_normal_force: float = 0.0,
@@ -100,8 +100,8 @@ class TrackingBalanceForceController(BalanceForceController):
         `ContactSchedule` or None; the rest as `BalanceForceController`'s and the scenario's
         `motion` block."""
         free = ({} if schedule is None else
-                {list(contact_names)[i]: h for i, h in schedule.initially_free.items()})
-        super().__init__(controller_plant, contact_names, q0, contact_stiffness, contact_friction,
+                {contacts[i].name: h for i, h in schedule.initially_free.items()})
+        super().__init__(controller_plant, contacts, base_body, q0, contact_stiffness, contact_friction,
                          model_error, config, base_rpy_bias_deg, split, split_cop_margin,
                          split_min_normal_force, split_weights, free_contacts=free, split_load=split_load)
         t0 = time.perf_counter()

@@ -40,14 +40,14 @@ class TrackingHorizonBalanceForceController(HorizonPlan, TrackingBalanceForceCon
 
     EVENT_SOURCE = "TrackingHorizonBalanceForceController"
 
-    def __init__(self, controller_plant, contact_names, q0, contact_stiffness, contact_friction,
+    def __init__(self, controller_plant, contacts, base_body, q0, contact_stiffness, contact_friction,
                  model_error, config, control_period, path, **tracking):
         """`config`: a `config.schema.HorizonBalanceForceConfig` (its `bfc` builds the LQR and
         the reference's gains); `path` and `tracking`: as `TrackingBalanceForceController`'s."""
         if config.reference_inside_constraints:
             raise ValueError("the MPC BFC along a motion takes its reference from the motion, not "
                              "reference_inside_constraints")
-        super().__init__(controller_plant, contact_names, q0, contact_stiffness, contact_friction,
+        super().__init__(controller_plant, contacts, base_body, q0, contact_stiffness, contact_friction,
                          model_error, config.bfc, path, **tracking)
         self.sets = None
         self.declare_horizon_plan(config, contact_friction, control_period)

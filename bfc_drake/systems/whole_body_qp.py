@@ -20,6 +20,8 @@ to the unconstrained least-squares solution (then to q̈ = 0), and is recorded i
 run's event log (`events(context)`).
 """
 
+from collections.abc import Sequence
+
 import daqp
 import numpy as np
 from pydrake.common.value import AbstractValue
@@ -37,6 +39,7 @@ from bfc_drake.math.compiled_kernels import (
 from bfc_drake.math.so3 import axis_sine
 from bfc_drake.math.wrenches import contact_wrench_cone
 from bfc_drake.plant.kinematics import RobotKinematics
+from bfc_drake.robot.record import ContactSpec
 from bfc_drake.systems.event_log import SystemEventLog
 
 
@@ -56,13 +59,15 @@ def posture_reference(plant, q0: np.ndarray):
 class WholeBodyQP(LeafSystem):
     """Reference accelerations α̇_r from desired contact accelerations (eq. 23)."""
 
-    def __init__(self, controller_plant, contact_names, q0, config, contact_force_mode=False,
-                 contact_limits=None):
+    def __init__(self, controller_plant, contacts: Sequence[ContactSpec], base_body: str, q0, config,
+                 contact_force_mode=False, contact_limits=None):
+        """`contacts`: the robot's `ContactSpec`s of the contacts, in order; `base_body`: its
+        floating base."""
         super().__init__()
-        self._kin = RobotKinematics.shared(controller_plant, contact_names)
+        self._kin = RobotKinematics.shared(controller_plant, contacts, base_body)
         self._force_mode = contact_force_mode
         self._cfg = config
-        self._n = len(contact_names)
+        self._n = len(contacts)
         nx = controller_plant.num_multibody_states()
         self._nq = controller_plant.num_positions()
         self._nv = controller_plant.num_velocities()
