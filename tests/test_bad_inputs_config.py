@@ -76,7 +76,8 @@ CASES = [
      "!BalanceForceConfig, !FeetDampingConfig, !ConstrainedBalanceForceConfig, !HorizonBalanceForceConfig"),
     # -- the robot
     ("robot_preset_unknown_in_file", "robot_unknown.yaml", [],
-     "field 'robot.preset': unknown robot preset 'nao', allowed: ['humanoid'] (the files of bfc_drake/robots/)"),
+     "field 'robot.preset': unknown robot preset 'nao', allowed: ['humanoid'] (the files of "
+     "bfc_drake/robots/)"),
     ("robot_preset_unknown_set", STAND, ["robot.preset=talos"],
      "field 'robot.preset': unknown robot preset 'talos', allowed: ['humanoid'] (the files of "
      "bfc_drake/robots/)"),

@@ -1,7 +1,7 @@
 """A Pinocchio model of the controller's robot, and its whole-body terms in Drake's coordinates.
 
 `PinocchioRobotModel(plant, frame_names)` builds a `pinocchio.Model` of the robot in a
-finalized Drake `MultibodyPlant` (the controller plant, `humanoid.make_controller_plant`);
+finalized Drake `MultibodyPlant` (the controller plant, `Robot.make_controller_plant`);
 `evaluate(x)` takes a state x of that plant and returns, in the plant's own coordinates,
 the terms `kinematics.PinocchioKinematics` serves the controllers: M, C v, Ṁ, the CoM
 and each named frame's pose, world spatial Jacobian and bias acceleration (`ModelTerms`).

@@ -62,6 +62,7 @@ class ContactSpec:
 
     @property
     def half_size(self) -> tuple[float, float]:
+        """Half the face's extent along x and y: the CoP box of the QPs and the splits."""
         return self.size[0] / 2, self.size[1] / 2
 
 
@@ -88,7 +89,8 @@ class Robot:
         actuated_joints: joints `add_to` gives an actuator when the model has none on
             them (a URDF without transmissions); empty: the model's own actuators.
         drop_mimic_tags: parse the model with its URDF `<mimic>` tags removed (Drake
-            makes them coupler constraints, which only a discrete SAP plant takes).
+            makes them coupler constraints, which only a discrete SAP plant takes); the
+            text is parsed without its folder, so its meshes need `package://` URLs.
     """
 
     name: str
