@@ -76,6 +76,8 @@ def test_a_spent_budget_falls_back_to_the_papers_bfc_and_the_run_goes_on():
     ("stabilizer.friction_margin=1.0", "stabilizer.friction_margin"),
     ("stabilizer.friction_facets=1000", "stabilizer.friction_facets"),
     ("stabilizer.cop_margin=0.07", "stabilizer.cop_margin"),
+    ("stabilizer.light_contact_load=1.0", "stabilizer.light_contact_load"),
+    ("stabilizer.light_contact_load=-0.1", "stabilizer.light_contact_load"),
     ("stabilizer.bfc.p_contact=-1", "stabilizer.bfc.p_contact"),
 ])
 def test_bad_fields_are_refused_by_name(tmp_path, capsys, override, field):

@@ -1,4 +1,4 @@
-"""The BFC constrained over a horizon (issue 18 §2): `bfc_drake.bfc.mpc` and its solvers.
+"""The BFC constrained over a horizon: `bfc_drake.bfc.mpc` and its solvers.
 
 The paper's BFC is the MPC's special case: with the LQR's Riccati matrix as terminal cost
 the MPC's cost is Σ h vᵀPv (checked against the cost integrated along the trajectory),
@@ -119,6 +119,36 @@ def test_active_constraints_are_kept_when_they_can_be(gains):
     ratio = np.linalg.norm(W[:, :, :2], axis=2) / W[:, :, 2]
     assert ratio.max() <= limits[0].friction_limit + 1e-6
     assert np.all(W[:, :, 2] >= 20.0 - 1e-6)
+
+
+def test_a_light_contacts_friction_rows_are_dropped_where_it_is_light(gains):
+    """`light_contact_friction_offset`: BIG on exactly the friction rows of a contact below
+    the fraction of the mean reference load at a node, nothing on its normal and CoP rows or on
+    the other contact; with them dropped, a measured tangential force past that contact's
+    pyramid no longer makes the plan act."""
+    from bfc_drake.bfc.mpc import BIG, scaled_constraint_rows
+
+    limits = _limits(friction_margin=0.8)
+    qp = build_horizon_qp(gains, limits, MpcLayout.uniform(0.04, 25, 8))
+    N = len(qp.prediction.times)
+    fz = np.tile([377.0, 377.0], (N, 1))
+    fz[10:, 0] = 40.0  # the right foot light from the 11th node on
+    assert not np.any(qp.light_contact_friction_offset(fz, 0.0))
+    off = qp.light_contact_friction_offset(fz, 0.9).reshape(N, -1)
+    names = scaled_constraint_rows(limits[0])[2]
+    friction = np.array([n.startswith("friction") for n in names])
+    per = len(names)
+    assert not np.any(off[:10]) and not np.any(off[:, per:])
+    np.testing.assert_array_equal(off[10:, :per][:, friction], BIG)
+    assert not np.any(off[10:, :per][:, ~friction])
+    # The right foot at 40 N pushed sideways past its 0.2 μ pyramid: the plan acts on its rows,
+    # and with the rows dropped where it is light (everywhere here) it does not.
+    w0 = gains.wrenches_local.copy().reshape(2, 6)
+    w0[0, 2], w0[0, 1], w0[1, 2] = 40.0, 20.0, 714.0
+    y0 = np.zeros(gains.A_y.shape[0])
+    assert qp.solve(w0.reshape(-1), y0).status != "inactive"
+    everywhere = qp.light_contact_friction_offset(np.tile([40.0, 714.0], (N, 1)), 0.9)
+    assert qp.solve(w0.reshape(-1), y0, rhs_offset=everywhere).status == "inactive"
 
 
 def test_impossible_constraints_are_relaxed_not_infeasible(gains):

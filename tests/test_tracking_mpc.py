@@ -238,7 +238,7 @@ F_MPC = str(ROOT / "scenarios" / "f_single_support_mpc.yaml")
 
 @pytest.fixture(scope="module")
 def single_support():
-    """(f) with the MPC (it falls at 9.83 s, where the run stops): (scenario, handles, metrics)."""
+    """(f) with the MPC in full: (scenario, handles, metrics)."""
     s = load_scenario(F_MPC)
     r = run(s, out_dir=None, record=False, progress=False)
     return s, r.handles, r.metrics
@@ -318,13 +318,27 @@ def test_in_single_support_the_plan_is_the_stance_foots_and_zero_on_the_free_one
     np.testing.assert_array_equal(full[:, 6:12], sol.plan)
 
 
-@pytest.mark.xfail(strict=True, reason="measured: falls at 9.83 s. After the touch-down (8.38 s) the right "
-                   "foot's rows bind at 64 N with 52 N of fore-aft force (0.81 of its normal against the "
-                   "0.4 mu pyramid), no plan within |v| <= 10 meets them (slacks of kilonewtons), the plan "
-                   "stays at its bound and the CoM leaves; the tracking BFC alone stands")
 def test_f_mpc_stands(single_support):
+    """(f) with the MPC stands to the end, nothing sliding, the put-back foot where it landed
+    (measured: slip since its join 0.10 mm, no plan relaxed, none fell back). The light
+    contact's friction rows are dropped (`light_contact_load` 0.9): with them, and (d)'s
+    light-contact settings, the plan diverged at 3.0-3.7 s; without those settings it fell
+    at 9.83 s, after the touch-down."""
     _, _, m = single_support
-    assert not m["fell"], m["fall_reason"]
+    assert not m["fell"] and m["completed"], m["fall_reason"]
+    assert m["verdict"] == "stood"
+    assert m["motion"]["contact_events"][1]["slip_since_join_max_m"] <= 0.001
+    assert m["motion"]["com_error_max_m"] <= 0.010
+    stats = m["stabilizer_stats"]
+    assert stats["mpc_fallbacks"] == 0 and stats["mpc_active"] > 0
+
+
+@pytest.mark.xfail(strict=True, reason="measured: the right foot's friction ratio 0.73 (0.7 asked), at 15 N "
+                   "at 8.66 s, just after its join: a 10 ms transient of the whole body where the "
+                   "regulator's normal bound binds (the tracking BFC alone: 0.697)")
+def test_f_mpc_friction_ratio_within_the_target(single_support):
+    _, _, m = single_support
+    assert all(c["friction_ratio_max"] <= 0.7 for c in m["contacts"].values())
 
 
 E_MPC = str(ROOT / "scenarios" / "e_hand_on_table_mpc.yaml")

@@ -337,6 +337,30 @@ class HorizonQp:
         rg = self.row_generation
         return 0 if rg is None else rg.n_constraints
 
+    def light_contact_friction_offset(self, normal_forces, fraction: float) -> np.ndarray:
+        """(rows,) BIG on the friction rows of a contact at a node where its reference normal
+        force is below `fraction` of the mean over the QP's contacts there, else 0 (an
+        `rhs_offset`: those rows dropped). The reduced model predicts a lightly loaded contact's
+        tangential force poorly (the plant's contact sticks where the model's deflects), and
+        its rows, binding on a measured force the plan cannot move, drove the plan to its
+        bounds; the load-weighted split and the regulator keep that force small instead.
+        `normal_forces`: (N, n) the reference's f_z at the nodes."""
+        N = len(self.prediction.times)
+        fz = np.asarray(normal_forces, float).reshape(N, self.n_contacts)
+        off = np.zeros(self.A.shape[0])
+        if fraction <= 0.0:
+            return off
+        per_contact = [scaled_constraint_rows(lim)[2] for lim in self.limits]
+        friction = [np.array([k for k, name in enumerate(names) if name.startswith("friction")])
+                    for names in per_contact]
+        starts = np.concatenate([[0], np.cumsum([len(names) for names in per_contact])])
+        rows_per_node = int(starts[-1])
+        assert rows_per_node * N == self.A.shape[0], "the rows are N nodes of each contact's rows"
+        light = fz < fraction * fz.mean(axis=1, keepdims=True)
+        for j, i in zip(*np.nonzero(light), strict=True):
+            off[j * rows_per_node + starts[i] + friction[i]] = BIG
+        return off
+
     def _row_wrench_map(self) -> np.ndarray:
         """(rows per node, ny): the scaled constraint rows of one node applied to C_y."""
         N = len(self.prediction.times)

@@ -55,6 +55,11 @@ class HorizonQpConfig:
         warm_start: start each solve from the last plan, shifted by the time since.
         reference_inside_constraints: design x* inside the same limits (as the
             constrained BFC's).
+        light_contact_load: a contact whose reference normal force at a node is below
+            this fraction of the mean over the contacts in the model there has no friction
+            rows at that node (0: every contact keeps them; `HorizonQp.
+            light_contact_friction_offset`). Along a motion the reference's loads at the
+            nodes, on a still reference x*'s.
     """
 
     node_period: float = 0.04
@@ -72,6 +77,7 @@ class HorizonQpConfig:
     max_iterations: int = 10_000
     warm_start: bool = True
     reference_inside_constraints: bool = True
+    light_contact_load: float = 0.0
 
 
 def _multiple(value: float, period: float) -> bool:
@@ -108,6 +114,9 @@ def validate_horizon_qp(st: HorizonQpConfig, contact_specs, control_period: floa
     elif importlib.util.find_spec(st.solver) is None:
         err(f + "solver", f"'{st.solver}' is not installed (pip install \"bfc-drake[solvers]\" installs the "
             "MPC's solvers besides daqp)")
+    if not 0.0 <= st.light_contact_load < 1.0:
+        err(f + "light_contact_load", f"must lie in [0, 1) (a fraction of the mean normal load), "
+            f"got {st.light_contact_load}")
     if not (isinstance(st.max_iterations, int) and 1 <= st.max_iterations <= MAX_ITERATIONS):
         err(f + "max_iterations", f"must lie in [1, {MAX_ITERATIONS}], got {st.max_iterations}")
     n = len(contact_specs)

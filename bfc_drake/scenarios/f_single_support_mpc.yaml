@@ -24,9 +24,10 @@ stabilizer: !HorizonBalanceForceConfig
   slack_linear: 1.0
   slack_quadratic: 0.1
   reference_inside_constraints: false  # the reference is the motion's
-# Without (d)'s light-contact settings: with them (the load-weighted splits, or the leaky
-# reference of the torque layer, each alone) the plan diverges at 3.0-3.7 s, while the right
-# foot carries 30-40 N: both feet's yaw rows and their opposite fore-aft rows double at each
-# 10 ms solve, and the robot falls at 4.2-4.4 s (docs/results.md, "With contact events").
-split_load: {threshold: 0.0, input_power: 0.0}
-torque: {reference_leak: 0.0}
+  light_contact_load: 0.9
+# (d)'s light-contact settings are inherited; with them, and the friction rows of every
+# contact kept, the plan diverges at 3.0-3.7 s while the right foot carries 30-40 N (both feet's
+# yaw rows and their opposite fore-aft rows double every 20 ms) and the robot falls at 4.2-4.4 s.
+# A contact below 0.9 of the mean reference load has no friction rows in the plan: the reduced
+# model does not predict its tangential force, the load-weighted split and the regulator keep
+# it small (docs/results.md, "With contact events").

@@ -221,13 +221,17 @@ class HorizonBalanceForceController(HorizonPlan, BalanceForceController):
                          model_error, config.bfc, base_rpy_bias_deg, split, split_cop_margin,
                          split_min_normal_force, split_weights, split_load=split_load)
         self.declare_horizon_plan(config, contact_friction, control_period)
+        # On a still reference the light contacts are x*'s, the same at every node.
+        fz = np.tile(self.gains.wrenches_local.reshape(self._n, 6)[:, 2], (self.layout.nodes, 1))
+        self._light_offset = (self.qp.light_contact_friction_offset(fz, config.light_contact_load)
+                              if config.light_contact_load > 0 else None)
 
     def plan_problem(self, context):
         wr = self._wrenches(context)
         if not np.any(wr):
             wr = self.gains.wrenches_local  # the reaction port reads zero before the first step
         y = self.blended_error(self._com_in.Eval(context), self._contacts_in.Eval(context), wr.reshape(-1))
-        return PlanProblem(self.qp, wr, y)
+        return PlanProblem(self.qp, wr, y, rhs_offset=self._light_offset)
 
     def fallback_u(self, context):
         return self.gains.u_star.copy()

@@ -77,7 +77,11 @@ class TrackingHorizonBalanceForceController(HorizonPlan, TrackingBalanceForceCon
         y = self._tracking_error(context, wr.reshape(-1))
         tau = float(self._time_in.Eval(context)[0])
         if self.sets is None:
-            return PlanProblem(self.qp, wr, y, self.wrench_increments(tau))
+            offset = None
+            if self.config.light_contact_load > 0:
+                fz = self.table.field_at("wrenches_local", tau + self._node_times)[:, :, 2]
+                offset = self.qp.light_contact_friction_offset(fz, self.config.light_contact_load)
+            return PlanProblem(self.qp, wr, y, self.wrench_increments(tau), offset)
         return self.phase_problem(tau, wr, y)
 
     def phase_problem(self, tau: float, wrenches, y) -> PlanProblem:
@@ -89,6 +93,9 @@ class TrackingHorizonBalanceForceController(HorizonPlan, TrackingBalanceForceCon
         w = self.table.field_at("wrenches_local", np.concatenate([[tau], tau + self._node_times]))
         inc = (w[1:] - w[0])[:, list(idx)].reshape(N, -1)
         offset = self.sets.schedule_rhs_offset(phase, tau, w[1:, :, 2])
+        if self.config.light_contact_load > 0:
+            offset = offset + phase.qp.light_contact_friction_offset(w[1:, list(idx), 2],
+                                                                     self.config.light_contact_load)
         rows = phase.input_rows
 
         def to_full(plan):
