@@ -186,3 +186,23 @@ def test_the_subpackages_import_no_robot_constant(subpackage):
             where = path.relative_to(PACKAGE.parent)
             assert module != "bfc_drake.robot.humanoid", f"{where} imports {module}"
             assert not (module.startswith("bfc_drake.robot") and name in CONSTANTS), f"{where}: {name}"
+
+
+def test_the_robots_command_lists_each_preset_with_its_mass_joints_and_contacts(capsys):
+    """`bfc-drake robots`: every preset of `bfc_drake/robots/`, its mass and joints read from the
+    parsed model (the humanoid: 77 kg, 26 actuated joints), its contacts and their faces."""
+    import json
+
+    from bfc_drake import cli
+    from bfc_drake.robot.presets import preset_names
+
+    assert cli.main(["robots", "--json"]) == 0
+    listed = json.loads(capsys.readouterr().out)
+    assert [s["preset"] for s in listed] == list(preset_names())
+    humanoid = next(s for s in listed if s["preset"] == "humanoid")
+    assert humanoid["mass_kg"] == pytest.approx(77.0) and humanoid["actuated_joints"] == 26
+    assert [(c["name"], c["size_m"]) for c in humanoid["contacts"]] == [
+        ("RF", [0.23, 0.13]), ("LF", [0.23, 0.13]), ("RH", [0.105, 0.135]), ("LH", [0.105, 0.135])]
+    assert cli.main(["robots"]) == 0
+    text = capsys.readouterr().out
+    assert "humanoid: package://bfc_models/humanoid.sdf" in text and "77.0 kg, 26 actuated joints" in text

@@ -12,6 +12,7 @@ from bfc_drake.cli.bench import DEFAULT_BENCH_JSON, PAPER_SCENARIOS, cmd_bench
 from bfc_drake.cli.common import EXIT_BAD_INPUT, one_line
 from bfc_drake.cli.compare import cmd_compare
 from bfc_drake.cli.reproduce import cmd_reproduce
+from bfc_drake.cli.robots import cmd_robots
 from bfc_drake.cli.run import CAMERA_VIEWS, DEFAULT_CAMERA, cmd_run
 from bfc_drake.cli.tune import cmd_tune
 from bfc_drake.resources import DEFAULT_SCENARIO, SCENARIOS_DIR
@@ -166,6 +167,10 @@ def make_parser() -> argparse.ArgumentParser:
     batch_options(atl)
     cache_argument(atl)
     atl.set_defaults(func=cmd_atlas)
+
+    rob = sub.add_parser("robots", help="list the robot presets (model, mass, joints, contacts)")
+    rob.add_argument("--json", action="store_true", help="print them as JSON")
+    rob.set_defaults(func=cmd_robots)
     return parser
 
 
