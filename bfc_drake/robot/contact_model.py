@@ -46,6 +46,7 @@ import numpy as np
 from bfc_drake.math.constants import GRAVITY
 from bfc_drake.math.so3 import skew
 from bfc_drake.resources import MESH_DIR
+from bfc_drake.robot.patch_meshes import face_mesh
 
 # The face meshes (`models/meshes/`, by kind) are made for the humanoid's faces, a
 # 0.23 × 0.13 m sole and a 0.105 × 0.135 m palm (`models/tools/make_model.py`).
@@ -55,16 +56,17 @@ from bfc_drake.resources import MESH_DIR
 # contact); k_z as before, k_pitch 0.13 % and k_roll 0.39 % lower on a sole (0.60 % /
 # 0.36 % on a palm) than `corners_2x2`, the earlier default (four meshes of
 # 2 × 2 cells, 8 triangles each), at about half its plant step. The others were tried.
+# A face of another size gets these meshes made for it (`patch_meshes.face_mesh`).
 CORNER_FACE_MESHES = {
-    "corners": {"sole": "sole_corners_1x1.obj", "palm": "palm_corners_1x1.obj"},
-    "corners_2x2_merged": {"sole": "sole_corners_2x2.obj", "palm": "palm_corners_2x2.obj"},
+    "corners": {"sole": "sole_corners_1x1", "palm": "palm_corners_1x1"},
+    "corners_2x2_merged": {"sole": "sole_corners_2x2", "palm": "palm_corners_2x2"},
 }
 CORNER_PATCH_MESHES = {  # one mesh per patch, placed at each corner
     "corners_1x1_patches": "patch_2cm_1x1.obj",
     "corners_2x1": "patch_2cm_2x1.obj",
     "corners_2x2": "patch_2cm_2x2.obj",
 }
-FLAT_MESH = {"sole": "sole_flat_8x4.obj", "palm": "palm_flat_4x4.obj"}
+FLAT_MESH = {"sole": "sole_flat_8x4", "palm": "palm_flat_4x4"}
 DEFAULT_SLAB_THICKNESS = 0.05
 
 
@@ -79,9 +81,10 @@ class Patch:
 def patch_layout(kind: str, layout: str, size: tuple[float, float]) -> list[Patch]:
     """The patches of a `sole` or `palm` face of `size` (x, y in the contact frame, m) for a
     layout: `corners` (and its finer `corners_2x1`, `corners_2x2`) or `flat`. The size
-    places the patches of the layouts of one mesh per patch at the face's corners."""
+    places the patches of the layouts of one mesh per patch at the face's corners, and
+    sizes the meshes of one mesh per face (`patch_meshes.face_mesh`)."""
     if layout in CORNER_FACE_MESHES:
-        return [Patch(MESH_DIR / CORNER_FACE_MESHES[layout][kind], (0.0, 0.0))]
+        return [Patch(face_mesh(CORNER_FACE_MESHES[layout][kind], size), (0.0, 0.0))]
     if layout in CORNER_PATCH_MESHES:
         hx, hy = size[0] / 2, size[1] / 2
         return [
@@ -90,7 +93,7 @@ def patch_layout(kind: str, layout: str, size: tuple[float, float]) -> list[Patc
             for sy in (1, -1)
         ]
     if layout == "flat":
-        return [Patch(MESH_DIR / FLAT_MESH[kind], (0.0, 0.0))]
+        return [Patch(face_mesh(FLAT_MESH[kind], size), (0.0, 0.0))]
     raise ValueError(f"unknown contact layout '{layout}'")
 
 

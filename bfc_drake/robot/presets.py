@@ -1,8 +1,10 @@
 """The robot presets: `bfc_drake/robots/<preset>.yaml`, each a `Robot` record.
 
 A preset file holds a robot's numbers (`PresetFile`, read with Drake's typed loader):
-the model's URL and package files (paths relative to the preset file), the floating
-base, the contacts, the posture seed and the joints the model leaves unactuated.
+the model's URL and package files (paths relative to the preset file, or installed
+Python packages), the floating base, the contacts (with the contact plates the project
+adds), the posture seed, the joints the model leaves unactuated and what is dropped from
+or locked in its text.
 `load_preset(name)` returns its `Robot`, once per process (the record's caches, such as
 the kinematic reach, key on it). A scenario names its preset in `robot.preset`
 (`config.schema.RobotConfig`; an unknown one is refused by `config.validation`).
@@ -15,7 +17,7 @@ import typing
 from pydrake.common.yaml import yaml_load_typed
 
 from bfc_drake.resources import ROBOTS_DIR
-from bfc_drake.robot.record import DEFAULT_MIRRORED_JOINTS, ContactSpec, Robot
+from bfc_drake.robot.record import DEFAULT_MIRRORED_JOINTS, DEFAULT_PLATE_THICKNESS, ContactSpec, Robot
 
 
 @dc.dataclass
@@ -30,6 +32,7 @@ class ContactEntry:
     weld: str = ""
     size: list[float] = dc.field(default_factory=list)
     frame_pose: typing.Optional[list[float]] = None
+    limb: str = ""
 
 
 @dc.dataclass
@@ -47,6 +50,11 @@ class PresetFile:
     reaching_arm: dict[str, float] = dc.field(default_factory=dict)
     actuated_joints: list[str] = dc.field(default_factory=list)
     drop_mimic_tags: bool = False
+    drop_collisions: bool = False
+    locked_joints: list[str] = dc.field(default_factory=list)
+    python_packages: list[str] = dc.field(default_factory=list)
+    plate_mass: float = 0.0
+    plate_thickness: float = DEFAULT_PLATE_THICKNESS
 
 
 def preset_names() -> tuple[str, ...]:
@@ -67,7 +75,7 @@ def load_preset(name: str) -> Robot:
     f = yaml_load_typed(schema=PresetFile, filename=str(path))
     contacts = {c.name: ContactSpec(
         name=c.name, kind=c.kind, body=c.body, frame=c.frame, weld=c.weld, size=tuple(c.size),
-        side=c.side, frame_pose=None if c.frame_pose is None else tuple(c.frame_pose))
+        side=c.side, frame_pose=None if c.frame_pose is None else tuple(c.frame_pose), limb=c.limb)
         for c in f.contacts}
     return Robot(
         name=name, model_url=f.model,
@@ -75,4 +83,7 @@ def load_preset(name: str) -> Robot:
         base_body=f.base_body, contacts=contacts, posture_seed=dict(f.posture_seed),
         reaching_arm=dict(f.reaching_arm), side_prefixes=dict(f.side_prefixes),
         mirrored_side=f.mirrored_side, mirrored_joints=tuple(f.mirrored_joints),
-        actuated_joints=tuple(f.actuated_joints), drop_mimic_tags=f.drop_mimic_tags)
+        actuated_joints=tuple(f.actuated_joints), drop_mimic_tags=f.drop_mimic_tags,
+        drop_collisions=f.drop_collisions, locked_joints=tuple(f.locked_joints),
+        python_packages=tuple(f.python_packages), plate_mass=f.plate_mass,
+        plate_thickness=f.plate_thickness)
