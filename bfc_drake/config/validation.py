@@ -72,6 +72,21 @@ def robot_bodies(robot) -> tuple[str, ...]:
     return robot.link_names()
 
 
+@functools.cache
+def robot_model_problem(robot) -> str:
+    """What in `robot`'s record its model does not have (its base body, a contact's
+    link or the limb of its plate), or '' (a preset is checked once per process)."""
+    links = robot_bodies(robot)
+    model = model_label(robot)
+    if robot.base_body not in links:
+        return f"base_body '{robot.base_body}' is not a link of {model}"
+    for spec in robot.contacts.values():
+        link, role = (spec.limb, "limb") if spec.limb else (spec.body, "body")
+        if link not in links or (spec.limb and link in {c.body for c in robot.plate_contacts()}):
+            return f"contact {spec.name}'s {role} '{link}' is not a link of {model}"
+    return ""
+
+
 def model_label(robot) -> str:
     """The robot's model file as the messages name it: relative to the package data
     (`models/humanoid.sdf`), else its URL."""
@@ -115,6 +130,9 @@ def validate(s: Scenario, label: str = "<scenario>") -> None:
         err("robot.preset", f"unknown robot preset '{s.robot.preset}', allowed: {list(preset_names())} "
             "(the files of bfc_drake/robots/)")
     robot = s.robot.load()
+    problem = robot_model_problem(robot)
+    if problem:
+        err("robot.preset", f"preset '{s.robot.preset}' (bfc_drake/robots/{s.robot.preset}.yaml): {problem}")
     positive("duration", s.duration)
     positive("time_step", s.time_step)
     positive("control_period", s.control_period)
