@@ -36,7 +36,8 @@ def test_the_preset_loads_the_model_with_its_plates():
     assert plant.CalcTotalMass(ctx) == pytest.approx(62.4 + 4 * robot.plate_mass, abs=1e-9)
     assert [plant.get_body(i).name() for i in plant.GetFloatingBaseBodies()] == [robot.base_body]
     assert list(robot.contacts) == ["RF", "LF", "RH", "LH"]
-    assert plant.num_actuators() == 32 and plant.num_velocities() == 6 + 32  # the fingers locked
+    # The legs and arms; the fingers, the waist and the neck locked.
+    assert plant.num_actuators() == 26 and plant.num_velocities() == 6 + 26
     assert {plant.get_joint_actuator(i).effort_limit() for i in plant.GetJointActuatorIndices()} == {100.0}
     for spec in robot.contacts.values():
         weld = plant.GetJointByName(spec.weld)
@@ -112,13 +113,24 @@ def test_a_contact_on_a_link_the_model_lacks_is_refused(tmp_path, monkeypatch, c
     assert "Traceback" not in err and not (tmp_path / "out").exists()
 
 
+def _run(capsys, scenario: Path, out: Path, *overrides) -> str:
+    sets = [a for o in overrides for a in ("--set", o)]
+    assert cli.main(["run", str(scenario), "--no-record", *sets, "--out", str(out)]) == 0
+    return capsys.readouterr().out
+
+
+@pytest.mark.slow
+def test_the_hold_stand_stands(tmp_path, capsys):
+    """The plant, the whole-body QP and the torque layer hold JVRC-1 still (2 s)."""
+    out = _run(capsys, STAND.with_name("stand_two_feet_hold.yaml"), tmp_path / "run", "duration=2.0")
+    assert "STOOD" in out
+
+
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason=(
-    "JVRC-1 does not stand yet: from about 5 ms the joint torques grow into an oscillation "
-    "that saturates WAIST_P and the hip pitches at the 100 N·m limit (the static torques are "
-    "at most 34 N·m) with the BFC and with the hold stabilizer alike; it falls at 0.5-0.6 s"))
-def test_the_stand_scenario_stands(tmp_path, capsys):
-    code = cli.main(["run", str(STAND), "--no-record", "--set", "duration=1.0",
-                     "--out", str(tmp_path / "run")])
-    assert code == 0
-    assert "stood" in capsys.readouterr().out
+    "JVRC-1 under the BFC with scenario (a)'s gains does not stand yet: both hip rolls and the "
+    "feet's lateral forces swing in phase at about 125 Hz from 0.1 s, saturating the hip rolls at "
+    "100 N·m; it falls at 1.9 s (scenarios/jvrc1/stand_two_feet.yaml)"))
+def test_the_bfc_stand_stands(tmp_path, capsys):
+    out = _run(capsys, STAND, tmp_path / "run", "duration=2.5")
+    assert "STOOD" in out

@@ -13,15 +13,22 @@ base_body: base_link
 # project's pads are the contact geometry. So a fall is seen from the state (the CoM),
 # not from a link touching the floor.
 drop_collisions: true
-# The fingers are fixed at their zero angle (an open hand): a balance controller has no
-# use for them, and unactuated they would swing.
-locked_joints: [R_UTHUMB, R_LTHUMB, R_UINDEX, R_LINDEX, R_ULITTLE, R_LLITTLE,
+# Fixed at their zero angle: the fingers (an open hand: a balance controller has no use
+# for them, and unactuated they would swing) and the waist and the neck. With the waist
+# and neck free (actuated, 32 joints), the stand falls with the hold stabilizer and the
+# BFC alike: from about 5 ms WAIST_P and the hip pitches swing against each other at
+# about 170 Hz (a period of 6 control ticks), growing until they saturate at 100 N·m
+# (their static torques are 34 and 17 N·m), with a 1 ms or a 0.5 ms step; the project's
+# reduced model takes the base (the pelvis) as the upper body, as the humanoid's is
+# (it has no waist). With them fixed, the upper body is one rigid body with the pelvis.
+locked_joints: [WAIST_Y, WAIST_P, WAIST_R, NECK_Y, NECK_R, NECK_P,
+                R_UTHUMB, R_LTHUMB, R_UINDEX, R_LINDEX, R_ULITTLE, R_LLITTLE,
                 L_UTHUMB, L_LTHUMB, L_UINDEX, L_LINDEX, L_ULITTLE, L_LLITTLE]
-# The URDF has no transmissions: the project actuates the other 32 revolute joints, each
-# with the URDF's effort limit (100 N·m for every joint of the model).
+# The URDF has no transmissions: the project actuates the other 26 revolute joints (6 per
+# leg, 7 per arm), each with the URDF's effort limit (100 N·m for every joint of the
+# model).
 actuated_joints: [R_HIP_P, R_HIP_R, R_HIP_Y, R_KNEE, R_ANKLE_R, R_ANKLE_P,
                   L_HIP_P, L_HIP_R, L_HIP_Y, L_KNEE, L_ANKLE_R, L_ANKLE_P,
-                  WAIST_Y, WAIST_P, WAIST_R, NECK_Y, NECK_R, NECK_P,
                   R_SHOULDER_P, R_SHOULDER_R, R_SHOULDER_Y, R_ELBOW_P, R_ELBOW_Y, R_WRIST_R, R_WRIST_Y,
                   L_SHOULDER_P, L_SHOULDER_R, L_SHOULDER_Y, L_ELBOW_P, L_ELBOW_Y, L_WRIST_R, L_WRIST_Y]
 # The model's F/T sensor links (rfsensor, lfsensor, rhsensor, lhsensor) are leaves: no

@@ -10,10 +10,16 @@
 # its static deflection is 8.5 mm (the humanoid's 12.6 mm). The damping stays at
 # 1000 N·s/m: the damping ratio c/(2·sqrt(k·m/2)) is then 0.47 (the humanoid's 0.47).
 #
-# Status: it does not stand yet. From about 5 ms the joint torques grow into an
-# oscillation that saturates WAIST_P and the hip pitches at the URDF's 100 N·m (the
-# static torques of this posture are at most 34 N·m: WAIST_P 34, knees 26, hip pitches
-# 17), with this controller and with the hold stabilizer alike; it falls at about 0.6 s.
+# Status: it does not stand yet (the hold stabilizer does: stand_two_feet_hold.yaml).
+# It falls at 1.9 s (2.6 s without model error and noise; 1.9 s on the SAP plant). From
+# 0.1 s both hip roll joints and both feet's lateral forces swing in phase at about
+# 125 Hz (8 control ticks), ±180 N a foot, the hip rolls saturating at the URDF's
+# 100 N·m, the CoM still within 0.2 mm; at 1.2-1.3 s the hip pitches saturate too and
+# the feet slide. With the hold stabilizer on the same plant, whole-body QP and torque
+# layer, the same stance holds for 5 s (CoM error 1.0 mm, friction ratio 0.09): the
+# lateral mode is the BFC's, with scenario (a)'s gains, which were chosen for the
+# humanoid. The torque layer's lambda 50 keeps it up to 5 s, but with the feet
+# slipping and lifting (CoM error 43 mm).
 base: ../a_two_feet_push.yaml
 name: jvrc1_stand_two_feet
 description: JVRC-1 half-sitting on both feet, BFC, no push, stiffness -20 %, damping -10 %.
