@@ -126,11 +126,42 @@ def test_the_hold_stand_stands(tmp_path, capsys):
     assert "STOOD" in out
 
 
+def _metrics(capsys, scenario: Path, out: Path, *overrides) -> dict:
+    import json
+
+    _run(capsys, scenario, out, *overrides)
+    return json.loads((out / "metrics.json").read_text())
+
+
+@pytest.mark.slow
+def test_the_bfc_stand_stands(tmp_path, capsys):
+    """JVRC-1 under the paper's BFC with its input weight p_contact 300 (the file's; with (a)'s
+    1 a 125 Hz lateral mode of the hips and feet felled it at 1.9 s) stands its 5 s: measured
+    CoM error 0.9 mm, CoP margins 42 mm, friction 0.42."""
+    m = _metrics(capsys, STAND, tmp_path / "run")
+    assert m["verdict"] == "stood"
+    assert m["com_error_max_m"] <= 0.002
+    assert all(c["cop_margin_min_m"] >= 0.030 for c in m["contacts"].values())
+
+
+A_PUSH = STAND.with_name("a_two_feet_push.yaml")
+
+
+@pytest.mark.slow
+def test_the_regulated_bfc_takes_scenario_a_push(tmp_path, capsys):
+    """(a) on JVRC-1: 174 N for 0.1 s, the same fraction (0.80) of its capture-point limit as
+    (a)'s 250 N of the humanoid's. The regulated BFC stands, nothing sliding (measured: CoM error
+    69.6 mm at most, 1.2 mm at the end, friction 0.27)."""
+    m = _metrics(capsys, A_PUSH, tmp_path / "run", "internal_forces.mode=regulated")
+    assert m["verdict"] == "stood" and m["com_error_final_m"] <= 0.005
+    assert all(c["friction_ratio_max"] < 0.5 for c in m["contacts"].values())
+
+
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason=(
-    "JVRC-1 under the BFC with scenario (a)'s gains does not stand yet: both hip rolls and the "
-    "feet's lateral forces swing in phase at about 125 Hz from 0.1 s, saturating the hip rolls at "
-    "100 N·m; it falls at 1.9 s (scenarios/jvrc1/stand_two_feet.yaml)"))
-def test_the_bfc_stand_stands(tmp_path, capsys):
-    out = _run(capsys, STAND, tmp_path / "run", "duration=2.5")
-    assert "STOOD" in out
+    "measured: the paper's BFC (eq. 2, the measured wrenches as the internal forces) loses the right "
+    "foot's contact after the push and the feet slide (RF 287 mm by 5 s, CoM 35 mm off at the end); "
+    "the regulated BFC stands"))
+def test_the_papers_bfc_takes_scenario_a_push(tmp_path, capsys):
+    m = _metrics(capsys, A_PUSH, tmp_path / "run")
+    assert m["verdict"] == "stood"

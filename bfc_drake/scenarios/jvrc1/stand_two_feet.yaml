@@ -10,16 +10,15 @@
 # its static deflection is 8.5 mm (the humanoid's 12.6 mm). The damping stays at
 # 1000 N·s/m: the damping ratio c/(2·sqrt(k·m/2)) is then 0.47 (the humanoid's 0.47).
 #
-# Status: it does not stand yet (the hold stabilizer does: stand_two_feet_hold.yaml).
-# It falls at 1.9 s (2.6 s without model error and noise; 1.9 s on the SAP plant). From
-# 0.1 s both hip roll joints and both feet's lateral forces swing in phase at about
-# 125 Hz (8 control ticks), ±180 N a foot, the hip rolls saturating at the URDF's
-# 100 N·m, the CoM still within 0.2 mm; at 1.2-1.3 s the hip pitches saturate too and
-# the feet slide. With the hold stabilizer on the same plant, whole-body QP and torque
-# layer, the same stance holds for 5 s (CoM error 1.0 mm, friction ratio 0.09): the
-# lateral mode is the BFC's, with scenario (a)'s gains, which were chosen for the
-# humanoid. The torque layer's lambda 50 keeps it up to 5 s, but with the feet
-# slipping and lifting (CoM error 43 mm).
+# The BFC's input weight p_contact 300 ((a)'s: 1): with (a)'s gains the loop has a lateral
+# mode at about 125 Hz (8 control ticks): both hip rolls and both feet's lateral forces swing
+# in phase, ±180 N a foot, the hip rolls saturate at the URDF's 100 N·m and the robot falls at
+# 1.9 s (2.6 s without model error and noise), while the hold stabilizer on the same plant,
+# whole-body QP and torque layer stands (stand_two_feet_hold.yaml). Measured with
+# `--set stabilizer.p_contact=...`: 10 fails (lost contact), 100 stands at the edge (CoP margin
+# -2 mm, friction 0.99), 300 and 1000 stand (CoM 0.9 / 1.1 mm, CoP margin 42 mm, friction
+# 0.42 / 0.36). JVRC-1's feet and shanks are lighter than the humanoid's (the ankle links
+# 1 and 1.5 kg), so the same contact-acceleration gains move them harder.
 base: ../a_two_feet_push.yaml
 name: jvrc1_stand_two_feet
 description: JVRC-1 half-sitting on both feet, BFC, no push, stiffness -20 %, damping -10 %.
@@ -33,3 +32,9 @@ contacts:
 initial:
   com: [0.0, 0.0, 0.80]
 pushes: []
+stabilizer: !BalanceForceConfig
+  q_com: [1.0e4, 1.0, 3.0e4, 1.0]
+  q_contact: [3.0e4, 1.0, 3.0e4, 1.0]
+  p_contact: 300.0
+  w_f: [0.0, 0.0, 0.5]
+  w_t: [0.5, 0.5, 0.0]
