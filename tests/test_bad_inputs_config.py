@@ -86,7 +86,7 @@ CASES = [
      "(the files of bfc_drake/robots/)"),
     ("robot_preset_number", STAND, ["robot.preset=3"], "field 'robot.preset': expected a string, got 3"),
     ("robot_unknown_field", STAND, ["robot.model=g1.urdf"],
-     "field 'robot.model': unknown field (allowed: ['preset'])"),
+     "field 'robot.model': unknown field (allowed: ['file', 'preset'])"),
     # -- work that grows with a value
     ("horizon_1e6", CONSTRAINED, ["stabilizer.horizon=1e6"],
      f"field 'stabilizer.horizon': must be at most 10000 {CP}s (10 s at control_period 0.001 s; the "

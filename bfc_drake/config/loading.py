@@ -196,7 +196,17 @@ def resolved_raw(path: Path, label: str, chain: tuple = ()) -> dict:
     if not path.is_file():
         raise ScenarioError(f"{label}: file not found")
     raw = files.read_scenario_file(path, label, _Loader)
+    _resolve_robot_file(raw, path)
     return base.apply_base(raw, path, label, chain, _load_base)
+
+
+def _resolve_robot_file(raw, path: Path) -> None:
+    """A `robot.file` is relative to the scenario file that names it: made absolute here,
+    before a variant's `base:` merges files from other folders."""
+    robot = raw.get("robot") if isinstance(raw, dict) else None
+    file = robot.get("file") if isinstance(robot, dict) else None
+    if isinstance(file, str) and file and not Path(file).is_absolute():
+        robot["file"] = str((path.parent / file).resolve())
 
 
 def _load_base(path: Path, chain: tuple) -> dict:

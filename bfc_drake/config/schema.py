@@ -32,21 +32,27 @@ DEFAULT_STICTION_TOLERANCE = 1.0e-4
 
 @dc.dataclass
 class RobotConfig:
-    """The robot of a scenario (`robot:`): a preset, `bfc_drake/robots/<preset>.yaml`.
+    """The robot of a scenario (`robot:`): a preset, `bfc_drake/robots/<preset>.yaml`, or a
+    robot file of one's own in the same format.
 
     Args:
         preset: the preset's name (`robot.presets.preset_names`; `humanoid`, the model of
             `models/humanoid.sdf`, by default).
+        file: a robot file (the presets' format, `robot.presets.PresetFile`: the model, its
+            packages, the floating base, the contacts, the posture seed, the joints), a path
+            relative to the scenario file that names it; when given it replaces `preset`.
     """
 
     preset: str = "humanoid"
+    file: str = ""
 
     def load(self) -> "Robot":
-        """The preset's `robot.record.Robot` (once per process, `robot.presets.load_preset`).
-        Raises ValueError for an unknown preset (a loaded scenario has a known one)."""
-        from bfc_drake.robot.presets import load_preset  # noqa: PLC0415 - needs Drake: only when used
+        """The `robot.record.Robot` of the file or the preset (once per process,
+        `robot.presets.load_robot_file`). Raises ValueError for an unknown preset and a file
+        that cannot be read (a loaded scenario has neither)."""
+        from bfc_drake.robot.presets import load_preset, load_robot_file  # noqa: PLC0415 - needs Drake
 
-        return load_preset(self.preset)
+        return load_robot_file(self.file) if self.file else load_preset(self.preset)
 
 
 @dc.dataclass

@@ -87,6 +87,51 @@ def robot_model_problem(robot) -> str:
     return ""
 
 
+@functools.cache
+def robot_file_problems(robot) -> tuple[tuple[str, str], ...]:
+    """(field, problem) pairs of a robot file (`RobotConfig.file`), the first of each kind,
+    before any simulation: the model file or a package missing, a contact face of size
+    ≤ 0, a base body, a contact's body or its plate's limb that is not a link of the model,
+    a base body that is not floating, a posture seed joint the model does not have, a model
+    with no revolute joint. Empty for a sound file."""
+    from pydrake.multibody.parsing import PackageMap  # noqa: PLC0415 - needs Drake: only when used
+
+    try:
+        robot.add_packages(PackageMap.MakeEmpty())
+        path = robot.model_path()
+    except (ValueError, RuntimeError) as e:  # a package not found
+        return (("model", str(e).splitlines()[0]),)
+    if not path.is_file():
+        return (("model", f"the model file {path} does not exist"),)
+    for spec in robot.contacts.values():
+        if len(spec.size) != 2 or not all(math.isfinite(v) and v > 0 for v in spec.size):
+            return ((f"contacts[{spec.name}].size", f"must be two lengths > 0 (m), got {list(spec.size)}"),)
+    if not robot.contacts:
+        return (("contacts", "the robot has no contact"),)
+    links = robot_bodies(robot)
+    if robot.base_body not in links:
+        return (("base_body", f"'{robot.base_body}' is not a link of {path.name}"),)
+    for spec in robot.contacts.values():
+        link, role = (spec.limb, "limb") if spec.limb else (spec.body, "body")
+        if link not in links or (spec.limb and link in {c.body for c in robot.plate_contacts()}):
+            return ((f"contacts[{spec.name}].{role}", f"'{link}' is not a link of {path.name}"),)
+    try:
+        plant = robot.make_controller_plant()
+    except (RuntimeError, ValueError) as e:  # Drake's parser: a package, a mesh, a joint it refuses
+        return (("model", f"Drake cannot load {path.name}: {str(e).splitlines()[0]}"),)
+    if not plant.GetBodyByName(robot.base_body).is_floating_base_body():
+        return (("base_body", f"'{robot.base_body}' is not the model's floating base (it hangs from "
+                              "a joint)"),)
+    joints = [plant.get_joint(i) for i in plant.GetJointIndices()]
+    if not any(j.type_name() == "revolute" for j in joints):
+        return (("model", f"{path.name} has no revolute joint: nothing to actuate"),)
+    names = {j.name() for j in joints}
+    for joint in robot.seed_angles(reaching=tuple(robot.side_prefixes)):
+        if joint not in names:
+            return (("posture_seed", f"joint '{joint}' is not a joint of {path.name}"),)
+    return ()
+
+
 def model_label(robot) -> str:
     """The robot's model file as the messages name it: relative to the package data
     (`models/humanoid.sdf`), else its URL."""
@@ -126,13 +171,22 @@ def validate(s: Scenario, label: str = "<scenario>") -> None:
 
     from bfc_drake.robot.presets import preset_names  # noqa: PLC0415 - needs Drake: only when used
 
-    if s.robot.preset not in preset_names():
-        err("robot.preset", f"unknown robot preset '{s.robot.preset}', allowed: {list(preset_names())} "
-            "(the files of bfc_drake/robots/)")
-    robot = s.robot.load()
-    problem = robot_model_problem(robot)
-    if problem:
-        err("robot.preset", f"preset '{s.robot.preset}' (bfc_drake/robots/{s.robot.preset}.yaml): {problem}")
+    if s.robot.file:
+        try:
+            robot = s.robot.load()
+        except ValueError as e:
+            err("robot.file", str(e))
+        for field, problem in robot_file_problems(robot):
+            err(f"robot.{field}", f"{s.robot.file}: {problem}")
+    else:
+        if s.robot.preset not in preset_names():
+            err("robot.preset", f"unknown robot preset '{s.robot.preset}', allowed: {list(preset_names())} "
+                "(the files of bfc_drake/robots/)")
+        robot = s.robot.load()
+        problem = robot_model_problem(robot)
+        if problem:
+            err("robot.preset",
+                f"preset '{s.robot.preset}' (bfc_drake/robots/{s.robot.preset}.yaml): {problem}")
     positive("duration", s.duration)
     positive("time_step", s.time_step)
     positive("control_period", s.control_period)

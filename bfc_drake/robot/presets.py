@@ -13,6 +13,7 @@ the kinematic reach, key on it). A scenario names its preset in `robot.preset`
 import dataclasses as dc
 import functools
 import typing
+from pathlib import Path
 
 from pydrake.common.yaml import yaml_load_typed
 
@@ -71,14 +72,38 @@ def load_preset(name: str) -> Robot:
     """
     if name not in preset_names():
         raise ValueError(f"unknown robot preset '{name}', allowed: {list(preset_names())}")
-    path = ROBOTS_DIR / f"{name}.yaml"
+    return _robot_from_file(ROBOTS_DIR / f"{name}.yaml", name)
+
+
+@functools.cache
+def load_robot_file(path: str) -> Robot:
+    """The `Robot` of a robot file of one's own (`PresetFile`'s format; `RobotConfig.file`),
+    named by its file's stem. A `model` that is not a `package://` URL is a path relative to
+    the file.
+
+    Raises:
+        ValueError: the file is missing or not a robot file (Drake's typed loader's message).
+    """
+    file = Path(path)
+    if not file.is_file():
+        raise ValueError(f"{path}: no such file")
+    try:
+        return _robot_from_file(file, file.stem)
+    except RuntimeError as e:  # Drake's typed loader: an unknown field, a wrong type
+        raise ValueError(f"{path}: {str(e).splitlines()[0]}") from None
+
+
+def _robot_from_file(path: Path, name: str) -> Robot:
     f = yaml_load_typed(schema=PresetFile, filename=str(path))
+    model = f.model
+    if model and not model.startswith("package://"):
+        model = str((path.parent / model).resolve())
     contacts = {c.name: ContactSpec(
         name=c.name, kind=c.kind, body=c.body, frame=c.frame, weld=c.weld, size=tuple(c.size),
         side=c.side, frame_pose=None if c.frame_pose is None else tuple(c.frame_pose), limb=c.limb)
         for c in f.contacts}
     return Robot(
-        name=name, model_url=f.model,
+        name=name, model_url=model,
         package_xmls=tuple(str((path.parent / p).resolve()) for p in f.package_xmls),
         base_body=f.base_body, contacts=contacts, posture_seed=dict(f.posture_seed),
         reaching_arm=dict(f.reaching_arm), side_prefixes=dict(f.side_prefixes),

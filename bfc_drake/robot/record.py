@@ -90,7 +90,7 @@ class Robot:
 
     Args:
         name: the preset's name (`humanoid`).
-        model_url: the model file, as a `package://` URL.
+        model_url: the model file, as a `package://` URL or an absolute path.
         package_xmls: the `package.xml` files that resolve the model's URLs (absolute
             paths).
         base_body: the floating base body.
@@ -173,7 +173,10 @@ class Robot:
                 packages.Add(name, str(Path(next(iter(spec.submodule_search_locations))).resolve()))
 
     def model_path(self) -> Path:
-        """The model file on disk (its `package://` URL resolved by the package files)."""
+        """The model file on disk (its `package://` URL resolved by the package files; a
+        model given as a file path, that path)."""
+        if not self.model_url.startswith("package://"):
+            return Path(self.model_url)
         package, _, relative = self.model_url.removeprefix("package://").partition("/")
         packages = PackageMap.MakeEmpty()
         self.add_packages(packages)
@@ -206,8 +209,10 @@ class Robot:
                 drop_collisions=self.drop_collisions, locked_joints=self.locked_joints)
             (robot,) = parser.AddModelsFromString(text, path.suffix.lstrip("."))
             efforts = model_text.effort_limits(text)
-        else:
+        elif self.model_url.startswith("package://"):
             (robot,) = parser.AddModels(url=self.model_url)
+        else:
+            (robot,) = parser.AddModels(file_name=self.model_url)
         for spec in self.contacts.values():
             if spec.limb:
                 self._add_contact_plate(plant, robot, spec)
