@@ -165,3 +165,15 @@ def test_the_regulated_bfc_takes_scenario_a_push(tmp_path, capsys):
 def test_the_papers_bfc_takes_scenario_a_push(tmp_path, capsys):
     m = _metrics(capsys, A_PUSH, tmp_path / "run")
     assert m["verdict"] == "stood"
+
+
+@pytest.mark.slow
+def test_the_regulated_bfc_holds_scenario_b_on_the_table(tmp_path, capsys):
+    """(b) on JVRC-1: both palms on a table, (b)'s pushes scaled as (a)'s (139 N, 174 N), the
+    5° base bias. The regulated BFC stands, every CoP inside and nothing sliding (measured: CoM
+    error 10.5 mm at most, CoP margins 28 mm, friction 0.50)."""
+    m = _metrics(capsys, STAND.with_name("b_four_table_push.yaml"), tmp_path / "run",
+                 "internal_forces.mode=regulated")
+    assert m["verdict"] == "stood"
+    assert all(c["cop_margin_min_m"] >= 0.010 for c in m["contacts"].values())
+    assert all(c["friction_ratio_max"] < 0.7 for c in m["contacts"].values())
