@@ -7,11 +7,16 @@ from bfc_drake.cli.common import EXIT_OK
 
 def robot_summary(name: str) -> dict:
     """Preset `name`'s model URL, its mass (kg), actuated joints and degrees of freedom,
-    and its contacts (name, kind, link, face size), from its controller plant."""
+    and its contacts (name, kind, link, face size), from its controller plant; for a preset
+    whose model's package is not installed, its model URL and `not_installed` (why)."""
     from bfc_drake.robot.presets import load_preset
+    from bfc_drake.robot.record import ModelPackageNotInstalled
 
     robot = load_preset(name)
-    plant = robot.make_controller_plant()
+    try:
+        plant = robot.make_controller_plant()
+    except ModelPackageNotInstalled as e:
+        return {"preset": name, "model": robot.model_url, "not_installed": str(e)}
     mass = plant.CalcTotalMass(plant.CreateDefaultContext())
     return {"preset": name, "model": robot.model_url, "mass_kg": float(mass),
             "actuated_joints": int(plant.num_actuators()), "positions": int(plant.num_positions()),
@@ -21,6 +26,8 @@ def robot_summary(name: str) -> dict:
 
 
 def summary_lines(summary: dict) -> list[str]:
+    if "not_installed" in summary:
+        return [f"{summary['preset']}: {summary['model']}", f"  not installed: {summary['not_installed']}"]
     contacts = ", ".join(f"{c['name']} ({c['kind']} {c['size_m'][0]:g} x {c['size_m'][1]:g} m on {c['body']})"
                          for c in summary["contacts"])
     return [f"{summary['preset']}: {summary['model']}",

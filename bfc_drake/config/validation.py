@@ -75,8 +75,14 @@ def robot_bodies(robot) -> tuple[str, ...]:
 @functools.cache
 def robot_model_problem(robot) -> str:
     """What in `robot`'s record its model does not have (its base body, a contact's
-    link or the limb of its plate), or '' (a preset is checked once per process)."""
-    links = robot_bodies(robot)
+    link or the limb of its plate, an installed package), or '' (a preset is checked once
+    per process)."""
+    from bfc_drake.robot.record import ModelPackageNotInstalled  # noqa: PLC0415 - needs Drake: only when used
+
+    try:
+        links = robot_bodies(robot)
+    except ModelPackageNotInstalled as e:
+        return str(e)
     model = model_label(robot)
     if robot.base_body not in links:
         return f"base_body '{robot.base_body}' is not a link of {model}"

@@ -54,6 +54,8 @@ class PresetFile:
     drop_collisions: bool = False
     locked_joints: list[str] = dc.field(default_factory=list)
     python_packages: list[str] = dc.field(default_factory=list)
+    distribution_packages: dict[str, str] = dc.field(default_factory=dict)
+    pip_extra: str = ""
     plate_mass: float = 0.0
     plate_thickness: float = DEFAULT_PLATE_THICKNESS
 
@@ -110,5 +112,6 @@ def _robot_from_file(path: Path, name: str) -> Robot:
         mirrored_side=f.mirrored_side, mirrored_joints=tuple(f.mirrored_joints),
         actuated_joints=tuple(f.actuated_joints), drop_mimic_tags=f.drop_mimic_tags,
         drop_collisions=f.drop_collisions, locked_joints=tuple(f.locked_joints),
-        python_packages=tuple(f.python_packages), plate_mass=f.plate_mass,
+        python_packages=tuple(f.python_packages),
+        distribution_packages=dict(f.distribution_packages), pip_extra=f.pip_extra, plate_mass=f.plate_mass,
         plate_thickness=f.plate_thickness)
