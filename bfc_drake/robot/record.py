@@ -263,8 +263,10 @@ class Robot:
             elif spec.frame_pose is not None:
                 body = plant.GetBodyByName(spec.body, robot)
                 plant.AddFrame(FixedOffsetFrame(spec.frame, body.body_frame(), _pose(spec.frame_pose)))
-        actuated = {plant.get_joint_actuator(i).joint().name()
-                    for i in plant.GetJointActuatorIndices(robot)}
+        # The actuators the model brings (its URDF transmissions); before Finalize the
+        # per-instance GetJointActuatorIndices(robot) lists none, so filter the plant's.
+        actuators = [plant.get_joint_actuator(i) for i in plant.GetJointActuatorIndices()]
+        actuated = {a.joint().name() for a in actuators if a.model_instance() == robot}
         for name in self.actuated_joints:
             if name not in actuated:
                 plant.AddJointActuator(name, plant.GetJointByName(name, robot),
