@@ -14,9 +14,11 @@ base_body: pelvis
 # the project's pads are the contact geometry.
 drop_collisions: true
 # Fixed at their zero angle: the waist (yaw, roll, pitch). The project's reduced model
-# takes the base (the pelvis) as the upper body, and JVRC-1's free waist oscillated
-# against the hips (170 Hz); G1's waist roll and pitch are 35 N·m joints under a 6.8 kg
-# torso.
+# takes the base (the pelvis) as the upper body, as the humanoid's is. With the waist free
+# (actuated, 29 joints) the stand falls under the hold stabilizer (1.28 s) and the BFC
+# (0.77 s) alike: from 5 ms the waist pitch (35 N·m, under the 6.8 kg torso; its static
+# torque is 1 to 4 N·m) and the hip pitches swing against each other at about 160 Hz,
+# saturated (std 34 and 84 N·m), as JVRC-1's waist did at 170 Hz.
 locked_joints: [waist_yaw_joint, waist_roll_joint, waist_pitch_joint]
 # The URDF has no transmissions: the project actuates the legs and the arms (26 joints),
 # each with the URDF's effort limit: hip pitch and yaw 88 N·m, hip roll and knee 139,

@@ -16,9 +16,13 @@ drop_mimic_tags: true
 # The collisions are STL meshes and the soles' boxes; the project's pads are the contact
 # geometry.
 drop_collisions: true
-# Fixed at their zero angle: the torso (torso_1 yaw, torso_2 pitch: the reduced model
-# takes the base as the whole upper body; JVRC-1's free waist oscillated against the
-# hips at 170 Hz), the head and the grippers.
+# Fixed at their zero angle: the head, the grippers and the torso (torso_1 yaw, torso_2
+# pitch): the project's reduced model takes the base (the pelvis) as the whole upper body.
+# With the torso free (actuated, 28 joints, 78 N·m each) both torso joints swing at about
+# 166 Hz at their limits (std 71 and 67 N·m; torso_2's static torque 4 N·m), with the hip
+# rolls: the hold stand loses both feet's contact within 2 s, the BFC stand stays up 2 s
+# but with CoM error 1.6 mm and friction 0.56 (locked: 0.2 mm, 0.18), as JVRC-1's waist
+# did at 170 Hz.
 locked_joints: [torso_1_joint, torso_2_joint, head_1_joint, head_2_joint,
                 gripper_left_joint, gripper_right_joint]
 # The URDF's transmissions are Gazebo's, not Drake's: the project actuates the legs and the
