@@ -82,9 +82,7 @@ def test_the_plate_welds_read_the_weight_standing_still():
     np.testing.assert_allclose(wrenches[0, 2], wrenches[1, 2], rtol=0.02)  # a symmetric stance
 
 
-def test_a_preset_whose_distribution_is_not_installed_is_refused(tmp_path, monkeypatch, capsys):
-    """Without `example-robot-data` (the pip extra `robots`): exit 2, one `error:` line naming
-    the preset, the distribution and the extra; no traceback, no run folder."""
+def _without_example_robot_data(monkeypatch) -> None:
     real = importlib.metadata.distribution
 
     def distribution(name):
@@ -93,6 +91,12 @@ def test_a_preset_whose_distribution_is_not_installed_is_refused(tmp_path, monke
         return real(name)
 
     monkeypatch.setattr(importlib.metadata, "distribution", distribution)
+
+
+def test_a_preset_whose_distribution_is_not_installed_is_refused(tmp_path, monkeypatch, capsys):
+    """Without `example-robot-data` (the pip extra `robots`): exit 2, one `error:` line naming
+    the preset, the distribution and the extra; no traceback, no run folder."""
+    _without_example_robot_data(monkeypatch)
     presets.load_preset.cache_clear()
     validation.robot_bodies.cache_clear()
     validation.robot_model_problem.cache_clear()
@@ -109,6 +113,16 @@ def test_a_preset_whose_distribution_is_not_installed_is_refused(tmp_path, monke
         "package 'example-robot-data': the pip distribution 'example-robot-data' is not installed "
         "(pip install 'bfc-drake[robots]')"]
     assert "Traceback" not in err and not (tmp_path / "out").exists()
+
+
+def test_the_robots_command_says_a_preset_is_not_installed(monkeypatch, capsys):
+    """`bfc-drake robots` still lists every preset; one whose model is missing says why."""
+    _without_example_robot_data(monkeypatch)
+    assert cli.main(["robots", "--json"]) == 0
+    listed = {s["preset"]: s for s in json.loads(capsys.readouterr().out)}
+    assert "mass_kg" in listed["jvrc1"] and "pip install 'bfc-drake[robots]'" in listed["g1"]["not_installed"]
+    assert cli.main(["robots"]) == 0
+    assert "  not installed: the model's package 'example-robot-data'" in capsys.readouterr().out
 
 
 def _metrics(capsys, scenario: Path, out: Path, *overrides) -> dict:
