@@ -76,14 +76,14 @@ CASES = [
      "!BalanceForceConfig, !FeetDampingConfig, !ConstrainedBalanceForceConfig, !HorizonBalanceForceConfig"),
     # -- the robot
     ("robot_preset_unknown_in_file", "robot_unknown.yaml", [],
-     "field 'robot.preset': unknown robot preset 'nao', allowed: ['humanoid', 'jvrc1'] (the files of "
-     "bfc_drake/robots/)"),
-    ("robot_preset_unknown_set", STAND, ["robot.preset=talos"],
-     "field 'robot.preset': unknown robot preset 'talos', allowed: ['humanoid', 'jvrc1'] (the files of "
-     "bfc_drake/robots/)"),
-    ("robot_preset_a_path", STAND, ["robot.preset=../models/humanoid"],
-     "field 'robot.preset': unknown robot preset '../models/humanoid', allowed: ['humanoid', 'jvrc1'] "
+     "field 'robot.preset': unknown robot preset 'nao', allowed: ['g1', 'humanoid', 'jvrc1', 'talos'] "
      "(the files of bfc_drake/robots/)"),
+    ("robot_preset_unknown_set", STAND, ["robot.preset=atlas"],
+     "field 'robot.preset': unknown robot preset 'atlas', allowed: ['g1', 'humanoid', 'jvrc1', 'talos'] "
+     "(the files of bfc_drake/robots/)"),
+    ("robot_preset_a_path", STAND, ["robot.preset=../models/humanoid"],
+     "field 'robot.preset': unknown robot preset '../models/humanoid', allowed: ['g1', 'humanoid', "
+     "'jvrc1', 'talos'] (the files of bfc_drake/robots/)"),
     ("robot_preset_number", STAND, ["robot.preset=3"], "field 'robot.preset': expected a string, got 3"),
     ("robot_unknown_field", STAND, ["robot.model=g1.urdf"],
      "field 'robot.model': unknown field (allowed: ['file', 'preset'])"),
