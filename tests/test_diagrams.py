@@ -19,6 +19,7 @@ SCRIPTS = {
     "tessellation_study.py": ["--duration", "0.05", "--samples", "5"],
     "mpc_solver_study.py": ["--duration", "0.7", "--samples", "3", "--repeats", "1"],
     "motion_gain_study.py": ["--method", "scipy", "--dt", "0.004"],
+    "own_robot.py": ["--duration", "0.2", "--out", "{tmp}/out"],
 }
 
 
@@ -76,3 +77,20 @@ def test_render_diagram_draws_the_station_as_a_block(tmp_path):
     assert "MultibodyPlant" not in text  # inside the station, not drawn at depth 1
     for port in ("measured_wrenches", "actuation", "push_total_force"):
         assert port in text
+
+
+@pytest.mark.slow
+def test_own_robot_writes_a_robot_file_for_a_urdf_and_stands_on_it(tmp_path):
+    """`own_robot.py`: a robot file for JVRC-1's URDF given by its path, a scenario naming it,
+    and a stand on it whose CoM stays within 5 mm of its start over 0.2 s."""
+    import re
+
+    r = _run("own_robot.py", "--duration", "0.2", "--out", tmp_path / "out", cwd=tmp_path)
+    assert r.returncode == 0, r.stdout + r.stderr
+    robot_file = (tmp_path / "out" / "my_robot.yaml").read_text()
+    assert "model: /" in robot_file and robot_file.split("model: ")[1].split("\n")[0].endswith("jvrc1.urdf")
+    assert f"file: {tmp_path / 'out' / 'my_robot.yaml'}" in (tmp_path / "out" / "stand.yaml").read_text()
+    m = re.search(r"CoM at \[([-0-9.e]+), ([-0-9.e]+), ([-0-9.e]+)\] m", r.stdout)
+    assert m, r.stdout
+    x, y, _ = (float(v) for v in m.groups())
+    assert abs(x) < 0.005 and abs(y) < 0.005, r.stdout
