@@ -7,20 +7,16 @@ stands still, a preset whose model's distribution is not installed is bad input 
 the pip extra, and the two-feet stand's and scenario (a)'s closed loops (2 s each).
 """
 
-import dataclasses as dc
 import importlib.metadata
 import json
 from pathlib import Path
 
 import numpy as np
 import pytest
-from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import DiagramBuilder
+from robot_stands import locked_stand_readings, run_metrics
 
 from bfc_drake import cli
 from bfc_drake.config import validation
-from bfc_drake.config.loading import load_scenario
-from bfc_drake.loop.station import add_station
 from bfc_drake.robot import presets
 from bfc_drake.robot.presets import load_preset
 
@@ -61,23 +57,7 @@ def test_the_seed_mirrors_the_roll_and_yaw_joints():
 def test_the_plate_welds_read_the_weight_standing_still():
     """With its joints locked (a rigid robot on its two compliant feet, SAP), after the
     contacts settle the two F/T readings' normal forces sum to the robot's weight."""
-    scenario = load_scenario(str(STAND))
-    scenario = dc.replace(scenario, plant=dc.replace(scenario.plant, friction_model="stiction"),
-                          sensor_noise=dc.replace(scenario.sensor_noise, force_std=0.0, torque_std=0.0))
-    builder = DiagramBuilder()
-    station = add_station(builder, scenario)
-    simulator = Simulator(builder.Build())
-    context = simulator.get_mutable_context()
-    plant, plant_context = station.plant, station.plant.GetMyMutableContextFromRoot(context)
-    plant.SetPositions(plant_context, station.robot, station.q0)
-    for i in plant.GetJointIndices(station.robot):
-        if plant.get_joint(i).num_velocities() == 1:
-            plant.get_joint(i).Lock(plant_context)
-    station.actuation_input.FixValue(station.diagram.GetMyMutableContextFromRoot(context),
-                                     np.zeros(plant.num_actuators()))
-    simulator.AdvanceTo(1.0)
-    wrenches = station.true_wrenches.Eval(station.diagram.GetMyContextFromRoot(context)).reshape(-1, 6)
-    mass = plant.CalcTotalMass(plant_context, [station.robot])
+    wrenches, mass = locked_stand_readings(STAND, 1.0)
     assert wrenches[:, 2].sum() == pytest.approx(mass * GRAVITY, rel=1e-3)
     np.testing.assert_allclose(wrenches[0, 2], wrenches[1, 2], rtol=0.02)  # a symmetric stance
 
@@ -125,19 +105,12 @@ def test_the_robots_command_says_a_preset_is_not_installed(monkeypatch, capsys):
     assert "  not installed: the model's package 'example-robot-data'" in capsys.readouterr().out
 
 
-def _metrics(capsys, scenario: Path, out: Path, *overrides) -> dict:
-    sets = [a for o in overrides for a in ("--set", o)]
-    assert cli.main(["run", str(scenario), "--no-record", *sets, "--out", str(out)]) == 0
-    capsys.readouterr()
-    return json.loads((out / "metrics.json").read_text())
-
-
 @pytest.mark.slow
 def test_the_bfc_stand_stands(tmp_path, capsys):
     """G1 under the paper's BFC with (a)'s gains and the torque layer's λ 100 (at (a)'s 200 a
     170 Hz hip-pitch oscillation) stands (2 s; over 5 s measured CoM error 0.8 mm, CoP
     margins 19 mm, friction 0.58)."""
-    m = _metrics(capsys, STAND, tmp_path / "run", "duration=2.0")
+    m = run_metrics(capsys, STAND, tmp_path / "run", "duration=2.0")
     assert m["verdict"] == "stood"
     assert m["com_error_max_m"] <= 0.002
     assert all(c["cop_margin_min_m"] >= 0.010 for c in m["contacts"].values())
@@ -148,7 +121,7 @@ def test_the_regulated_bfc_takes_scenario_a_push(tmp_path, capsys):
     """(a) on G1: 87.2 N for 0.1 s, the same fraction (0.80) of its capture-point limit as (a)'s
     250 N of the humanoid's. The regulated BFC stands, nothing sliding (2 s; over 5 s measured
     CoM error 61.3 mm at most, 2.9 mm at the end, friction 0.34)."""
-    m = _metrics(capsys, A_PUSH, tmp_path / "run", "duration=2.0", "internal_forces.mode=regulated")
+    m = run_metrics(capsys, A_PUSH, tmp_path / "run", "duration=2.0", "internal_forces.mode=regulated")
     assert m["verdict"] == "stood" and m["com_error_max_m"] <= 0.065
     assert all(c["friction_ratio_max"] < 0.5 for c in m["contacts"].values())
 
@@ -159,5 +132,5 @@ def test_the_regulated_bfc_takes_scenario_a_push(tmp_path, capsys):
     "foot's friction ratio reaches μ at 1.385 s (1.005; slip 2.2 mm at most, 0.4 mm at the end), "
     "the CoM back within 4.0 mm; the regulated BFC stands (friction 0.34)"))
 def test_the_papers_bfc_takes_scenario_a_push(tmp_path, capsys):
-    m = _metrics(capsys, A_PUSH, tmp_path / "run", "duration=2.0")
+    m = run_metrics(capsys, A_PUSH, tmp_path / "run", "duration=2.0")
     assert m["verdict"] == "stood"

@@ -6,19 +6,15 @@ as F/T sensors when it stands still, a preset contact on a link the model lacks 
 input, and the two-feet stand scenario's closed loop.
 """
 
-import dataclasses as dc
 import shutil
 from pathlib import Path
 
 import numpy as np
 import pytest
-from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import DiagramBuilder
+from robot_stands import locked_stand_readings, run_metrics, run_output
 
 from bfc_drake import cli
 from bfc_drake.config import validation
-from bfc_drake.config.loading import load_scenario
-from bfc_drake.loop.station import add_station
 from bfc_drake.robot import presets
 from bfc_drake.robot.contact_model import patch_layout
 from bfc_drake.robot.presets import load_preset
@@ -63,25 +59,7 @@ def test_the_plate_welds_read_the_weight_standing_still():
     """With its joints locked (a rigid robot on its two compliant feet, SAP), after the
     contacts settle the two F/T readings' normal forces sum to the robot's weight, the
     plates' own weight tared."""
-    scenario = load_scenario(str(STAND))
-    scenario = dc.replace(scenario, plant=dc.replace(scenario.plant, friction_model="stiction"),
-                          sensor_noise=dc.replace(scenario.sensor_noise, force_std=0.0, torque_std=0.0))
-    builder = DiagramBuilder()
-    station = add_station(builder, scenario)
-    diagram = builder.Build()
-    simulator = Simulator(diagram)
-    context = simulator.get_mutable_context()
-    plant, plant_context = station.plant, station.plant.GetMyMutableContextFromRoot(context)
-    plant.SetPositions(plant_context, station.robot, station.q0)
-    for i in plant.GetJointIndices(station.robot):
-        joint = plant.get_joint(i)
-        if joint.num_velocities() == 1:
-            joint.Lock(plant_context)
-    station.actuation_input.FixValue(station.diagram.GetMyMutableContextFromRoot(context),
-                                     np.zeros(plant.num_actuators()))
-    simulator.AdvanceTo(1.5)
-    wrenches = station.true_wrenches.Eval(station.diagram.GetMyContextFromRoot(context)).reshape(-1, 6)
-    mass = plant.CalcTotalMass(plant_context, [station.robot])
+    wrenches, mass = locked_stand_readings(STAND, 1.5)
     assert wrenches[:, 2].sum() == pytest.approx(mass * GRAVITY, rel=1e-3)
     np.testing.assert_allclose(wrenches[0, 2], wrenches[1, 2], rtol=0.02)  # a symmetric stance
 
@@ -113,24 +91,11 @@ def test_a_contact_on_a_link_the_model_lacks_is_refused(tmp_path, monkeypatch, c
     assert "Traceback" not in err and not (tmp_path / "out").exists()
 
 
-def _run(capsys, scenario: Path, out: Path, *overrides) -> str:
-    sets = [a for o in overrides for a in ("--set", o)]
-    assert cli.main(["run", str(scenario), "--no-record", *sets, "--out", str(out)]) == 0
-    return capsys.readouterr().out
-
-
 @pytest.mark.slow
 def test_the_hold_stand_stands(tmp_path, capsys):
     """The plant, the whole-body QP and the torque layer hold JVRC-1 still (2 s)."""
-    out = _run(capsys, STAND.with_name("stand_two_feet_hold.yaml"), tmp_path / "run", "duration=2.0")
+    out = run_output(capsys, STAND.with_name("stand_two_feet_hold.yaml"), tmp_path / "run", "duration=2.0")
     assert "STOOD" in out
-
-
-def _metrics(capsys, scenario: Path, out: Path, *overrides) -> dict:
-    import json
-
-    _run(capsys, scenario, out, *overrides)
-    return json.loads((out / "metrics.json").read_text())
 
 
 @pytest.mark.slow
@@ -138,7 +103,7 @@ def test_the_bfc_stand_stands(tmp_path, capsys):
     """JVRC-1 under the paper's BFC with its input weight p_contact 300 (the file's; with (a)'s
     1 a 125 Hz lateral mode of the hips and feet felled it at 1.9 s) stands its 5 s: measured
     CoM error 0.9 mm, CoP margins 42 mm, friction 0.42."""
-    m = _metrics(capsys, STAND, tmp_path / "run")
+    m = run_metrics(capsys, STAND, tmp_path / "run")
     assert m["verdict"] == "stood"
     assert m["com_error_max_m"] <= 0.002
     assert all(c["cop_margin_min_m"] >= 0.030 for c in m["contacts"].values())
@@ -152,7 +117,7 @@ def test_the_regulated_bfc_takes_scenario_a_push(tmp_path, capsys):
     """(a) on JVRC-1: 174 N for 0.1 s, the same fraction (0.80) of its capture-point limit as
     (a)'s 250 N of the humanoid's. The regulated BFC stands, nothing sliding (measured: CoM error
     69.6 mm at most, 1.2 mm at the end, friction 0.27)."""
-    m = _metrics(capsys, A_PUSH, tmp_path / "run", "internal_forces.mode=regulated")
+    m = run_metrics(capsys, A_PUSH, tmp_path / "run", "internal_forces.mode=regulated")
     assert m["verdict"] == "stood" and m["com_error_final_m"] <= 0.005
     assert all(c["friction_ratio_max"] < 0.5 for c in m["contacts"].values())
 
@@ -163,7 +128,7 @@ def test_the_regulated_bfc_takes_scenario_a_push(tmp_path, capsys):
     "foot's contact after the push and the feet slide (RF 287 mm by 5 s, CoM 35 mm off at the end); "
     "the regulated BFC stands"))
 def test_the_papers_bfc_takes_scenario_a_push(tmp_path, capsys):
-    m = _metrics(capsys, A_PUSH, tmp_path / "run")
+    m = run_metrics(capsys, A_PUSH, tmp_path / "run")
     assert m["verdict"] == "stood"
 
 
@@ -172,7 +137,7 @@ def test_the_regulated_bfc_holds_scenario_b_on_the_table(tmp_path, capsys):
     """(b) on JVRC-1: both palms on a table, (b)'s pushes scaled as (a)'s (139 N, 174 N), the
     5° base bias. The regulated BFC stands, every CoP inside and nothing sliding (measured: CoM
     error 10.5 mm at most, CoP margins 28 mm, friction 0.50)."""
-    m = _metrics(capsys, STAND.with_name("b_four_table_push.yaml"), tmp_path / "run",
+    m = run_metrics(capsys, STAND.with_name("b_four_table_push.yaml"), tmp_path / "run",
                  "internal_forces.mode=regulated")
     assert m["verdict"] == "stood"
     assert all(c["cop_margin_min_m"] >= 0.010 for c in m["contacts"].values())
