@@ -350,16 +350,25 @@ class HorizonQp:
         off = np.zeros(self.A.shape[0])
         if fraction <= 0.0:
             return off
+        friction_rows = self._friction_rows
+        light = fz < fraction * fz.mean(axis=1, keepdims=True)
+        for j, i in zip(*np.nonzero(light), strict=True):
+            off[friction_rows[j, i]] = BIG
+        return off
+
+    @cached_property
+    def _friction_rows(self) -> np.ndarray:
+        """(N, n, facets): the row indices of each contact's friction rows at each node (the
+        rows are N nodes of each contact's `scaled_constraint_rows` in turn), found once."""
+        N = len(self.prediction.times)
         per_contact = [scaled_constraint_rows(lim)[2] for lim in self.limits]
-        friction = [np.array([k for k, name in enumerate(names) if name.startswith("friction")])
+        friction = [[k for k, name in enumerate(names) if name.startswith("friction")]
                     for names in per_contact]
         starts = np.concatenate([[0], np.cumsum([len(names) for names in per_contact])])
         rows_per_node = int(starts[-1])
         assert rows_per_node * N == self.A.shape[0], "the rows are N nodes of each contact's rows"
-        light = fz < fraction * fz.mean(axis=1, keepdims=True)
-        for j, i in zip(*np.nonzero(light), strict=True):
-            off[j * rows_per_node + starts[i] + friction[i]] = BIG
-        return off
+        return np.array([[j * rows_per_node + starts[i] + np.array(friction[i])
+                          for i in range(self.n_contacts)] for j in range(N)])
 
     def _row_wrench_map(self) -> np.ndarray:
         """(rows per node, ny): the scaled constraint rows of one node applied to C_y."""
