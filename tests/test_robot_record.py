@@ -206,3 +206,33 @@ def test_the_robots_command_lists_each_preset_with_its_mass_joints_and_contacts(
     assert cli.main(["robots"]) == 0
     text = capsys.readouterr().out
     assert "humanoid: package://bfc_models/humanoid.sdf" in text and "77.0 kg, 26 actuated joints" in text
+
+
+def test_edited_model_text_drops_what_drake_ignores():
+    """A joint's `friction` attribute and the transmissions Drake skips (not simple, or on a
+    fixed joint) are removed; the damping and a simple transmission on a moving joint stay;
+    and Drake parses the edited text without a warning about them."""
+    from bfc_drake.robot.model_text import edited_model_text
+
+    urdf = """<robot name="r">
+      <link name="a"/><link name="b"/><link name="c"/>
+      <joint name="j1" type="revolute"><parent link="a"/><child link="b"/><axis xyz="0 1 0"/>
+        <limit effort="10" lower="-1" upper="1" velocity="1"/><dynamics damping="0.5" friction="1.0"/></joint>
+      <joint name="j2" type="fixed"><parent link="b"/><child link="c"/></joint>
+      <transmission name="t1"><type>transmission_interface/SimpleTransmission</type>
+        <joint name="j1"/><actuator name="m1"/></transmission>
+      <transmission name="t2"><type>transmission_interface/DifferentialTransmission</type>
+        <joint name="j1"/><actuator name="m2"/></transmission>
+      <transmission name="t3"><type>transmission_interface/SimpleTransmission</type>
+        <joint name="j2"/><actuator name="m3"/></transmission>
+    </robot>"""
+    text = edited_model_text(urdf)
+    assert "friction" not in text and 'damping="0.5"' in text
+    assert "t1" in text and "t2" not in text and "t3" not in text
+    from pydrake.multibody.parsing import Parser
+
+    plant = MultibodyPlant(0.0)
+    Parser(plant).AddModelsFromString(text, "urdf")
+    plant.Finalize()
+    (actuator,) = plant.GetJointActuatorIndices()
+    assert plant.get_joint_actuator(actuator).name() == "m1"

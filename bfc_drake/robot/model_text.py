@@ -6,7 +6,10 @@ constraints, which only a discrete SAP plant takes), `<collision>` elements whos
 meshes Drake cannot use for proximity (COLLADA `.dae`: SceneGraph refuses them when the
 plant is built; the project's pads are the contact geometry anyway), and joints a
 controller has no use for (fingers). `edited_model_text` removes the first two and
-makes the third fixed joints, in memory: the file on disk is left as published.
+makes the third fixed joints, in memory: the file on disk is left as published. It also
+removes what Drake's parser would ignore with a warning on every run: a joint's `friction`
+attribute (MultibodyPlant has no joint friction; the damping stays) and the transmissions
+that are not simple ones or that drive a fixed joint (the plant gets no actuator from them).
 
 `effort_limits` reads each joint's effort limit (URDF `<limit effort>`, SDFormat
 `<limit><effort>`): the torque limit of an actuator the project adds on a joint of a
@@ -41,7 +44,21 @@ def edited_model_text(text: str, *, drop_mimic_tags: bool = False, drop_collisio
                     joint.remove(child)
     if locked - found:
         raise ValueError(f"locked joints not in the model: {sorted(locked - found)}")
+    _drop_what_drake_ignores(root)
     return ET.tostring(root, encoding="unicode")
+
+
+def _drop_what_drake_ignores(root: ET.Element) -> None:
+    """Remove the URDF joints' `<dynamics friction>` attributes and the `<transmission>`
+    elements Drake skips (a type other than SimpleTransmission, or a fixed joint)."""
+    for dynamics in root.iter("dynamics"):
+        dynamics.attrib.pop("friction", None)
+    fixed = {j.get("name") for j in root.iter("joint") if j.get("type") == "fixed"}
+    for transmission in root.findall("transmission"):
+        kind = transmission.findtext("type", default=transmission.get("type", "")).strip()
+        joint = transmission.find("joint")
+        if not kind.endswith("SimpleTransmission") or (joint is not None and joint.get("name") in fixed):
+            root.remove(transmission)
 
 
 def effort_limits(text: str) -> dict[str, float]:
