@@ -5,7 +5,8 @@
 - `MESH_DIR`: the contact-patch meshes (`contact_model.patch_layout`).
 - `PACKAGE_XML`: the `package.xml` of the ROS package `bfc_models`, for Drake's
   `PackageMap` (`package://bfc_models/...` URLs).
-- `ROBOTS_DIR`: the robot presets (`<preset>.yaml`, `robot.presets`).
+- `ROBOTS_DIR`: the robot presets (`<preset>.yaml`, `robot.presets`); `preset_names()`
+  their names.
 - `SCENARIOS_DIR`: the shipped scenario files (YAML).
 - `DEFAULT_SCENARIO`: the scenario `bfc-drake run` takes when given none.
 
@@ -25,3 +26,8 @@ PACKAGE_XML = MODELS_DIR / "package.xml"
 ROBOTS_DIR = _DATA_ROOT / "robots"
 SCENARIOS_DIR = _DATA_ROOT / "scenarios"
 DEFAULT_SCENARIO = SCENARIOS_DIR / "stand_two_feet.yaml"
+
+
+def preset_names() -> tuple[str, ...]:
+    """The robot presets shipped with the package (the stems of `ROBOTS_DIR/*.yaml`), sorted."""
+    return tuple(sorted(p.stem for p in ROBOTS_DIR.glob("*.yaml")))

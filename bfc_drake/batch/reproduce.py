@@ -14,6 +14,10 @@ of `HorizonBalanceForceConfig`, which the report says. `controllers` (`--control
 keeps a subset. `--quick` runs each for `QUICK_DURATION_S` (the first push of every scenario, at
 0.5 s, is kept; the second push of (b) and (c), at 2.5 s, then falls outside the run).
 
+On another robot (`--robot`, `robot_experiments`) the experiments are those of its folder
+`scenarios/<robot>/`: each of `EXPERIMENTS` whose file it has, the stiffness variants of (a)
+as its (a) with their model error; the others are listed in the report as not on that robot.
+
 The output folder gets `runs/<experiment>/<controller>/` (each a run folder),
 the figures (PNG, counterparts of Figs. 3–8), `report.md` and `report.json`: the
 plan's size, the claims of §V with our numbers and verdicts (`claims.py`), Table II
@@ -76,6 +80,36 @@ EXPERIMENTS = (
     Experiment("b", "b_four_table_push", "(b) hands on a table, 5 deg bias, 200 + 250 N (Figs. 6-7)"),
     Experiment("c", "c_four_noncoplanar_push", "(c) hand on a 45 deg panel, 200 + 250 N (Figs. 6, 8)"),
 )
+# The stiffness variants of (a) (Fig. 5): on a robot without a file of its own for one, its (a)
+# with this stiffness error (the humanoid's files differ from (a)'s by it alone).
+STIFFNESS_VARIANTS = {"a_k50": 0.5, "a_k70": 0.7}
+DEFAULT_ROBOT = "humanoid"  # the model of the top-level scenario files
+
+
+def robot_experiments(robot: str, scenarios_dir: Path) -> tuple[Experiment, ...]:
+    """`EXPERIMENTS` on preset `robot`: the humanoid's (`DEFAULT_ROBOT`) as they are; another
+    robot's from `scenarios_dir/<robot>/`, each experiment whose scenario file is there
+    (named `<robot>/<file>`, tuned by that folder's siblings) and each stiffness variant of (a)
+    (`STIFFNESS_VARIANTS`) as the folder's (a) with its model error. ValueError for a robot
+    without a folder or without (a) in it."""
+    if robot == DEFAULT_ROBOT:
+        return EXPERIMENTS
+    folder = scenarios_dir / robot
+    if not (folder / f"{SCENARIO_A}.yaml").is_file():
+        raise ValueError(f"no scenario (a) for robot '{robot}' ({folder / SCENARIO_A}.yaml)")
+    experiments = []
+    for exp in EXPERIMENTS:
+        if (folder / f"{exp.scenario}.yaml").is_file():
+            experiments.append(dc.replace(exp, scenario=f"{robot}/{exp.scenario}",
+                                          tuning=f"{robot}/{exp.tuned_by}"))
+        elif exp.key in STIFFNESS_VARIANTS:
+            error = STIFFNESS_VARIANTS[exp.key]
+            experiments.append(dc.replace(
+                exp, scenario=f"{robot}/{SCENARIO_A}", tuning=f"{robot}/{SCENARIO_A}",
+                overrides=(f"model_error.stiffness={error}", f"name={robot}_{exp.scenario}")))
+    return tuple(experiments)
+
+
 # compare.LABELS, in the report's column order (claims.CONTROLLERS).
 CONTROLLER_LABELS = {
     claims_mod.BFC: "balance-force (BFC)",
@@ -259,13 +293,16 @@ def _run_row(result, out: Path) -> dict:
 
 def reproduce(out: Path, cluster, scenarios_dir: Path, overrides=(), quick=False, record=None,
               timeout=None, progress=True, command: str = "", controllers=claims_mod.CONTROLLERS,
-              planned: str | None = None) -> dict:
+              planned: str | None = None, robot: str = DEFAULT_ROBOT) -> dict:
     """Run every experiment on `cluster` (a started `runner.BatchCluster`); write the report.
     `planned`: the plan's line as the command stated it (`commands.state_plan`), for the
-    report; None: the runs and their simulated time alone."""
+    report; None: the runs and their simulated time alone. `robot`: the preset whose
+    experiments run (`robot_experiments`)."""
     out = Path(out)
     controllers = check_controllers(controllers)
-    tasks, scenarios = plan(scenarios_dir, out, overrides, quick, record, timeout, controllers)
+    experiments = robot_experiments(robot, scenarios_dir)
+    tasks, scenarios = plan(scenarios_dir, out, overrides, quick, record, timeout, controllers,
+                            experiments)
     if planned is None:
         planned = plan_line("bfc-drake reproduce", [s.duration for s in scenarios.values()],
                             cluster.n_workers)
@@ -284,7 +321,9 @@ def reproduce(out: Path, cluster, scenarios_dir: Path, overrides=(), quick=False
         facts[key] = claims_mod.facts_from_log(r.metrics, logs[key], scenarios[key].pushes)
     claims = claims_mod.evaluate_claims(facts, planned=scenarios.keys())
     report = {
-        "title": "Hamze et al. 2022, §V, reproduced on Drake",
+        "title": "Hamze et al. 2022, §V, reproduced on Drake"
+                 + ("" if robot == DEFAULT_ROBOT else f", on the robot {robot}"),
+        "robot": robot,
         "command": command,
         "date_utc": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M"),
         "quick": bool(quick),
@@ -292,7 +331,8 @@ def reproduce(out: Path, cluster, scenarios_dir: Path, overrides=(), quick=False
         "cluster": cluster.describe(),
         "plan": planned,
         "batch_wall_time_s": wall,
-        "experiments": [dc.asdict(e) for e in EXPERIMENTS],
+        "experiments": [dc.asdict(e) for e in experiments],
+        "not_on_robot": [e.key for e in EXPERIMENTS if e.key not in {x.key for x in experiments}],
         "controllers": list(controllers),
         "tuning": tuning_table(tasks),
         "criteria": {
@@ -363,6 +403,12 @@ def report_markdown(report: dict) -> str:
                 else "") + ")", ""]
     if report.get("plan"):
         lines += [f"Plan: {report['plan']}.", ""]
+    if report.get("robot", DEFAULT_ROBOT) != DEFAULT_ROBOT:
+        missing = ", ".join(f"({k})" for k in report.get("not_on_robot", ())) or "none"
+        lines += [f"Robot: the preset `{report['robot']}`, its scenarios `scenarios/{report['robot']}/` "
+                  "(their pushes at the humanoid's fraction of the capture-point limit). The paper's "
+                  "numbers (Table II, the friction ratio of (a)) are the paper's robot's. "
+                  f"Experiments without a file for this robot, not run: {missing}.", ""]
     lines += ["## Claims of §V", "",
               "Each claim is judged by the criterion beside it, computed from the runs' metrics "
               "(`bfc_drake/batch/claims.py`). Claims about the paper's controller are judged by the same "

@@ -15,7 +15,7 @@ from bfc_drake.cli.reproduce import cmd_reproduce
 from bfc_drake.cli.robots import cmd_robots
 from bfc_drake.cli.run import CAMERA_VIEWS, DEFAULT_CAMERA, cmd_run
 from bfc_drake.cli.tune import cmd_tune
-from bfc_drake.resources import DEFAULT_SCENARIO, SCENARIOS_DIR
+from bfc_drake.resources import DEFAULT_SCENARIO, SCENARIOS_DIR, preset_names
 
 
 class _Parser(argparse.ArgumentParser):
@@ -133,6 +133,10 @@ def make_parser() -> argparse.ArgumentParser:
     rep.add_argument("--controllers", default=None, metavar="LIST",
                      help="comma-separated, from bfc, regulated, constrained, mpc, feet_damping: the "
                           "judged controllers, the report's columns (default: all five)")
+    rep.add_argument("--robot", default=None, choices=preset_names(), metavar="PRESET",
+                     help="the robot whose experiments run, from scenarios/<robot>/ (default: humanoid, "
+                          f"the top-level files; presets: {', '.join(preset_names())}; output default "
+                          "runs/reproduce_<robot>)")
     batch_options(rep)
     cache_argument(rep)
     rep.set_defaults(func=cmd_reproduce)

@@ -21,6 +21,19 @@ def reproduce_controllers(args) -> tuple[str, ...]:
         raise ScenarioError(f"{args.label}: field '--controllers': {e}") from None
 
 
+def reproduce_robot(args) -> tuple[str, tuple]:
+    """`--robot` (default the humanoid) and its experiments; a preset without scenario (a) in
+    `scenarios/<robot>/` is refused with the field (exit 2)."""
+    from bfc_drake.batch import reproduce
+    from bfc_drake.config.errors import ScenarioError
+
+    robot = args.robot or reproduce.DEFAULT_ROBOT
+    try:
+        return robot, reproduce.robot_experiments(robot, SCENARIOS_DIR)
+    except ValueError as e:
+        raise ScenarioError(f"{args.label}: field '--robot': {e}") from None
+
+
 def cmd_reproduce(args) -> int:
     from bfc_drake.batch import commands as bc
     from bfc_drake.batch import reproduce, runner
@@ -29,10 +42,11 @@ def cmd_reproduce(args) -> int:
     bc.check_batch_options(args)
     refuse_record_twice(args)
     controllers = reproduce_controllers(args)
-    default = Path("runs") / "reproduce"
+    robot, experiments = reproduce_robot(args)
+    default = Path("runs") / ("reproduce" if robot == reproduce.DEFAULT_ROBOT else f"reproduce_{robot}")
     planned_out = Path(args.out) if args.out else default
     tasks, scenarios = reproduce.plan(SCENARIOS_DIR, planned_out, args.set, args.quick,
-                                      controllers=controllers)  # bad --set: exit 2
+                                      controllers=controllers, experiments=experiments)  # bad --set: exit 2
     below = [e for t in tasks for e in bc.run_entries(f"runs/{t.info['experiment']}/{t.info['controller']}")]
     out = prepare_out_dir(args, default, below=[*below, *bc.REPRODUCE_FILES])
     record = False if args.no_record else None
@@ -42,7 +56,7 @@ def cmd_reproduce(args) -> int:
         planned, estimate = bc.state_plan("bfc-drake reproduce", runs, cluster, tail_s=reproduce.REPORT_S)
         report = reproduce.reproduce(out, cluster, SCENARIOS_DIR, args.set, args.quick,
                                      record, args.timeout, command=bc.command_line(),
-                                     controllers=controllers, planned=planned)
+                                     controllers=controllers, planned=planned, robot=robot)
     for c in report["claims"]:
         judged = "; ".join(f"{reproduce.CONTROLLER_LABELS[k]}: {v['verdict']}"
                            for k, v in c["judged"].items())

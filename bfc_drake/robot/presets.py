@@ -17,7 +17,7 @@ from pathlib import Path
 
 from pydrake.common.yaml import yaml_load_typed
 
-from bfc_drake.resources import ROBOTS_DIR
+from bfc_drake.resources import ROBOTS_DIR, preset_names  # noqa: F401 - re-exported
 from bfc_drake.robot.record import DEFAULT_MIRRORED_JOINTS, DEFAULT_PLATE_THICKNESS, ContactSpec, Robot
 
 
@@ -58,11 +58,6 @@ class PresetFile:
     pip_extra: str = ""
     plate_mass: float = 0.0
     plate_thickness: float = DEFAULT_PLATE_THICKNESS
-
-
-def preset_names() -> tuple[str, ...]:
-    """The presets shipped with the package, sorted."""
-    return tuple(sorted(p.stem for p in ROBOTS_DIR.glob("*.yaml")))
 
 
 @functools.cache
