@@ -41,8 +41,14 @@ def face_mesh(stem: str, size) -> Path:
     if size == SHIPPED_FACE_SIZES[kind]:
         return MESH_DIR / f"{stem}.obj"
     name = f"{stem}_{size[0]:.6g}x{size[1]:.6g}"
-    text = face_mesh_text(stem, size, name)
-    for folder in _mesh_folders():
+    return write_made_mesh(name, face_mesh_text(stem, size, name))
+
+
+def write_made_mesh(name: str, text: str) -> Path:
+    """`name`.obj with `text` in the first writable folder of made meshes (the design
+    cache's `meshes/`, else the temporary folder's), written only where it differs and
+    atomically; its path."""
+    for folder in mesh_folders():
         path = folder / f"{name}.obj"
         try:
             if not (path.is_file() and path.read_text() == text):
@@ -54,7 +60,7 @@ def face_mesh(stem: str, size) -> Path:
             return path
         except OSError:
             continue
-    raise OSError(f"cannot write the patch mesh {name}.obj into {list(_mesh_folders())}")
+    raise OSError(f"cannot write the mesh {name}.obj into {list(mesh_folders())}")
 
 
 def face_mesh_text(stem: str, size, name: str | None = None) -> str:
@@ -66,7 +72,7 @@ def face_mesh_text(stem: str, size, name: str | None = None) -> str:
     return patch_obj(name or stem, size[0], size[1], nx, ny, generator)
 
 
-def _mesh_folders() -> list[Path]:
+def mesh_folders() -> list[Path]:
     """Where made meshes go: the design cache's `meshes/`, then the temporary folder."""
     cache = design_cache.cache_dir()
     folders = [cache / "meshes"] if cache is not None else []

@@ -10,8 +10,8 @@ records; a scenario names one in its `robot:` block (`config.schema.RobotConfig`
 `Robot.add_to(plant)` parses the model into a plant and adds what the model lacks (a
 contact frame given as a pose on its link, an actuator on a joint the model leaves
 unactuated; a URDF's `<mimic>` tags and `<collision>` elements dropped, joints locked,
-`model_text.edited_model_text`); `make_controller_plant()` is the controller's own
-continuous plant of the robot alone.
+`model_text.edited_model_text`; STL visual meshes as OBJ files, `visual_meshes`);
+`make_controller_plant()` is the controller's own continuous plant of the robot alone.
 
 **Contact plates.** The project's F/T sensor is a weld's reaction wrench, the contact
 wrench when the weld carries the whole load of its contact (the humanoid's sole and palm
@@ -37,7 +37,7 @@ from pydrake.multibody.parsing import PackageMap, Parser
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import FixedOffsetFrame, SpatialInertia, WeldJoint
 
-from bfc_drake.robot import model_text
+from bfc_drake.robot import model_text, visual_meshes
 
 # A joint whose name contains one of these takes the opposite angle on the mirrored side
 # (the default of `Robot.mirrored_joints`: the humanoid's roll joints).
@@ -45,6 +45,15 @@ DEFAULT_MIRRORED_JOINTS = ("roll",)
 DEFAULT_PLATE_THICKNESS = 0.005  # m: a contact plate's slab (`Robot.plate_thickness`)
 # In a posture seed's joint name, the place of the side's prefix (`Robot.seed_angles`).
 SIDE_PLACEHOLDER = "{side}"
+
+
+def _mesh_file(uri: str, model_file: Path, packages: PackageMap) -> Path:
+    """The file of a mesh URI of the model at `model_file`: `package://` by `packages`,
+    `file://` or an absolute path as it is, a relative path from the model's folder."""
+    if uri.startswith("package://"):
+        package, _, relative = uri.removeprefix("package://").partition("/")
+        return Path(packages.GetPath(package)) / relative
+    return model_file.parent / uri.removeprefix("file://")
 
 
 class ModelPackageNotInstalled(ValueError):
@@ -246,11 +255,16 @@ class Robot:
         parser = Parser(plant)
         self.add_packages(parser.package_map())
         efforts = {}
-        if self._edits_model_text():
-            path = self.model_path()
+        path = self.model_path()
+        source = path.read_text()
+        stl_visuals = visual_meshes.has_stl_visuals(source)
+        if self._edits_model_text() or stl_visuals:
             text = model_text.edited_model_text(
-                path.read_text(), drop_mimic_tags=self.drop_mimic_tags,
+                source, drop_mimic_tags=self.drop_mimic_tags,
                 drop_collisions=self.drop_collisions, locked_joints=self.locked_joints)
+            if stl_visuals:  # Meshcat draws no STL: the replay's meshes as OBJ
+                text = visual_meshes.obj_visuals(
+                    text, lambda uri: _mesh_file(uri, path, parser.package_map()))
             (robot,) = parser.AddModelsFromString(text, path.suffix.lstrip("."))
             efforts = model_text.effort_limits(text)
         elif self.model_url.startswith("package://"):
