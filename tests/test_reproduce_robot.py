@@ -71,3 +71,17 @@ def test_unknown_robot_option_is_refused_with_its_field(tmp_path, capsys):
     (line,) = [x for x in capsys.readouterr().err.splitlines() if x.strip()]
     assert line.startswith("error: bfc-drake reproduce: field '--robot': invalid choice: 'nope'")
     assert not (tmp_path / "r").exists()
+
+
+@pytest.mark.parametrize("robot", preset_names())
+def test_every_robots_plan_validates_before_any_run(robot):
+    """Each variant of each experiment is validated in the plan (`compare.controller_variants`):
+    TALOS's (b) weighs its split's torques, which the static MPC and the baseline refuse, so
+    their variants take the default weights, and the BFCs keep the file's."""
+    experiments = reproduce.robot_experiments(robot, SCENARIOS_DIR)
+    tasks, scenarios = reproduce.plan(SCENARIOS_DIR, Path("out"), quick=True, experiments=experiments)
+    assert len(tasks) == len(scenarios) > 0
+    if robot == "talos":
+        torques = {c: s.split_weights[3:] for (e, c), s in scenarios.items() if e == "b"}
+        assert torques[BFC] == torques[REGULATED] == [1.0e4] * 3
+        assert torques[MPC] == torques[BASELINE] == [1.0] * 3

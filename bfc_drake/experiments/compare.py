@@ -35,6 +35,7 @@ from bfc_drake.config.schema import (
     HorizonBalanceForceConfig,
     Scenario,
 )
+from bfc_drake.config.validation import validate
 from bfc_drake.loop import interrupt, plots
 from bfc_drake.loop.simulate import run
 from bfc_drake.resources import SCENARIOS_DIR
@@ -46,10 +47,19 @@ CONTROLLERS = tuple(LABELS)
 DEFAULT_CONTROLLERS = ("bfc", "feet_damping")
 
 
+def _without_bfc_split_weights(variant: Scenario) -> Scenario:
+    """`variant` with the default `split_weights`: the weights of the BFC's least_norm split
+    (TALOS's (b) weighs the torques), which a controller without that split does not read
+    and refuses (`config.validation`)."""
+    variant.split_weights = Scenario.__dataclass_fields__["split_weights"].default_factory()
+    return variant
+
+
 def baseline_variant(scenario: Scenario, config=None) -> Scenario:
-    """The scenario with the feet-damping baseline (`config`, default `scenario.baseline`)."""
+    """The scenario with the feet-damping baseline (`config`, default `scenario.baseline`);
+    the BFC's split weights at their default."""
     config = copy.deepcopy(scenario.baseline if config is None else config)
-    baseline = copy.deepcopy(scenario)
+    baseline = _without_bfc_split_weights(copy.deepcopy(scenario))
     baseline.stabilizer = config
     if config.passivity_lambda is not None:
         baseline.torque.passivity_lambda = config.passivity_lambda
@@ -92,7 +102,8 @@ def constrained_variant(scenario: Scenario, tuned_by: str | None = None) -> Scen
 
 def mpc_variant(scenario: Scenario, tuned_by: str | None = None) -> Scenario:
     """The scenario with the MPC BFC around its BFC (see the module docstring); `tuned_by`:
-    the scenario name whose sibling file tunes it (default: the scenario's)."""
+    the scenario name whose sibling file tunes it (default: the scenario's). Without a
+    motion, the BFC's split weights at their default (the static MPC does not read them)."""
     if isinstance(scenario.stabilizer, HorizonBalanceForceConfig):
         return scenario
     paper = bfc_variant(scenario)
@@ -108,6 +119,8 @@ def mpc_variant(scenario: Scenario, tuned_by: str | None = None) -> Scenario:
     variant.stabilizer.bfc = copy.deepcopy(paper.stabilizer)
     if variant.motion is not None:  # the reference is the motion's
         variant.stabilizer.reference_inside_constraints = False
+    else:  # the static MPC has no least_norm split
+        _without_bfc_split_weights(variant)
     variant.name = f"{paper.name}_mpc"
     return variant
 
@@ -146,7 +159,8 @@ class MotionControllerError(ValueError):
 def controller_variants(scenario: Scenario, controllers=DEFAULT_CONTROLLERS,
                         tuned_by: str | None = None) -> dict[str, Scenario]:
     """The scenario with each of `controllers`: its BFC, the constrained BFC, the tuned
-    baseline (`scenario.baseline`)."""
+    baseline (`scenario.baseline`). Each variant is validated (`config.validation.validate`:
+    a `config.errors.ScenarioError` naming the variant and the field), before any run."""
     if not isinstance(scenario.stabilizer, (BalanceForceConfig, *WRAPPED)):
         raise ValueError("compare needs a scenario whose stabilizer is !BalanceForceConfig, "
                          "!ConstrainedBalanceForceConfig or !HorizonBalanceForceConfig")
@@ -165,7 +179,10 @@ def controller_variants(scenario: Scenario, controllers=DEFAULT_CONTROLLERS,
             "constrained": lambda s: constrained_variant(s, tuned_by),
             "mpc": lambda s: mpc_variant(s, tuned_by),
             "feet_damping": lambda s: baseline_variant(bfc_variant(s))}
-    return {c: make[c](scenario) for c in controllers}
+    variants = {c: make[c](scenario) for c in controllers}
+    for variant in variants.values():
+        validate(variant, variant.name)
+    return variants
 
 
 def _row(m: dict) -> dict:
