@@ -76,12 +76,12 @@ def test_unknown_robot_option_is_refused_with_its_field(tmp_path, capsys):
 @pytest.mark.parametrize("robot", preset_names())
 def test_every_robots_plan_validates_before_any_run(robot):
     """Each variant of each experiment is validated in the plan (`compare.controller_variants`):
-    TALOS's (b) weighs its split's torques, which the static MPC and the baseline refuse, so
-    their variants take the default weights, and the BFCs keep the file's."""
+    TALOS's (b) weighs its split's torques, which the baseline refuses, so its variant takes
+    the default weights, and the BFCs (the MPC's too) keep the file's."""
     experiments = reproduce.robot_experiments(robot, SCENARIOS_DIR)
     tasks, scenarios = reproduce.plan(SCENARIOS_DIR, Path("out"), quick=True, experiments=experiments)
     assert len(tasks) == len(scenarios) > 0
     if robot == "talos":
         torques = {c: s.split_weights[3:] for (e, c), s in scenarios.items() if e == "b"}
-        assert torques[BFC] == torques[REGULATED] == [1.0e4] * 3
-        assert torques[MPC] == torques[BASELINE] == [1.0] * 3
+        assert torques[BFC] == torques[REGULATED] == torques[MPC] == [1.0e4] * 3
+        assert torques[BASELINE] == [1.0] * 3

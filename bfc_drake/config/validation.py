@@ -474,13 +474,11 @@ def _check_split_weights(s: Scenario, err) -> None:
         if not 0.0 < v <= MAX_SPLIT_WEIGHT:
             err(f"split_weights[{i}]", f"must lie in (0, {MAX_SPLIT_WEIGHT:g}], got {v}")
     default = [1.0e4, 1.0e4, 1.0, 1.0, 1.0, 1.0]
-    # The MPC along a motion splits as the tracking BFC (its regulator anchors on the reference).
-    takes = (type(s.stabilizer) is BalanceForceConfig
-             or (type(s.stabilizer) is HorizonBalanceForceConfig and s.motion is not None))
+    # The MPC designs its feedback and x* with its BFC block, and splits as the BFC does.
+    takes = type(s.stabilizer) in (BalanceForceConfig, HorizonBalanceForceConfig)
     if list(w) != default and (s.split != "least_norm" or not takes):
         err("split_weights", "applies to the least_norm split of the balance-force controller "
-            "(stabilizer: !BalanceForceConfig, or !HorizonBalanceForceConfig along a motion; "
-            "split: least_norm) only")
+            "(stabilizer: !BalanceForceConfig or !HorizonBalanceForceConfig; split: least_norm) only")
 
 
 def _check_split_cop_margin(s: Scenario, err) -> None:

@@ -48,9 +48,9 @@ DEFAULT_CONTROLLERS = ("bfc", "feet_damping")
 
 
 def _without_bfc_split_weights(variant: Scenario) -> Scenario:
-    """`variant` with the default `split_weights`: the weights of the BFC's least_norm split
-    (TALOS's (b) weighs the torques), which a controller without that split does not read
-    and refuses (`config.validation`)."""
+    """`variant` with the default `split_weights`: the weights of the BFCs' least_norm split
+    (TALOS's (b) weighs the torques), which the baseline does not read and refuses
+    (`config.validation`)."""
     variant.split_weights = Scenario.__dataclass_fields__["split_weights"].default_factory()
     return variant
 
@@ -102,8 +102,7 @@ def constrained_variant(scenario: Scenario, tuned_by: str | None = None) -> Scen
 
 def mpc_variant(scenario: Scenario, tuned_by: str | None = None) -> Scenario:
     """The scenario with the MPC BFC around its BFC (see the module docstring); `tuned_by`:
-    the scenario name whose sibling file tunes it (default: the scenario's). Without a
-    motion, the BFC's split weights at their default (the static MPC does not read them)."""
+    the scenario name whose sibling file tunes it (default: the scenario's)."""
     if isinstance(scenario.stabilizer, HorizonBalanceForceConfig):
         return scenario
     paper = bfc_variant(scenario)
@@ -119,8 +118,6 @@ def mpc_variant(scenario: Scenario, tuned_by: str | None = None) -> Scenario:
     variant.stabilizer.bfc = copy.deepcopy(paper.stabilizer)
     if variant.motion is not None:  # the reference is the motion's
         variant.stabilizer.reference_inside_constraints = False
-    else:  # the static MPC has no least_norm split
-        _without_bfc_split_weights(variant)
     variant.name = f"{paper.name}_mpc"
     return variant
 

@@ -132,7 +132,8 @@ def make_stabilizer(scenario: Scenario, controller_plant, q0, contacts: dict[str
         return HorizonBalanceForceController(
             controller_plant, specs, base, q0, contact_stiffness=stiffness, contact_friction=friction,
             model_error=scenario.model_error, config=st, control_period=scenario.control_period,
-            base_rpy_bias_deg=scenario.estimation.base_rpy_bias_deg, **split,
+            base_rpy_bias_deg=scenario.estimation.base_rpy_bias_deg, split_weights=scenario.split_weights,
+            **split,
         )
     if isinstance(st, ConstrainedBalanceForceConfig):
         return ConstrainedBalanceForceController(
