@@ -64,7 +64,7 @@ def test_balance_force_controller_survives_the_push(scenario_a):
 
 @pytest.mark.xfail(strict=True, reason=(
     "Does not reproduce: during the push the CoP of both feet reaches the toe edge "
-    "(margin about -0.4 mm: the feet pivot on their front patches) - see docs/results.md"))
+    "(margin about -0.4 mm: the feet pivot on their front patches) - see docs/results/paper_scenarios.md"))
 def test_balance_force_controller_keeps_every_cop_inside_its_sole(scenario_a):
     for c in scenario_a.metrics["contacts"].values():
         assert c["cop_margin_min_m"] >= 0.0
@@ -72,7 +72,7 @@ def test_balance_force_controller_keeps_every_cop_inside_its_sole(scenario_a):
 
 @pytest.mark.xfail(strict=True, reason=(
     "Does not reproduce: the paper reports a friction ratio <= 0.176; here it peaks "
-    "near 0.7-0.8 when the feet roll onto their toes - see docs/results.md"))
+    "near 0.7-0.8 when the feet roll onto their toes - see docs/results/paper_scenarios.md"))
 def test_balance_force_friction_ratio_as_in_paper(scenario_a):
     for c in scenario_a.metrics["contacts"].values():
         assert c["friction_ratio_max"] <= 0.176
@@ -120,7 +120,8 @@ PAPER_TABLE_II = {
 
 @pytest.mark.xfail(strict=True, reason=(
     "Does not reproduce: one hand reaches the friction limit (ratio 1.0: RH in (b), LH "
-    "in (c)) and the feet peak near 0.75, against Table II's 0.19-0.37 - see docs/results.md"))
+    "in (c)) and the feet peak near 0.75, against Table II's 0.19-0.37 - see "
+    "docs/results/paper_scenarios.md"))
 def test_balance_force_friction_ratio_as_in_table_ii(scenario_bc):
     name, r = scenario_bc
     for contact, bound in PAPER_TABLE_II[name].items():

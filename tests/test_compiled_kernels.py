@@ -4,7 +4,7 @@ Each reference below is the numpy formula the kernel took over (written out here
 it was in the systems), on random inputs; they must agree to round-off. The
 relative contact kinematics are also checked against finite differences of the
 plant's kinematics in `test_kinematics.py`, and the closed loop's metrics against
-the numpy code's in docs/results.md ("Behaviour check").
+the numpy code's in docs/results/performance.md ("Behaviour check").
 """
 
 import subprocess

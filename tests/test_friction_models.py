@@ -52,7 +52,7 @@ def test_regularized_builds_on_every_scenario(path):
 
 
 def test_paper_scenarios_default_to_regularized_and_stands_to_stiction():
-    """The choice of docs/results.md ("Tangential contact models")."""
+    """The choice of docs/results/contacts.md ("Tangential contact models")."""
     for name in ("a_two_feet_push", "a_two_feet_push_k50", "a_two_feet_push_k70", "b_four_table_push",
                  "c_four_noncoplanar_push"):
         s = load_scenario(ROOT / "scenarios" / f"{name}.yaml")

@@ -4,7 +4,7 @@ At rest no constraint binds: its u is the paper's BFC's, bit for bit, over a clo
 run. A spent solver budget falls back to the paper's BFC with events, and the run goes
 on. Bad fields, and work that grows with one number, are refused by name before any
 work. The closed-loop targets of issue 18 for the MPC are strict xfails with the
-measured numbers (docs/results.md, "The MPC BFC").
+measured numbers (docs/results/mpc.md, "The MPC BFC").
 """
 
 import dataclasses as dc

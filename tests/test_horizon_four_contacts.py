@@ -3,7 +3,7 @@ and (c), `scenarios/{b,c}_*_mpc.yaml`, their whole 4 s (issue 18 §3).
 
 Met: each stands, no contact slides and the final slip is under 1 mm. Not met: every
 contact within 1.25× its Table II value; strict xfails carry the measured numbers
-(docs/results.md, "The MPC BFC in (b) and (c)").
+(docs/results/mpc.md, "The MPC BFC in (b) and (c)").
 """
 
 from pathlib import Path

@@ -4,7 +4,7 @@ metric (the internal force against the min_friction anchor).
 The split is used by the BFC's x* (eq. 14's equilibrium wrenches), the initial preload and
 the internal-force regulator's anchor; `least_norm` is the default and leaves every run as
 before. The closed-loop measurement of `min_friction` in scenario (b) is a strict xfail: it
-does not yet hold the robot at rest with less friction (docs/results.md, "The
+does not yet hold the robot at rest with less friction (docs/results/internal_forces.md, "The
 friction-optimal split in the loop").
 """
 
@@ -168,7 +168,7 @@ def table_at_rest(tmp_path_factory):
     base = load_scenario(TABLE)
     runs = {}
     # min_friction_inside: the split's CoP regions 1 cm inside the regulator's limits (the
-    # best setting measured, docs/results.md).
+    # best setting measured, docs/results/internal_forces.md).
     for key, split, margins in (("least_norm", "least_norm", {}), ("min_friction", "min_friction", {}),
                                 ("min_friction_inside", "min_friction",
                                  {"split_cop_margin": 0.03, "cop_margin": 0.01})):

@@ -3,9 +3,9 @@
 Each fused kernel of `compiled_kernels` (one call where a tick made several) must give the
 same bits as the calls it replaces, on random inputs and on the edge cases that take
 another path (a non-finite input, a bound that binds); the closed loop's metrics and
-log.npz are compared at zero tolerance in docs/results.md's way. The same holds for the
-systems' cheaper per-tick paths: the logger's and the F/T noise's per-context memos, the
-push generator between pushes and the kinematics' stacked outputs.
+log.npz are compared at zero tolerance as in docs/results/performance.md, "Behaviour check".
+The same holds for the systems' cheaper per-tick paths: the logger's and the F/T noise's
+per-context memos, the push generator between pushes and the kinematics' stacked outputs.
 """
 
 import numpy as np

@@ -195,7 +195,7 @@ def test_d_light_foot_holds_without_the_squeeze(weight_shift_mpc, weight_shift):
     """In the hold at 80 % (2.0–3.0 s) the right foot carries 79 N. With the torque layer's
     leaky reference and the load-weighted splits, both the MPC and the tracking BFC keep its
     friction ratio below 0.25 (measured 0.05 each; with the plain integral the BFC kept a
-    40-70 N squeeze there, 0.54, and the MPC 0.37: docs/results.md)."""
+    40-70 N squeeze there, 0.54, and the MPC 0.37: docs/results/moving_references.md)."""
     _, log, _ = weight_shift_mpc
     _, _, bfc_log = weight_shift
 

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """The Drake framework's own cost per control tick around Python LeafSystems
-(docs/results.md, "The Pinocchio model as the default"): N chained systems, each with a
+(docs/results/performance.md, "The Pinocchio model as the default"): N chained systems, each with a
 vector input and a cached vector output computed in Python (a copy of its input), sampled
 every control period by a discrete-state system at the end, as the controller stack is.
 Prints the best of three 3000-tick runs for N = 0, 1, 7 and 14.

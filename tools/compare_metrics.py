@@ -7,7 +7,7 @@ larger magnitude when that exceeds 1), the largest difference found, and exits 1
 any differs. A key that only one file has is a difference unless its value is null
 (a metric added since, e.g. `stabilizer_stats`). Wall-clock fields (wall, build and
 design times, the real-time factor) are skipped: they measure the machine, not the
-run. The behaviour check of docs/results.md: the same scenario on main's code and on a branch's.
+run. The behaviour check of docs/results/performance.md: the same scenario on main's code and on a branch's.
 """
 
 import argparse

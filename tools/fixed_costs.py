@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
 """Where a run's fixed cost goes: from the command's start to its first simulated step, per
-scenario file, as `bfc-drake run` spends it (docs/results.md, "A run's fixed cost").
+scenario file, as `bfc-drake run` spends it (docs/results/setup_time.md, "What a run costs before
+its first step").
 
 Each scenario runs in a fresh interpreter (so that the imports and the compiled kernels'
 loading count), with timers around the parts of the build:

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The batch estimates against the wall time (docs/results.md, "What a run costs before its
+# The batch estimates against the wall time (docs/results/setup_time.md, "What a run costs before its
 # first step, and the batch estimates"): `reproduce --quick` twice (no history, then the
 # first run's), then a batch of scenario (e) ten times, twice (the design cache cold, then
 # warm). Each command prints its estimate and, at the end, its wall time against it.

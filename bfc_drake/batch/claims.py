@@ -12,7 +12,7 @@ or lost its worker). A controller the batch has no run of for a claim (the const
 BFC on the stiffness variants, say) is not judged: its cell is "–" and the row says why
 (`not_judged`).
 
-The thresholds are the module's constants below; `docs/results.md` and the report
+The thresholds are the module's constants below; `docs/results/reproduce.md` and the report
 print them with each claim.
 """
 

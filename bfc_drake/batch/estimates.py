@@ -24,7 +24,7 @@ Where each run's costs come from, best first:
   second and of their folders' writing;
 - earlier runs of the same kind (controller class, internal-force mode, contacts, motion);
 - the constants below, measured on this project's runs (2 cores, 2 workers; `reproduce
-  --quick` and the motion scenarios, docs/results.md "Set-up time").
+  --quick` and the motion scenarios, docs/results/setup_time.md "Set-up time").
 
 A local cluster with more workers than cores shares them: the simulation then slows by
 workers / cores. With the cache off (`--no-cache`) there is no history and every design

@@ -42,7 +42,7 @@ class InternalForceConfig:
     Args:
         mode: `measured`: the paper's eq. (2), F = F_measured whole (its internal part
             then does a random walk with the sensor noise under stiction, and closes
-            an unstable loop with regularized friction: docs/results.md).
+            an unstable loop with regularized friction: docs/results/internal_forces.md).
             `regulated`: F = (I − P) F_measured + P F_d, the net part as measured and
             the internal part P F_d from a friction- and CoP-aware distribution of the
             measured net wrench (`InternalForceRegulator`), plus a bounded integral
@@ -53,7 +53,7 @@ class InternalForceConfig:
         split_cop_margin: with `split: min_friction`, the margin of the split's own CoP
             regions (x*, the preload, the regulator's anchor); None: `cop_margin`. An
             anchor on the regulator's own CoP limit keeps the limit active or not by the
-            sensor noise, tick by tick (docs/results.md, "The friction-optimal split in
+            sensor noise, tick by tick (docs/results/internal_forces.md, "The friction-optimal split in
             the loop").
         min_normal_force: f_z ≥ this in the distribution (N).
         integral_gain: k_i (1/s) of z ← z + k_i·δt·P (F_d − F_measured), z added to

@@ -13,7 +13,7 @@ from bfc_drake.config.constrained import validate_wrench_limit_fields
 MPC_SOLVERS = ("daqp", "osqp", "clarabel", "piqp", "proxsuite")
 
 # Bounds on the work the MPC costs, from its QP's size (measured on the 2-core development
-# machine, docs/results.md "The MPC BFC"): the condensed QP has (moves × 6n + nodes × n)
+# machine, docs/results/mpc.md "The MPC BFC"): the condensed QP has (moves × 6n + nodes × n)
 # variables and nodes × n × (5 + friction_facets) rows; its dense matrices take
 # 8 bytes × rows × variables, and DAQP's time grows with both.
 # - nodes: a 1.6 s horizon at 20 ms is 80; 400 nodes (8 s at 20 ms) bound the build
@@ -49,7 +49,7 @@ class HorizonQpConfig:
         max_correction: |v| ≤ this, every component (m/s², rad/s²).
         slack_linear, slack_quadratic: ρ₁ (per N) and ρ₂ (per N²) of the soft constraints'
             slacks, in the LQR cost's units.
-        solver: the QP solver (`MPC_SOLVERS`; docs/results.md measures them).
+        solver: the QP solver (`MPC_SOLVERS`; docs/results/mpc.md measures them).
         max_iterations: a solve's budget; past it the plan is v = 0 (the paper's BFC),
             with an event.
         warm_start: start each solve from the last plan, shifted by the time since.

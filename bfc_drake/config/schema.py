@@ -26,7 +26,7 @@ LAYOUTS = ("corners", "corners_1x1_patches", "corners_2x1", "corners_2x2", "corn
 FRICTION_MODELS = ("stiction", "regularized", "compliant_shear")
 # Where the controller's whole-body terms come from (`Scenario.controller_model`).
 CONTROLLER_MODELS = ("drake", "pinocchio")
-# v_s of the regularized friction when a scenario gives none (m/s); docs/results.md.
+# v_s of the regularized friction when a scenario gives none (m/s); docs/results/contacts.md.
 DEFAULT_STICTION_TOLERANCE = 1.0e-4
 
 
@@ -304,7 +304,7 @@ class FeetDampingConfig:
             the hands with the contact task only (omega_ref = 0).
         passivity_lambda: λ of the torque layer (eq. 24) when this baseline runs;
             None keeps the scenario's `torque.passivity_lambda`. Each controller is
-            compared at its own tuned λ (docs/results.md).
+            compared at its own tuned λ (docs/results/paper_scenarios.md, "Torque-layer λ").
     """
 
     gains_mode: str = "explicit"
@@ -377,7 +377,7 @@ class Scenario:
             model of the robot (`plant/kinematics.py`): `drake`, the controller plant
             itself, or `pinocchio`, a Pinocchio model built from that plant
             (`plant/pinocchio_model.py`), in one pass per tick with Ṁ analytic (the
-            default: a tick costs about a fifth less; docs/results.md "Performance").
+            default: a tick costs about a fifth less; docs/results/performance.md).
             The two agree to round-off (1e-15 relative, `tests/test_pinocchio_model.py`),
             so a run's metrics differ between them at the 1e-11 level, more where a
             controller amplifies round-off (the constrained BFC's friction QP: up to 4e-4
@@ -387,7 +387,7 @@ class Scenario:
             (the whole face, tessellated); `corners_2x2` is the finer corner layout
             used before `corners` (8 triangles a patch), `corners_1x1_patches`,
             `corners_2x1` and `corners_2x2_merged` the other tessellations tried
-            (`robot/contact_model.py`, docs/results.md "Performance").
+            (`robot/contact_model.py`, docs/results/performance.md "Contact tessellation").
         contact_surface_representation: `polygon` or `triangle`.
         plant: the tangential contact model (`PlantConfig`).
         static_stability_note: must be non-empty if the stance is not statically
@@ -408,14 +408,14 @@ class Scenario:
             `internal_forces.min_normal_force`; docs/modelling_notes.md §18).
             Measured: `min_friction` lowers the feet's friction with the measured
             internal forces, but with `internal_forces.mode=regulated` in (b) the
-            hands slide (docs/results.md, "The friction-optimal split in the loop"),
+            hands slide (docs/results/internal_forces.md, "The friction-optimal split in the loop"),
             so the default stays `least_norm`.
         split_weights: the `least_norm` split's weights on (f_x, f_y, f_z, τ_x, τ_y, τ_z)
             of each contact, in its frame: the BFC's x* (eq. 14) and, with a `motion`, its
             reference along the path (`bfc.equilibrium.DEFAULT_WRENCH_WEIGHTS`, the
             paper's x*, by default: cheap ankle torques). Torque weights of 1e4 carry a
             CoM offset on the normal forces, the CoPs near the soles' centres
-            (scenario (d), docs/results.md).
+            (scenario (d), docs/results/scenario_d.md).
         split_load: the `least_norm` split's tangential weights follow the contacts'
             normal loads (`bfc.load_weighted_split.LoadWeighting`): a contact loaded below
             `threshold` times the mean normal load is asked less tangential force, as the

@@ -10,7 +10,7 @@ by side in `comparison.md` and `comparison.json`.
 The controllers (`CONTROLLERS`):
 - `bfc`: the paper's BFC (a constrained or MPC scenario's nested `bfc` block alone);
 - `regulated`: the paper's BFC with the internal forces regulated
-  (`internal_forces.mode: regulated`, docs/results.md "Internal-force regulation");
+  (`internal_forces.mode: regulated`, docs/results/internal_forces.md "Internal-force regulation");
 - `constrained`: the BFC's gains wrapped in `ConstrainedBalanceForceConfig` with the QP
   fields of `scenarios/<name>_constrained.yaml` when the repository has one (its tuned
   margins), else the defaults;

@@ -16,7 +16,7 @@ and the BFC's outputs u_i = (p̈_rel, ω̇_rel) (eq. 7) map to accelerations thr
 
 These depend on the joints alone: the base columns of J_rel vanish (tested).
 
-**Computed once per tick** (docs/results.md, "Performance: compiled kernels"):
+**Computed once per tick** (docs/results/performance.md, "Performance: compiled kernels"):
 `RobotKinematics.shared(plant, contacts, base_body)` is one instance per controller plant
 and contact list, which every system of a closed loop uses. Its results are
 memoized per state: `set_state(x)` with the state of the last call (bit for bit)

@@ -50,7 +50,7 @@ from bfc_drake.robot.patch_meshes import face_mesh
 
 # The face meshes (`models/meshes/`, by kind) are made for the humanoid's faces, a
 # 0.23 × 0.13 m sole and a 0.105 × 0.135 m palm (`models/tools/make_model.py`).
-# The corner layouts (docs/results.md, "Performance"): four 2 × 2 cm patches centred on
+# The corner layouts (docs/results/performance.md, "Contact tessellation"): four 2 × 2 cm patches centred on
 # the corners of the sole or palm. `corners` (the default): 1 × 1 cells
 # (2 triangles a patch), the four patches in one mesh per face (one geometry pair per
 # contact); k_z as before, k_pitch 0.13 % and k_roll 0.39 % lower on a sole (0.60 % /

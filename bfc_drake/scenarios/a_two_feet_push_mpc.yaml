@@ -2,8 +2,8 @@
 # [24]): the paper's LQR in the loop and a linear MPC correcting it, the predicted wrenches
 # kept inside a friction pyramid of (1 - 0.8) μ = 0.2 at every 40 ms node of a 1 s horizon,
 # the CoP 1 cm inside the soles, f_z >= 20 N (soft: every slack is logged), |v| <= 10 m/s².
-# The margins and weights are the best of a grid (docs/results.md, "The MPC BFC").
-# The internal forces regulated (docs/results.md, "Internal-force regulation"); everything
+# The margins and weights are the best of a grid (docs/results/mpc.md, "The MPC BFC").
+# The internal forces regulated (docs/results/internal_forces.md, "Internal-force regulation"); everything
 # else as scenarios/a_two_feet_push.yaml.
 base: a_two_feet_push.yaml
 name: a_two_feet_push_mpc

@@ -11,7 +11,7 @@ plant: {friction_model: stiction}
 # The 2 x 2-cell corner patches (8 triangles each), the earlier default: on the SAP
 # (stiction) plant the tangential near-rigid compliance of stiction grows as the
 # number of contact polygons falls (SAP regularizes each polygon's friction), so the
-# stands and the near-rigid pads keep the finer layout (docs/results.md, "Performance").
+# stands and the near-rigid pads keep the finer layout (docs/results/performance.md, "Contact tessellation").
 contact_layout: corners_2x2
 contacts:
 - {name: RF, support: floor, position: [0.02, -0.1, 0.0], stiffness: 1000000.0, damping: 10000.0}

@@ -9,7 +9,7 @@ description: Scenario (b) - hands on a table, BFC, 200 N and 250 N pushes, 5° b
 duration: 4.0
 # The paper's simulator has regularized (stick-slip) friction: Drake's lagged model with
 # v_s = 1e-4 m/s, the largest tolerance tried (1e-2, 1e-3, 1e-4) that keeps the three
-# hold stands still (slip under 2 mm in 10 s); docs/results.md, "Tangential contact models".
+# hold stands still (slip under 2 mm in 10 s); docs/results/contacts.md, "Tangential contact models".
 # That is the default tolerance (DEFAULT_STICTION_TOLERANCE); `--set
 # plant.stiction_tolerance=1e-3` changes it, `--set plant.friction_model=stiction` gives
 # the SAP plant of the earlier results.

@@ -6,7 +6,7 @@
 # Eq. (2) as the paper's (internal forces measured): with `internal_forces.mode: regulated`
 # the regulator holds the internal forces that the MPC's prediction moves through the
 # contact springs, and the plan saturates at |v| = 10 before the first push (the hands
-# slide); the margin: 0.8 lets the hands slide, 0.6 stands (docs/results.md, "The MPC BFC
+# slide); the margin: 0.8 lets the hands slide, 0.6 stands (docs/results/mpc.md, "The MPC BFC
 # in (b) and (c)").
 base: b_four_table_push.yaml
 name: b_four_table_push_mpc

@@ -6,7 +6,7 @@
 # Eq. (2) as the paper's (internal forces measured): with `internal_forces.mode: regulated`
 # the regulator holds the internal forces that the MPC's prediction moves through the
 # contact springs (regulated at margin 0.8: the CoM drifts 27 mm); the margin: 0.6 stands,
-# 0.5 lets the panel hand slide (docs/results.md, "The MPC BFC in (b) and (c)").
+# 0.5 lets the panel hand slide (docs/results/mpc.md, "The MPC BFC in (b) and (c)").
 base: c_four_noncoplanar_push.yaml
 name: c_four_noncoplanar_push_mpc
 description: Scenario (c) - right hand on a table, left hand on a 45° panel, BFC with a 1 s MPC, 200 N and 250 N pushes.

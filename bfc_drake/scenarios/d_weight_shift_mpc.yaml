@@ -6,7 +6,7 @@
 # horizon (systems/tracking_horizon_balance_force.py). Everything else is (d)'s.
 # The friction pyramid of (1 - 0.6) mu, not (a)'s (1 - 0.8) mu: of the margins 0.4-0.8, 0.6
 # is the largest with which (d) also stands without model error (0.7 and 0.8 fall there, at
-# 3.6 and 5.1 s; docs/results.md, "The MPC BFC along a moving reference").
+# 3.6 and 5.1 s; docs/results/moving_references.md, "The MPC BFC along a moving reference").
 base: d_weight_shift.yaml
 name: d_weight_shift_mpc
 description: Scenario (d) - two feet, the MPC BFC along a weight shift 80 % toward the left foot and back.

@@ -9,7 +9,7 @@ description: Scenario (e) - (b)'s stance, the right hand put down on the table f
 duration: 10.0
 # Without (b)'s 5-degree base bias: the free hand's world task and the touch-down's position
 # check read the estimated pose, and the bias puts the estimated hand about 4 cm (0.45 m
-# lever) from the true one (docs/results.md, "Scenario (e)").
+# lever) from the true one (docs/results/scenario_e.md, "Scenario (e)").
 estimation: {base_rpy_bias_deg: [0.0, 0.0, 0.0]}
 # (b)'s contacts; the right hand's yaw about the table's normal is left to the IK: with its
 # palm held flat and yawed as (b)'s, no posture within the joint limits lifts it 5 cm
@@ -28,11 +28,11 @@ split_weights: [1.0e4, 1.0e4, 1.0, 1.0e4, 1.0e4, 1.0e4]
 # Light contacts as (d) (bfc/load_weighted_split.py): the hand joining and leaving, and the
 # feet and the left hand of the three-contact stance, are asked tangential force by their
 # loads, and the torque layer's reference relaxes at 50 /s ((b): 20). With them (e) stands
-# (it slid LF and LH, CoM 12.2 mm off; docs/results.md, "Scenario (e)").
+# (it slid LF and LH, CoM 12.2 mm off; docs/results/scenario_e.md, "Scenario (e)").
 split_load: {threshold: 0.9, input_power: 2.0}
 # The torque layer's lambda 100 ((b): 200): with 200 the three-contact stance (before the
 # touch-down, after the lift) chatters sideways at about 90 Hz, the left foot at friction 0.85;
-# with 100, 0.22 (docs/results.md, "Scenario (e)").
+# with 100, 0.22 (docs/results/scenario_e.md, "Scenario (e)").
 torque: {passivity_lambda: 100.0, reference_leak: 50.0}
 motion:
   start: 0.1
@@ -42,7 +42,7 @@ motion:
   # left hand at 2.6 N (friction 1.17 in the reference: refused at build). Straight forward,
   # the three contacts left while the hand is up (a statically determinate triangle) unload
   # the left foot to 8.5 N; 5 cm forward and 2 cm left, it keeps 110 N, and with the hand
-  # at 20 % every contact keeps at least 49 N (docs/results.md, "Scenario (e)").
+  # at 20 % every contact keeps at least 49 N (docs/results/scenario_e.md, "Scenario (e)").
   keyframes:
   - {name: lean_forward, offset: [0.05, 0.02, 0.0], duration: 1.5, hold: 6.3}
   - {name: back, duration: 1.5}
@@ -55,7 +55,7 @@ motion:
      floor: 20.0}
   touch_down: {touch_force: 10.0, release_force: 4.0}
 # (b)'s weights with the CoM position weight 3e5 ((b): 1e4), as (f): with 1e4 the CoM lags
-# 10.7 mm in the three-contact stance (docs/results.md, "Scenario (e)").
+# 10.7 mm in the three-contact stance (docs/results/scenario_e.md, "Scenario (e)").
 stabilizer: !BalanceForceConfig
   q_com: [3.0e5, 100.0, 3.0e4, 100.0]
   q_contact: [3.0e4, 100.0, 3.0e4, 100.0]

@@ -35,7 +35,7 @@ motion:
   # inertia: 1 cm below the site gives it 10-20 N; 10 N held 20 ms is 10 sigma of the F/T noise.
   touch_down: {touch_force: 10.0, release_force: 4.0}
 # The CoM position weight 3e5 ((d): 1e5): with 1e5 the CoM lags 8.4 mm in y at 95 % and the
-# error reaches 10.0 mm as the right foot leaves (docs/results.md, "Scenario (f)").
+# error reaches 10.0 mm as the right foot leaves (docs/results/scenario_f.md, "Scenario (f)").
 stabilizer: !BalanceForceConfig
   q_com: [3.0e5, 1.0, 3.0e4, 1.0]
   q_contact: [3.0e4, 1.0, 3.0e4, 1.0]
@@ -43,4 +43,4 @@ stabilizer: !BalanceForceConfig
   w_f: [0.0, 0.0, 0.5]
   w_t: [0.5, 0.5, 0.0]
 # (d)'s light-contact settings (split_load, torque.reference_leak) are inherited: the right
-# foot, at 20-30 N at 95 %, no longer slides before its removal (docs/results.md, "Scenario (f)").
+# foot, at 20-30 N at 95 %, no longer slides before its removal (docs/results/scenario_f.md, "Scenario (f)").

@@ -30,4 +30,4 @@ stabilizer: !HorizonBalanceForceConfig
 # yaw rows and their opposite fore-aft rows double every 20 ms) and the robot falls at 4.2-4.4 s.
 # A contact below 0.9 of the mean reference load has no friction rows in the plan: the reduced
 # model does not predict its tangential force, the load-weighted split and the regulator keep
-# it small (docs/results.md, "With contact events").
+# it small (docs/results/moving_references.md, "With contact events").

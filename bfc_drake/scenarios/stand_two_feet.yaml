@@ -10,7 +10,7 @@ control_period: 0.001
 # The 2 x 2-cell corner patches (8 triangles each), the earlier default: on the SAP
 # (stiction) plant the tangential near-rigid compliance of stiction grows as the
 # number of contact polygons falls (SAP regularizes each polygon's friction), so the
-# stands and the near-rigid pads keep the finer layout (docs/results.md, "Performance").
+# stands and the near-rigid pads keep the finer layout (docs/results/performance.md, "Contact tessellation").
 contact_layout: corners_2x2
 supports:
 - {name: floor, kind: floor, position: [0, 0, 0]}

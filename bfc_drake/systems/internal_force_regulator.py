@@ -5,7 +5,7 @@ the measured wrenches (the part the net wrench cannot see, `bfc/internal_forces.
 re-applied every tick: in a closed chain on stiction the next internal wrench is the
 last one plus the controller's and the sensor noise's increments, an integrator
 that random-walks (±240 N between the feet of scenario (a)); with regularized
-friction the creep closes that integrator into an unstable loop (docs/results.md,
+friction the creep closes that integrator into an unstable loop (docs/results/contacts.md,
 "Tangential contact models"). This system replaces the internal part:
 
     F = (I − P) F_m + P F_d + P z,      z ← sat(z + k_i·δt·P (F_d − F_m)),

@@ -10,7 +10,7 @@ x*(t), u*(t) and the reference wrenches (z*(t) by eq. 15) from the reduced model
 equilibria along the CoM path with the feed-forward acceleration
 (`bfc.motion.reference`), K(t) the LQR gains of eq. (22) designed at the static
 equilibria along it and interpolated (`tvlqr.scheduled_gains`; chosen over the
-time-varying LQR in docs/results.md, "Moving references"). At build time this system
+time-varying LQR in docs/results/moving_references.md, "Moving references"). At build time this system
 designs the static BFC at the initial posture (as `BalanceForceController`), the
 reference around that design's believed model, checks the reference's wrenches against
 every contact's limits (`check_feasibility`: a path no contact can carry is refused,
@@ -49,7 +49,7 @@ from bfc_drake.systems.balance_force import BalanceForceController
 # integration_step): a bounded number of splits (the min_friction split is an LP). The
 # split's dependence on the contacts' poses makes the lag stiff: at 5 ms RK4 diverged on
 # scenario (d) (a 14 mm residual after the path), at 1 ms it ends 2e-12 from the final
-# equilibrium (docs/results.md, "Scenario (d)").
+# equilibrium (docs/results/scenario_d.md, "Scenario (d)").
 REFERENCE_INTEGRATION_STEP = 0.001
 REFERENCE_INPUTS = ("reference_state", "reference_contact_accelerations", "reference_wrenches",
                     "reference_gain")

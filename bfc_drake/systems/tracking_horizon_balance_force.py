@@ -14,7 +14,7 @@ reference the increments are zero and the plan is the static MPC's.
 
 The prediction of y^Δ (Φ, Γ, C_y) is the static design's at the initial posture, as the
 static MPC's: along the path K(t) and the linearization move, the prediction does not
-(docs/results.md, "The MPC BFC along a moving reference", measures what that costs).
+(docs/results/moving_references.md, "The MPC BFC along a moving reference", measures what that costs).
 
 With contact events the reduced model's contact set changes at a switch: the plan is made
 on the contacts in the model at τ, with that set's own horizon QP

@@ -11,7 +11,7 @@
 # edge (CoP margin -0.5 mm), and the CoM drifts 30.9 mm; with the pushes the paper's BFC slides
 # both hands (friction 1.07, CoM 27.5 mm), the regulated one too (CoM 38.7 mm). The gripper
 # base's side face, TALOS's only flat face at the hand (32 mm wide), is too narrow a palm for
-# this stance (docs/results.md, "Other robots: TALOS").
+# this stance (docs/results/robots.md, "Other robots: TALOS").
 base: ../b_four_table_push.yaml
 name: talos_b_four_table_push
 description: Scenario (b) on TALOS - hands on a table, BFC, two pushes scaled as (a)'s, 5° base bias.
