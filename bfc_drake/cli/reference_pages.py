@@ -54,13 +54,20 @@ def subcommands(parser: argparse.ArgumentParser | None = None) -> dict[str, argp
 
 
 def _cell(text) -> str:
-    """One table cell: one line, `|` escaped, `<` and `>` escaped outside code spans."""
+    """One table cell: one line, `|` escaped, `<` escaped outside code spans (no HTML tags)."""
     parts = " ".join(str(text).split()).replace("|", "\\|").split("`")
-    return "`".join(p if i % 2 else p.replace("<", "&lt;").replace(">", "&gt;") for i, p in enumerate(parts))
+    return "`".join(p if i % 2 else p.replace("<", "&lt;") for i, p in enumerate(parts))
 
 
 def _option_name(a: argparse.Action) -> str:
     return ", ".join(a.option_strings) if a.option_strings else (a.metavar or a.dest.upper())
+
+
+def _prose(text) -> str:
+    """A cell of prose from a docstring or a message: also `[` and `]` escaped outside code
+    spans, so that `[rad/s]` or `[0, 1)` never reads as a link."""
+    parts = _cell(text).split("`")
+    return "`".join(p if i % 2 else p.replace("[", "\\[").replace("]", "\\]") for i, p in enumerate(parts))
 
 
 def _value(a: argparse.Action) -> str:
@@ -560,7 +567,7 @@ def _bounds_text(rules: list[Rule]) -> str:
     parts = ["; ".join(bounds)] if bounds else []
     if elsewhere:
         parts.append("also checked in " + ", ".join(elsewhere))
-    return _cell("; ".join(parts))
+    return _prose("; ".join(parts))
 
 
 def scenario_page() -> str:
@@ -594,7 +601,7 @@ def scenario_page() -> str:
         out += ["", f"## {cls.__name__}", ""]
         if cls in tags:
             out += [f"A `stabilizer` of tag `!{cls.__name__}`.", ""]
-        out += [_cell(summary), "",
+        out += [_prose(summary), "",
                 "| field | type | default | unit | bounds | what |", "|---|---|---|---|---|---|"]
         docs = field_docs(cls)
         hints = typing.get_type_hints(cls)
@@ -602,7 +609,7 @@ def scenario_page() -> str:
             doc = docs.get(f.name, "")
             bounds = _bounds_text(by_field.get((cls, f.name), []))
             out.append(f"| `{f.name}` | {_type_text(hints[f.name])} | {_cell(_default_text(cls, f))} | "
-                       f"{_cell(field_unit(f.name, doc))} | {bounds} | {_cell(doc)} |")
+                       f"{_cell(field_unit(f.name, doc))} | {bounds} | {_prose(doc)} |")
     if loose:
         out += ["", "## Checks across fields", "",
                 "Checks whose field the page could not resolve to one of the fields above (a field set",
@@ -613,7 +620,7 @@ def scenario_page() -> str:
             key = (r.field, r.text, r.where)
             if key not in seen:
                 seen.add(key)
-                out.append(f"| `{_cell(r.field)}` | {_cell(r.text) or '–'} | `{r.where}` |")
+                out.append(f"| `{_cell(r.field)}` | {_prose(r.text) or '–'} | `{r.where}` |")
     return "\n".join(out) + "\n"
 
 
