@@ -253,9 +253,12 @@ def test_console_script_help():
     assert r.returncode == 0 and "run" in r.stdout and "bench" in r.stdout
 
 
-def test_readme_documents_log_names_and_scenarios():
+def test_docs_document_log_names_and_scenarios():
+    """The guide's run outputs page names every log.npz series; the README's scenario table
+    every scenario file."""
+    outputs = (ROOT / "docs" / "run_outputs.md").read_text()
+    missing = [name for name in (*LOG_DOC, *LOG_DOC_MOTION) if f"`{name}`" not in outputs]
+    assert not missing, f"docs/run_outputs.md does not document log.npz names {missing}"
     readme = (ROOT / "README.md").read_text()
-    missing = [name for name in (*LOG_DOC, *LOG_DOC_MOTION) if f"`{name}`" not in readme]
-    assert not missing, f"README.md does not document log.npz names {missing}"
     for path in (ROOT / "scenarios").glob("*.yaml"):
         assert f"scenarios/{path.name}" in readme, f"README.md does not list {path.name}"
