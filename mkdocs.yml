@@ -44,6 +44,10 @@ validation:
   anchors: warn
   links:
     not_found: warn
+# results.md: the page the results had, now a stub that points at results/index.md.
+not_in_nav: |
+  /results.md
+
 nav:
   - Home: index.md
   - Guide:
@@ -65,4 +69,20 @@ nav:
       - Compliant shear: compliant_shear.md
       - Modelling notes: modelling_notes.md
       - Errata: appendix_errata.md
-  - Results: results.md
+  - Results:
+      - "Summary": results/index.md
+      - "The paper's scenarios": results/paper_scenarios.md
+      - "The paper in one command": results/reproduce.md
+      - "Contact models": results/contacts.md
+      - "Internal forces and the split": results/internal_forces.md
+      - "The constrained BFC": results/constrained.md
+      - "The MPC BFC": results/mpc.md
+      - "Moving references": results/moving_references.md
+      - "Scenario (d)": results/scenario_d.md
+      - "Scenario (e)": results/scenario_e.md
+      - "Scenario (f)": results/scenario_f.md
+      - "The push atlas": results/atlas.md
+      - "Other robots": results/robots.md
+      - "Performance": results/performance.md
+      - "Set-up time": results/setup_time.md
+      - "Other measurements": results/other.md

@@ -1,6 +1,6 @@
 """bfc_drake: the balance-force controller of Hamze et al. 2022 on Drake.
 
-The public API (README "Composing a diagram"), imported on first use so that
+The public API (docs/composing.md), imported on first use so that
 `import bfc_drake` stays light (the command line installs its signal handlers
 before pydrake is imported, `bfc_drake.loop.interrupt`):
 

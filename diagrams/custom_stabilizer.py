@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """A stabilizer of your own on the station and the whole-body QP: a CoM PD.
 
-`ComPdStabilizer` keeps the stabilizer contract (README "Composing a diagram"): it
+`ComPdStabilizer` keeps the stabilizer contract (docs/composing.md): it
 reads `contact_states` (and `com_state`, for its log) and outputs
 `desired_contact_accelerations`, the QP's task. Its feedback is a PD of the CoM
 over the middle of the contacts, in the CoM frame (base axes): with

@@ -2,7 +2,7 @@
 """Render a scenario's closed-loop Diagram to an image (docs/diagram.png).
 
 `build_diagram(scenario)`'s `GetGraphvizString(max_depth=...)`: at depth 1 the
-station is one block with its exported ports (README "Composing a diagram"), at
+station is one block with its exported ports (docs/composing.md), at
 depth 2 its plant, SceneGraph, F/T sensors and push generator are drawn inside it.
 An output ending in `.dot` gets the Graphviz text; any other suffix (png, svg, pdf)
 is drawn by Graphviz's `dot`, which must be installed (Debian: `apt-get install

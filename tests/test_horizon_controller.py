@@ -32,7 +32,7 @@ def test_the_scenario_file_loads_as_the_mpc_bfc():
     s = load_scenario(MPC_A)
     assert isinstance(s.stabilizer, HorizonBalanceForceConfig)
     assert isinstance(s.stabilizer.bfc, BalanceForceConfig)
-    assert s.stabilizer.nodes * s.stabilizer.node_period >= 1.0  # the horizon of at least 1 s
+    assert s.stabilizer.nodes * s.stabilizer.node_period >= 1.0  # a horizon of at least 1 s
 
 
 def test_at_rest_its_u_is_the_papers_bfc_bit_for_bit():

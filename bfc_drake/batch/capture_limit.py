@@ -15,7 +15,7 @@ with the capture point ξ = c + ċ/ω, ξ̇ = ω·(ξ − p) + F/(m·ω). The Co
 rest iff ξ ∈ P once the push is over (with p = ξ, ξ stays put and c converges to it;
 outside P every p ∈ P drives ξ away).
 
-**Impulse limit** (the issue's equation). A push of impulse J along the unit vector
+**Impulse limit.** A push of impulse J along the unit vector
 u(θ), treated as instantaneous, sets ċ = J/m·u and ξ = c₀ + J/(m·ω)·u. Captured iff
 ξ ∈ P, i.e. J ≤ m·ω·d(θ), d(θ) the distance from c₀ to ∂P along u (`ray_exit_distance`).
 
@@ -214,7 +214,7 @@ class DirectionLimit:
     Args:
         direction_deg: θ (0° = +x forward, 90° = +y left).
         distance_m: d(θ), the CoM's ground projection to the polygon's edge along θ.
-        impulse_ns: J_cp = m·ω·d, the issue's impulse limit.
+        impulse_ns: J_cp = m·ω·d, the instantaneous-impulse limit.
         impulse_limit_n: J_cp / T, the force of that impulse spread over the push (the
             instantaneous-impulse approximation).
         limit_n: F_cp = m·ω²·d / (1 − e^{−ωT}), the held force's capture-point limit.
@@ -277,7 +277,7 @@ class CaptureLimits:
                 f"{self.omega_per_s:.2f} 1/s (the CoM z = {self.com_height_m:.2f} m above the lowest "
                 f"contact), d(θ) the distance from the CoM's ground projection to the edge of the "
                 f"support polygon (the convex hull of the contact faces' ground projections) along θ. "
-                f"The issue's J ≤ m·ω·d(θ) is its instantaneous-impulse limit (T → 0): J/T = "
+                f"J ≤ m·ω·d(θ) is its instantaneous-impulse limit (T → 0): J/T = "
                 f"{first.impulse_limit_n:.0f} N at {first.direction_deg:g}° against "
                 f"{first.limit_n:.0f} N held. Where friction (μ = {self.friction:g}, the contacts' "
                 f"smallest, on m·g) stops less, the fraction is of that friction limit: "

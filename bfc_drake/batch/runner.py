@@ -3,7 +3,7 @@
 `BatchCluster` is where the tasks run: by default a `LocalCluster` of one
 single-threaded worker process per core (`workers=N` to change), or a running
 cluster at `scheduler="tcp://HOST:PORT"` (`dask scheduler` and `dask worker`, or
-dask-jobqueue on SLURM; README "Batches on a cluster"). `Batch` submits tasks to it
+dask-jobqueue on SLURM; docs/batches.md). `Batch` submits tasks to it
 and hands back their `TaskResult`s as they finish, with a progress bar on stderr;
 `run_tasks` runs a fixed list, `run_serially` the same list in this process (for
 the speed-up of `bfc-drake batch --bench`).

@@ -13,7 +13,7 @@
     (batch, reproduce, atlas, bench --batch: [--workers N] [--scheduler ADDR [--connect-timeout S]]
         [--timeout S])
 
-Exit codes (README "Exit codes"): 0 when the run completed, whether or not the
+Exit codes (docs/command_line.md, "Exit codes"): 0 when the run completed, whether or not the
 robot fell; 2 for bad input (one line `error: <file>: field '<field>': ...`, no
 traceback, before any work); 1 for an internal error or a failure to write the run
 folder, after writing what could be written; 130 / 143 after SIGINT / SIGTERM, once

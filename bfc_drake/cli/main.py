@@ -1,4 +1,4 @@
-"""`main`: the command line's entry point, its error handling and exit codes (README
+"""`main`: the command line's entry point, its error handling and exit codes (docs/command_line.md,
 "Exit codes"; `bfc_drake.cli`)."""
 
 import contextlib

@@ -1,6 +1,6 @@
 """The command line's arguments: `make_parser`, one subparser per command, each calling
 its command module's `cmd_*` (`args.func`). A bad argument is one line on stderr and
-exit 2 (README "Exit codes")."""
+exit 2 (docs/command_line.md, "Exit codes")."""
 
 import argparse
 import re

@@ -1,7 +1,7 @@
 """The errors of bad input: a scenario, a command-line value or a design that fails.
 
 `ScenarioError` is bad input refused before any work; its message names the file (or
-`bfc-drake <cmd>`) and the field (README "Exit codes"). `DesignError` is a controller
+`bfc-drake <cmd>`) and the field (docs/command_line.md, "Exit codes"). `DesignError` is a controller
 design, or an initial posture's inverse kinematics, that failed at build time, with the
 fields that caused it (`design_errors.design_error_fields` finds them). Every config
 module raises these; this module imports nothing of the package.

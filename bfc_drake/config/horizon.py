@@ -36,7 +36,7 @@ class HorizonQpConfig:
     Args:
         node_period: h (s), the prediction's node spacing, a multiple of the control
             period; the plan's correction is held over each node.
-        nodes: N, the horizon is N·h (at least 1 s is the issue's; 1 to `MAX_NODES`).
+        nodes: N, the horizon is N·h (1 to `MAX_NODES`; the shipped MPC files plan over 1 s).
         moves: move blocking: the correction takes this many values over the N nodes,
             the later ones held longer (1 to min(nodes, `MAX_MOVES`)).
         solve_period: a new plan every this many seconds (a multiple of the control

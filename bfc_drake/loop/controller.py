@@ -11,8 +11,8 @@ or not) or feet damping.
 The stabilizer contract
 -----------------------
 `add_controller` accepts any System as the stabilizer (the scenario's one,
-`make_stabilizer`, by default) that keeps this contract (README "Composing a
-diagram"); n is the number of contacts, in the scenario's order:
+`make_stabilizer`, by default) that keeps this contract (docs/composing.md); n is the
+number of contacts, in the scenario's order:
 
 Inputs, connected by name, each optional (`SOURCES`):
     contact_states      18n  per contact p_rel, R_rel (row-major), v_rel, ω_rel: its

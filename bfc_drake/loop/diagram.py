@@ -1,4 +1,4 @@
-"""The closed loop (README, "Composing a diagram"), composed from a station and a controller.
+"""The closed loop (docs/composing.md), composed from a station and a controller.
 
     build_diagram(scenario) = add_station + add_controller + RunLogger (+ ReplayMarkers)
 

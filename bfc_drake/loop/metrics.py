@@ -1,4 +1,4 @@
-"""Run logs and metrics (README, "Run outputs").
+"""Run logs and metrics (docs/run_outputs.md).
 
 Contact quantities come from the noiseless F/T readings, in each contact frame:
 CoP = (−τ_y/f_z, τ_x/f_z), margin = distance from the CoP to the nearest edge of the
@@ -439,7 +439,7 @@ def single_support_metrics(handles, log) -> dict:
 
 
 def verdict_key(metrics: dict) -> str:
-    """The run's outcome in one word (metrics.json `verdict`, README "Verdict").
+    """The run's outcome in one word (metrics.json `verdict`, docs/command_line.md).
 
     error, interrupted, timed_out (stopped at the wall-time limit of a batch run),
     fell, lost_contact (a contact's normal force below 1 N),

@@ -138,7 +138,7 @@ class FallMonitor:
         return EventStatus.ReachedTermination(None, reason)
 
 
-# What a run writes into its folder; a rerun removes these first (README "Run outputs").
+# What a run writes into its folder; a rerun removes these first (docs/run_outputs.md).
 OWNED_FILES = ("scenario.yaml", "metrics.json", "log.npz", "recording.html")
 OWNED_DIRS = ("plots",)
 

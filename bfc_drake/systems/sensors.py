@@ -1,4 +1,4 @@
-"""State estimation and F/T sensing (README, "Composing a diagram").
+"""State estimation and F/T sensing (docs/composing.md).
 
 `StateEstimator` turns the plant state into what the controllers read: the state
 with a base-orientation bias (paper §V.B, scenario (b)), the CoM state and each
