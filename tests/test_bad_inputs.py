@@ -88,6 +88,8 @@ CASES = [
     ("qp_base_kp", "run", STAND, ["--set", "qp.base_kp=-1"], "field 'qp.base_kp': must be non-negative"),
     ("torque_leak", "run", STAND, ["--set", "torque.reference_leak=-1"],
      "field 'torque.reference_leak': must be non-negative"),
+    ("infeasible_fallback", "run", STAND, ["--set", "internal_forces.infeasible_fallback=held"],
+     "field 'internal_forces.infeasible_fallback': unknown fallback 'held'"),
     ("initial_com_below_floor", "run", STAND, ["--set", "initial.com[2]=-0.1"],
      "field 'initial.com[2]': must be above the floor"),
     ("base_bias_range", "run", STAND, ["--set", "estimation.base_rpy_bias_deg[1]=400"],

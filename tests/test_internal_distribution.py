@@ -176,3 +176,41 @@ def test_the_moving_anchors_subsets_are_the_distribution_of_those_contacts():
                                       anchor=anchor[keep])
     P2 = internal_projector(feet[:2], rot[:2])
     np.testing.assert_allclose(F[keep], F_m[keep] + P2 @ (F_d - F_m[keep]), atol=1e-9)
+
+
+def _light_foot_on_its_edge():
+    """Scenario (a) pushed 320 N sideways (regulated, t = 0.662 s): the right foot carries
+    7.6 N with its CoP at the sole's inner edge; no split of the measured net wrench fits
+    the limits (the 45 mm CoP region, f_z ≥ 15 N)."""
+    feet = np.array([[0.02, -0.1, -0.78], [0.02, 0.1, -0.78]])
+    flat = np.array([np.eye(3), np.eye(3)])
+    F_m = np.array([8.9, -3.2, 7.6, 0.5, 0.2, -0.8, -11.9, -135.8, 669.1, 28.7, -1.2, 1.5])
+    return feet, flat, F_m
+
+
+@pytest.mark.parametrize("fallback", ["least_internal", "nearest_measured"])
+def test_the_infeasible_fallbacks(fallback):
+    """`least_internal`: (I − P) F_m, which steps the light foot's command to ~100 N;
+    `nearest_measured`: the net wrench kept, f_z ≥ f_min, and otherwise F_m: the light foot's
+    normal force raised to the floor by the least internal change, its tangential forces as
+    measured, and a contact loaded above the floor unchanged but for that transfer."""
+    feet, flat, F_m = _light_foot_on_its_edge()
+    config = InternalForceConfig(mode="regulated", infeasible_fallback=fallback)
+    reg = InternalForceRegulator(HUMANOID.specs(["RF", "LF"]), {"RF": 1.0, "LF": 1.0}, 1e-3, config)
+    F, error, P, infeasible = reg._target_and_status(F_m, feet, flat)
+    assert infeasible
+    G = grasp_matrix(feet, flat, reference=np.zeros(3))
+    np.testing.assert_allclose(G @ F, G @ F_m, atol=1e-8)
+    if fallback == "least_internal":
+        np.testing.assert_allclose(F, F_m - P @ F_m, atol=1e-9)
+        assert F[2] > 90.0  # the step: the least-norm share of the net normal force
+        return
+    np.testing.assert_allclose(F[2], config.min_normal_force, atol=1e-6)
+    assert abs(F[2] - F_m[2]) < 10.0
+    np.testing.assert_allclose(F[[0, 1]], F_m[[0, 1]], atol=1e-6)
+    # The least change in the scaled metric that meets the floor with the net wrench held.
+    s = np.tile(np.r_[np.ones(3), np.full(3, 1.0 / INTERNAL_WRENCH_LENGTH)], 2)
+    A = np.vstack([G / s, np.eye(12)[2]])
+    b = np.r_[G @ F_m, config.min_normal_force]
+    x = s * F_m + np.linalg.lstsq(A, b - A @ (s * F_m), rcond=None)[0]
+    np.testing.assert_allclose(F, x / s, atol=1e-6)

@@ -33,6 +33,7 @@ from bfc_drake.math.wrenches import contact_wrench_cone
 
 INTERNAL_WRENCH_LENGTH = 0.1  # m, ℓ: torques are weighed as τ/ℓ against forces
 INTERNAL_FORCE_MODES = ("measured", "regulated")
+INFEASIBLE_FALLBACKS = ("least_internal", "nearest_measured")
 
 
 @dc.dataclass
@@ -60,6 +61,16 @@ class InternalForceConfig:
             the internal part; 0 = none (the internal force is set open loop).
         integral_limit: |z| ≤ this per component, forces in N and torques in N·m·(1/ℓ)
             (the scaled metric of this module).
+        infeasible_fallback: F_d on a tick where no split of the measured net wrench fits
+            the limits. `least_internal`: (I − P) F_measured, the least internal wrench
+            (with an anchor, the anchor's internal part on it). `nearest_measured`: the
+            wrenches nearest F_measured (the same metric) with its net wrench and
+            f_z ≥ min_normal_force, the friction, CoP and yaw rows left out
+            (`InternalDistribution.solve`'s `floors_only`): no step of the commanded
+            wrench where the limits stop fitting. On a light contact at the edge of its
+            sole the least internal wrench is such a step, the net wrench's least-norm
+            share: 100–117 N on a foot that carries 8–37 N (docs/results/atlas.md, "The sideways
+            slide: the regulator's fallback").
     """
 
     mode: str = "measured"
@@ -69,6 +80,7 @@ class InternalForceConfig:
     integral_gain: float = 0.0
     integral_limit: float = 50.0
     split_cop_margin: float | None = None
+    infeasible_fallback: str = "least_internal"
 
     @property
     def split_region_margin(self) -> float:
@@ -233,6 +245,9 @@ class InternalDistribution:
         self._zero_f = np.zeros(6 * n)
         self._origin = np.zeros(3)
         self._limit_rows = np.vstack(limit_rows)  # every contact's C_i on F (6n,): C F ≤ 0
+        self._cone_rows = np.ones(m, bool)  # the rows of the C_i (not the net wrench, not the floors)
+        self._cone_rows[:6] = False
+        self._cone_rows[self._floor_rows] = False
 
     def grasp(self, positions, rotations) -> np.ndarray:
         """G (6 × 6n) about the origin of the poses' frame (`grasp_matrix`, reference 0)."""
@@ -267,10 +282,14 @@ class InternalDistribution:
         f_z,i ≥ f_min (one for all, or one per contact), exactly."""
         return bool(np.all(self._limit_rows @ F <= 0.0) and np.all(F[2::6] >= min_normal_force))
 
-    def solve(self, wrenches, positions, rotations, min_normal_force, anchor=None, G=None, weights=None):
+    def solve(self, wrenches, positions, rotations, min_normal_force, anchor=None, G=None, weights=None,
+              floors_only=False):
         """`least_internal_distribution(wrenches, positions, rotations, limits,
         min_normal_force, length, anchor)` of this object's limits and ℓ (DAQP); `G`: the
-        poses' `grasp`, if at hand; `weights`: the scaled variables' metric (`projector`)."""
+        poses' `grasp`, if at hand; `weights`: the scaled variables' metric (`projector`).
+        `floors_only`: the friction, CoP and yaw rows left out (unbounded), the net wrench
+        and the floors f_z ≥ f_min kept: feasible whenever the floors fit the net normal
+        force."""
         F_m = np.asarray(wrenches, float).reshape(-1)
         s = self.scaling
         if G is None:
@@ -283,6 +302,8 @@ class InternalDistribution:
         upper[:6] = net
         lower[:6] = net
         lower[self._floor_rows] = min_normal_force  # one for all, or one per contact
+        if floors_only:
+            upper[self._cone_rows] = 1e30
         # In the scaled variables x = S F: ½‖x − S F_a‖² = ½xᵀx − (S F_a)ᵀx + const, DAQP's
         # ½xᵀHx + fᵀx with H = I and f = −S F_a.
         f = self._zero_f if anchor is None else -(s * np.asarray(anchor, float).reshape(-1))

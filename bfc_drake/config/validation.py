@@ -26,7 +26,7 @@ import xml.etree.ElementTree as ET
 import numpy as np
 
 from bfc_drake.bfc.friction_split import SPLITS
-from bfc_drake.bfc.internal_forces import INTERNAL_FORCE_MODES
+from bfc_drake.bfc.internal_forces import INFEASIBLE_FALLBACKS, INTERNAL_FORCE_MODES
 from bfc_drake.config.constrained import ConstraintQpConfig, validate_constraint_qp
 from bfc_drake.config.errors import ScenarioError
 from bfc_drake.config.horizon import HorizonQpConfig, validate_horizon_qp
@@ -264,6 +264,9 @@ def validate(s: Scenario, label: str = "<scenario>") -> None:
         err("split", f"unknown split '{s.split}', allowed: {list(SPLITS)}")
     if fc.mode not in INTERNAL_FORCE_MODES:
         err("internal_forces.mode", f"unknown mode '{fc.mode}', allowed: {list(INTERNAL_FORCE_MODES)}")
+    if fc.infeasible_fallback not in INFEASIBLE_FALLBACKS:
+        err("internal_forces.infeasible_fallback", f"unknown fallback '{fc.infeasible_fallback}', allowed: "
+            f"{list(INFEASIBLE_FALLBACKS)}")
     if not 0.0 <= fc.friction_margin < 1.0:
         err("internal_forces.friction_margin", f"must lie in [0, 1), got {fc.friction_margin}")
     if not 0.0 <= fc.cop_margin < 0.05:

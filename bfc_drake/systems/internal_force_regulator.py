@@ -32,8 +32,9 @@ Inputs: `measured_wrenches` (6n, (f, τ) per contact in its contact frame),
 `contact_states` (the estimator's, 18n: poses in the CoM frame; null(G) does not
 depend on the frame or the moment point). Output: `regulated_wrenches` (6n), for the
 torque layer's `contact_wrenches`. Where no split of the measured net wrench fits
-the limits, F_d = (I − P) F_m (no internal wrench at all) for that tick, with an event
-(`events(context)`); unloaded contacts (Σ f_z below n·f_min: before the first plant step, or in
+the limits, F_d = (I − P) F_m (no internal wrench at all) for that tick, or with
+`infeasible_fallback: nearest_measured` the wrenches nearest F_m with f_z ≥ f_min, with an
+event (`events(context)`); unloaded contacts (Σ f_z below n·f_min: before the first plant step, or in
 the air) pass F_m through (the paper's eq. 2), without one.
 
 With a moving anchor (a moving reference's wrenches), a contact the anchor unloads (a
@@ -182,7 +183,11 @@ class InternalForceRegulator(LeafSystem):
         if not distribution.satisfies_limits(F_d, f_min):
             F_d = distribution.solve(F_m, positions, rotations, f_min, anchor, G, weights)
         infeasible = F_d is None
-        if infeasible:
+        if infeasible and self._config.infeasible_fallback == "nearest_measured":
+            # The wrenches nearest the measured ones with f_z ≥ f_min: continuous across
+            # the ticks where the limits stop fitting (InternalForceConfig).
+            F_d = distribution.solve(F_m, positions, rotations, f_min, F_m, G, weights, floors_only=True)
+        if F_d is None:
             # No split of the measured net wrench fits the limits (e.g. both CoPs on the
             # toe edge after a push): the least internal wrench, (I − P) F_m, rather than
             # the measured one, whose internal part is what random-walks; with an anchor,
