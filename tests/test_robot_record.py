@@ -55,11 +55,12 @@ def test_the_humanoid_preset_is_the_former_constants():
         assert spec.side == body[0] and spec.frame_pose is None
     assert robot.posture_seed == HALF_SITTING and robot.reaching_arm == REACHING_ARM
     assert robot.actuated_joints == () and not robot.drop_mimic_tags
-    # The compatibility names are the preset's.
-    assert humanoid.HUMANOID is robot
+    # The compatibility names are the preset's (equal, not the same object: the robot tests that
+    # uninstall example-robot-data clear the presets' cache, and a later load makes a new record).
+    assert humanoid.HUMANOID == robot
     assert (humanoid.ROBOT_URL, humanoid.BASE_BODY, humanoid.SOLE_SIZE, humanoid.PALM_SIZE) == (
         ROBOT_URL, BASE_BODY, SOLE_SIZE, PALM_SIZE)
-    assert humanoid.CONTACTS is robot.contacts
+    assert humanoid.CONTACTS == robot.contacts
     assert humanoid.HALF_SITTING == HALF_SITTING and humanoid.REACHING_ARM == REACHING_ARM
 
 
@@ -86,9 +87,9 @@ def test_presets_and_the_scenario_block():
         load_preset("nao")
     assert load_preset("humanoid") is load_preset("humanoid")  # one record a process
     assert Scenario().robot == RobotConfig(preset="humanoid")
-    assert Scenario().robot.load() is humanoid.HUMANOID
+    assert Scenario().robot.load() == humanoid.HUMANOID
     s = load_scenario(PACKAGE / "scenarios" / "a_two_feet_push.yaml")
-    assert s.robot.load() is humanoid.HUMANOID
+    assert s.robot.load() == humanoid.HUMANOID
     assert "robot:\n  preset: humanoid" in dump_scenario(s)
     assert load_scenario(None, ["robot.preset=humanoid"]) == load_scenario(None)
     assert hash(humanoid.HUMANOID) == hash(dc.replace(humanoid.HUMANOID))
