@@ -183,6 +183,17 @@ class WholeBodyQpConfig:
     base_kp: float = 10.0
     base_kd: float = 6.3
     min_normal_force: float = 15.0
+    # A tipping contact's hinge task (`systems/hinge_contact.py`): below the measured
+    # normal force hinge_load_high (N; fully from hinge_load_low down) with its CoP at
+    # an edge (|c| / h from hinge_edge_low to hinge_edge_high), a contact's task of eq. (23)
+    # blends to a pinned pivot at its CoP (a_P = −hinge_damping·v_P), its yaw and
+    # cross-tilt damped and its roll about the edge weighed hinge_roll_weight; 0 = off.
+    hinge_load_high: float = 0.0
+    hinge_load_low: float = 100.0
+    hinge_edge_low: float = 0.6
+    hinge_edge_high: float = 0.85
+    hinge_damping: float = 100.0
+    hinge_roll_weight: float = 0.0
 
 
 @dc.dataclass
@@ -193,6 +204,10 @@ class TorqueConfig:
     use_measured_wrenches: bool = True
     reset_base_reference: bool = True
     reference_leak: float = 0.0
+    # μ_s of a hinge contact's friction limit (`systems/hinge_contact.py`): the wrenches the
+    # torques assume keep ‖f_t‖ ≤ hinge_friction·f_z,measured on a contact the qp.hinge_*
+    # blend takes; 0 = off.
+    hinge_friction: float = 0.0
 
 
 

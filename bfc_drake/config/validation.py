@@ -282,6 +282,7 @@ def validate(s: Scenario, label: str = "<scenario>") -> None:
     for field in ("contact_weight", "posture_weight", "posture_kp", "posture_kd", "regularization"):
         positive(f"qp.{field}", getattr(s.qp, field), strict=False)
     positive("qp.max_joint_acceleration", s.qp.max_joint_acceleration)
+    _validate_hinge(s.qp, s.torque, positive, err)
     _validate_stabilizer(s, err)
     check_values(s, err)
     if s.motion is not None:
@@ -482,6 +483,23 @@ def _check_split_weights(s: Scenario, err) -> None:
     if list(w) != default and (s.split != "least_norm" or not takes):
         err("split_weights", "applies to the least_norm split of the balance-force controller "
             "(stabilizer: !BalanceForceConfig or !HorizonBalanceForceConfig; split: least_norm) only")
+
+
+def _validate_hinge(qp, torque, positive, err) -> None:
+    """The hinge task's fields (`systems/hinge_contact.py`): off at hinge_load_high = 0;
+    on, its two load and two edge thresholds ordered; the torque layer's friction limit
+    uses the task's blend."""
+    positive("torque.hinge_friction", torque.hinge_friction, strict=False)
+    if torque.hinge_friction > 0.0 and qp.hinge_load_high <= 0.0:
+        err("torque.hinge_friction", "needs the hinge task's blend: set qp.hinge_load_high > 0")
+    for field in ("hinge_load_high", "hinge_load_low", "hinge_damping", "hinge_roll_weight"):
+        positive(f"qp.{field}", getattr(qp, field), strict=False)
+    if qp.hinge_load_high > 0.0 and not qp.hinge_load_low < qp.hinge_load_high:
+        err("qp.hinge_load_low", f"must be below qp.hinge_load_high ({qp.hinge_load_high}), "
+            f"got {qp.hinge_load_low}")
+    if not 0.0 <= qp.hinge_edge_low < qp.hinge_edge_high <= 1.0:
+        err("qp.hinge_edge_high", f"need 0 <= qp.hinge_edge_low < qp.hinge_edge_high <= 1, got "
+            f"{qp.hinge_edge_low}, {qp.hinge_edge_high}")
 
 
 def _check_split_cop_margin(s: Scenario, err) -> None:

@@ -346,7 +346,7 @@ def add_controller(builder: DiagramBuilder, station: Station, scenario: Scenario
         PassivityTorqueController(
             controller_plant, specs, base, scenario.control_period, scenario.torque.passivity_lambda,
             scenario.torque.use_measured_wrenches, scenario.torque.reset_base_reference,
-            scenario.torque.reference_leak,
+            scenario.torque.reference_leak, hinge_friction=_hinge_friction(scenario, limits),
         ),
     )
 
@@ -371,6 +371,8 @@ def add_controller(builder: DiagramBuilder, station: Station, scenario: Scenario
     for sys in (qp, torque):
         builder.Connect(estimator.GetOutputPort("estimated_state"), sys.GetInputPort("estimated_state"))
     builder.Connect(measured, qp.GetInputPort("measured_wrenches"))
+    if scenario.torque.hinge_friction > 0.0:
+        builder.Connect(measured, torque.GetInputPort("measured_wrenches"))
     builder.Connect(stabilizer.GetOutputPort("desired_contact_accelerations"),
                     qp.GetInputPort("desired_contact_accelerations"))
     regulator = None
@@ -415,6 +417,16 @@ def add_controller(builder: DiagramBuilder, station: Station, scenario: Scenario
     return Controller(controller_plant=controller_plant, estimator=estimator, stabilizer=stabilizer,
                       qp=qp, torque=torque, contact_force_mode=force_mode, regulator=regulator,
                       hold=hold, reference=reference, touch_down=touch_down)
+
+
+def _hinge_friction(scenario: Scenario, limits):
+    """The torque layer's hinge friction limit (`PassivityTorqueController`'s
+    `hinge_friction`): None when `torque.hinge_friction` is 0."""
+    if scenario.torque.hinge_friction <= 0.0:
+        return None
+    qp = scenario.qp
+    return (scenario.torque.hinge_friction, limits, qp.hinge_load_high, qp.hinge_load_low, qp.hinge_edge_low,
+            qp.hinge_edge_high)
 
 
 def add_touch_down_detector(builder, scenario: Scenario, contacts: dict[str, Contact], estimator, measured,

@@ -23,6 +23,7 @@ from bfc_drake.math.compiled_kernels import (
 from bfc_drake.plant.kinematics import RobotKinematics
 from bfc_drake.robot.record import ContactSpec
 from bfc_drake.systems.event_log import SystemEventLog
+from bfc_drake.systems.hinge_contact import friction_limited_wrenches, hinge_blend
 
 
 class PassivityTorqueController(LeafSystem):
@@ -30,9 +31,11 @@ class PassivityTorqueController(LeafSystem):
 
     def __init__(self, controller_plant, contacts: Sequence[ContactSpec], base_body: str, period,
                  passivity_lambda, use_measured_wrenches=True, reset_base_reference=True,
-                 reference_leak=0.0):
+                 reference_leak=0.0, hinge_friction=None):
         """`contacts`: the robot's `ContactSpec`s of the contacts, in order; `base_body`: its
-        floating base."""
+        floating base. `hinge_friction`: None, or (μ_s, the faces' (h_x, h_y, μ), and the
+        blend's load_high, load_low, edge_low, edge_high) of the hinge contacts' friction
+        limit (`hinge_contact.friction_limited_wrenches`), with a `measured_wrenches` input."""
         super().__init__()
         self._kin = RobotKinematics.shared(controller_plant, contacts, base_body)
         self._B = controller_plant.MakeActuationMatrix()  # nv × nu, a selection
@@ -56,6 +59,9 @@ class PassivityTorqueController(LeafSystem):
         self._state_in = self.DeclareVectorInputPort("estimated_state", nx)
         self._accel_in = self.DeclareVectorInputPort("reference_acceleration", nv)
         self._wrench_in = self.DeclareVectorInputPort("contact_wrenches", 6 * self._n)
+        self._hinge = hinge_friction
+        if hinge_friction is not None:
+            self._measured_in = self.DeclareVectorInputPort("measured_wrenches", 6 * self._n)
         self._alpha_r = self.DeclareDiscreteState(nv)
         self.DeclareInitializationDiscreteUpdateEvent(self._init_reference)
         # Unrestricted, as the plant's own step: it runs in the same phase, from the
@@ -111,10 +117,21 @@ class PassivityTorqueController(LeafSystem):
         M, Cv, tau_g, F, Mdot, v = self._dynamics_terms(x, wrenches)
         return passivity_torques(M, Cv, tau_g, F, Mdot, v, a_dot_r, alpha_r - v, self._lambda, self._B)
 
+    def _friction_limited(self, wrenches, measured):
+        """`wrenches` with the hinge contacts' tangential forces in the cone of their
+        measured loads (unchanged where the measurement is not finite)."""
+        if not np.all(np.isfinite(measured)):
+            return wrenches
+        mu_s, limits, *thresholds = self._hinge
+        blend, _, _ = hinge_blend(measured, limits, *thresholds)
+        return friction_limited_wrenches(wrenches, measured, blend, mu_s)
+
     def _calc(self, context, output):
         x = self._state_in.Eval(context)
         a_dot = self._accel_in.Eval(context)
         wr = self._wrench_in.Eval(context)
+        if self._hinge is not None:
+            wr = self._friction_limited(wr, self._measured_in.Eval(context))
         a_r = context.get_discrete_state_vector().value()
         # `torques` and its saturation in one kernel call (`compiled_kernels.passivity_actuation`).
         u, finite = passivity_actuation(*self._dynamics_terms(x, wr), a_dot, a_r, self._lambda, self._B,

@@ -6,6 +6,9 @@ Decision variable ξ = q̈ (the joint accelerations). Objectives, stacked in
 - one task per contact: J_rel,j q̈ = u_i − J̇_rel v (the contact's acceleration relative
   to the CoM frame, eq. 7), which depends on the joints alone (docs/modelling_notes.md §4);
 - a posture task: q̈ = k_p (q_0 − q) − k_d q̇;
+- optionally (`qp.hinge_load_high` > 0), a tipping contact's hinge task blended in place
+  of its contact task: its pivot at the measured CoP held, its roll about the edge free
+  (`hinge_contact`);
 - a small regularization.
 
 Bounds: |q̈| ≤ max_joint_acceleration. The floating-base rows of eq. (2) with the
@@ -41,6 +44,7 @@ from bfc_drake.math.wrenches import contact_wrench_cone
 from bfc_drake.plant.kinematics import RobotKinematics
 from bfc_drake.robot.record import ContactSpec
 from bfc_drake.systems.event_log import SystemEventLog
+from bfc_drake.systems.hinge_contact import add_hinge_tasks, hinge_blend, joint_acceleration_map
 
 
 def posture_reference(plant, q0: np.ndarray):
@@ -78,6 +82,7 @@ class WholeBodyQP(LeafSystem):
         self._zero_v = np.zeros(self._nv)
         self._bound = np.full(nj, config.max_joint_acceleration)
         self._no_rows = np.zeros((0, nj))
+        self._limits = contact_limits
         self._log = SystemEventLog(self, "WholeBodyQP")
         self._state_in = self.DeclareVectorInputPort("estimated_state", nx)
         self._accel_in = self.DeclareVectorInputPort("desired_contact_accelerations", 6 * self._n)
@@ -149,6 +154,17 @@ class WholeBodyQP(LeafSystem):
         J_rel, bias = kin.relative_jacobians()
         M, Cv, tau_g = kin.dynamics()
         F = kin.generalized_contact_forces(wrenches) if wrenches_finite else self._zero_v
+        if cfg.hinge_load_high > 0.0 and wrenches_finite and self._limits is not None:
+            blend, cops, axes = hinge_blend(wrenches, self._limits, cfg.hinge_load_high, cfg.hinge_load_low,
+                                            cfg.hinge_edge_low, cfg.hinge_edge_high)
+            if np.any(blend > 0.0):
+                H, f = whole_body_qp_terms(J_rel, bias, u_des, q, v, self._iq, self._iv, self._q_ref,
+                                           cfg.posture_kp, cfg.posture_kd, cfg.contact_weight,
+                                           cfg.posture_weight, cfg.regularization)
+                E, e = joint_acceleration_map(M, tau_g, F, Cv, self._base_v, self._iv)
+                H, f = add_hinge_tasks(H, f, kin, J_rel, bias, u_des, v, blend, cops, axes, cfg.hinge_damping,
+                                       cfg.hinge_roll_weight, cfg.contact_weight, E, e, self._iv)
+                return self._solve_terms(H, f, M, tau_g, F, Cv)
         vdot, done = whole_body_qp_step(J_rel, bias, u_des, q, v, self._iq, self._iv, self._q_ref,
                                         cfg.posture_kp, cfg.posture_kd, cfg.contact_weight,
                                         cfg.posture_weight, cfg.regularization, self._bound, M, tau_g, F, Cv,
@@ -158,6 +174,10 @@ class WholeBodyQP(LeafSystem):
         H, f = whole_body_qp_terms(J_rel, bias, u_des, q, v, self._iq, self._iv, self._q_ref,
                                    cfg.posture_kp, cfg.posture_kd, cfg.contact_weight,
                                    cfg.posture_weight, cfg.regularization)
+        return self._solve_terms(H, f, M, tau_g, F, Cv)
+
+    def _solve_terms(self, H, f, M, tau_g, F, Cv):
+        """The box QP of H, f (with its fallbacks) and the base acceleration of its q̈."""
         status = "ok"
         bound = self._bound
         if not (all_finite(H) and all_finite(f)):
