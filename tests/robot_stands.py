@@ -3,6 +3,7 @@ contact plates' F/T readings of a robot standing still with its joints locked.""
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses as dc
 import json
 from pathlib import Path
@@ -50,3 +51,21 @@ def locked_stand_readings(stand: Path, duration: float) -> tuple[np.ndarray, flo
     simulator.AdvanceTo(duration)
     wrenches = station.true_wrenches.Eval(station.diagram.GetMyContextFromRoot(context)).reshape(-1, 6)
     return wrenches, plant.CalcTotalMass(plant_context, [station.robot])
+
+
+@contextlib.contextmanager
+def fresh_robot_caches():
+    """The presets' and the robot checks' caches cleared around the block, for a test that
+    changes what a preset resolves to (a package made missing, a patched presets folder):
+    its loads are its own, and the tests after it load the real presets again."""
+    from bfc_drake.config import validation
+    from bfc_drake.robot import presets
+
+    caches = (presets.load_preset, validation.robot_bodies, validation.robot_model_problem)
+    for cache in caches:
+        cache.cache_clear()
+    try:
+        yield
+    finally:
+        for cache in caches:
+            cache.cache_clear()

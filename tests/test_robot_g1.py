@@ -13,11 +13,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from robot_stands import locked_stand_readings, run_metrics
+from robot_stands import fresh_robot_caches, locked_stand_readings, run_metrics
 
 from bfc_drake import cli
-from bfc_drake.config import validation
-from bfc_drake.robot import presets
 from bfc_drake.robot.presets import load_preset
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -77,15 +75,8 @@ def test_a_preset_whose_distribution_is_not_installed_is_refused(tmp_path, monke
     """Without `example-robot-data` (the pip extra `robots`): exit 2, one `error:` line naming
     the preset, the distribution and the extra; no traceback, no run folder."""
     _without_example_robot_data(monkeypatch)
-    presets.load_preset.cache_clear()
-    validation.robot_bodies.cache_clear()
-    validation.robot_model_problem.cache_clear()
-    try:
+    with fresh_robot_caches():
         code = cli.main(["run", str(STAND), "--no-record", "--out", str(tmp_path / "out")])
-    finally:
-        presets.load_preset.cache_clear()
-        validation.robot_bodies.cache_clear()
-        validation.robot_model_problem.cache_clear()
     err = capsys.readouterr().err
     assert code == 2
     assert err.splitlines() == [

@@ -11,10 +11,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from robot_stands import locked_stand_readings, run_metrics, run_output
+from robot_stands import fresh_robot_caches, locked_stand_readings, run_metrics, run_output
 
 from bfc_drake import cli
-from bfc_drake.config import validation
 from bfc_drake.robot import presets
 from bfc_drake.robot.contact_model import patch_layout
 from bfc_drake.robot.presets import load_preset
@@ -76,13 +75,8 @@ def test_a_contact_on_a_link_the_model_lacks_is_refused(tmp_path, monkeypatch, c
     humanoid = (presets.ROBOTS_DIR / "humanoid.yaml").read_text()
     (folder / "humanoid.yaml").write_text(humanoid.replace("../models/", f"{presets.ROBOTS_DIR}/../models/"))
     monkeypatch.setattr(presets, "ROBOTS_DIR", folder)
-    presets.load_preset.cache_clear()
-    validation.robot_model_problem.cache_clear()
-    try:
+    with fresh_robot_caches():
         code = cli.main(["run", str(STAND), "--no-record", "--out", str(tmp_path / "out")])
-    finally:
-        presets.load_preset.cache_clear()
-        validation.robot_model_problem.cache_clear()
     err = capsys.readouterr().err
     assert code == 2
     assert err.splitlines() == [
