@@ -78,7 +78,7 @@ def test_e_the_hand_comes_down_touches_takes_its_load_and_leaves(hand_on_table):
     assert add["slip_since_join_max_m"] <= 0.001  # the hand's slip while it is on the table
 
 
-@pytest.mark.xfail(strict=True, reason="measured: friction 0.89 of mu (0.5 asked), the right foot in the "
+@pytest.mark.xfail(strict=True, reason="measured: friction 0.84 of mu (0.5 asked), the right foot in the "
                    "push (at 34 N); outside the push 0.49 at most (the left hand)")
 def test_e_friction_within_half_mu(hand_on_table):
     m, _ = hand_on_table
@@ -87,7 +87,7 @@ def test_e_friction_within_half_mu(hand_on_table):
 
 def test_e_friction_ratio_within_the_target_outside_the_push(hand_on_table):
     """Every contact's friction ratio ≤ 0.7 outside the push and the 0.9 s after it (measured:
-    RF 0.23, LF 0.27, RH 0.25, LH 0.49; in the push the right foot reaches 0.89), and none slides."""
+    RF 0.23, LF 0.27, RH 0.25, LH 0.49; in the push the right foot reaches 0.84), and none slides."""
     m, log = hand_on_table
     assert max(friction_ratio_max_outside(log, 4.8, 5.8).values()) <= 0.7
     assert m["verdict"] == "stood"

@@ -179,9 +179,9 @@ def test_the_moving_anchors_subsets_are_the_distribution_of_those_contacts():
 
 
 def _light_foot_on_its_edge():
-    """Scenario (a) pushed 320 N sideways (regulated, t = 0.662 s): the right foot carries
-    7.6 N with its CoP at the sole's inner edge; no split of the measured net wrench fits
-    the limits (the 45 mm CoP region, f_z ≥ 15 N)."""
+    """Scenario (a) pushed 320 N sideways (regulated with a 2 cm CoP margin, t = 0.662 s): the
+    right foot carries 7.6 N with its CoP at the sole's inner edge; no split of the measured
+    net wrench fits the limits (the 45 mm CoP region, f_z ≥ 15 N)."""
     feet = np.array([[0.02, -0.1, -0.78], [0.02, 0.1, -0.78]])
     flat = np.array([np.eye(3), np.eye(3)])
     F_m = np.array([8.9, -3.2, 7.6, 0.5, 0.2, -0.8, -11.9, -135.8, 669.1, 28.7, -1.2, 1.5])
@@ -193,9 +193,12 @@ def test_the_infeasible_fallbacks(fallback):
     """`least_internal`: (I − P) F_m, which steps the light foot's command to ~100 N;
     `nearest_measured`: the net wrench kept, f_z ≥ f_min, and otherwise F_m: the light foot's
     normal force raised to the floor by the least internal change, its tangential forces as
-    measured, and a contact loaded above the floor unchanged but for that transfer."""
+    measured, and a contact loaded above the floor unchanged but for that transfer. (With the
+    hard limits the fallbacks are for: the default soft limits fall back only where the floors
+    do not fit.)"""
     feet, flat, F_m = _light_foot_on_its_edge()
-    config = InternalForceConfig(mode="regulated", infeasible_fallback=fallback)
+    config = InternalForceConfig(mode="regulated", infeasible_fallback=fallback, soft_limits=0.0,
+                                 cop_margin=0.02)
     reg = InternalForceRegulator(HUMANOID.specs(["RF", "LF"]), {"RF": 1.0, "LF": 1.0}, 1e-3, config)
     F, error, P, infeasible = reg._target_and_status(F_m, feet, flat)
     assert infeasible

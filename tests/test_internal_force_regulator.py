@@ -114,11 +114,11 @@ def test_leaf_system_replaces_the_internal_part_only():
 
 
 def test_leaf_system_falls_back_to_the_least_internal_wrench():
-    """No split fits the limits: the internal part is dropped (not the measured one kept)."""
+    """No split fits the (hard) limits: the internal part is dropped (not the measured one kept)."""
     F_m = np.zeros(12)
     F_m[2] = F_m[8] = 377.7
     F_m[0], F_m[6] = 500.0, 300.0  # 800 N sideways: no split within μ·(1 − margin), and a squeeze
-    _, _, reg, rc = _regulator_context(InternalForceConfig(mode="regulated"), F_m)
+    _, _, reg, rc = _regulator_context(InternalForceConfig(mode="regulated", soft_limits=0.0), F_m)
     F = reg.GetOutputPort("regulated_wrenches").Eval(rc)
     np.testing.assert_allclose(F, (np.eye(12) - internal_projector(FEET, FLAT)) @ F_m, atol=1e-9)
     assert internal_wrenches(F.reshape(2, 6), FEET, FLAT)[1] < 1e-6
@@ -154,6 +154,7 @@ def test_integral_is_bounded_and_internal():
     ("internal_forces.friction_margin=1.0", "internal_forces.friction_margin"),
     ("internal_forces.cop_margin=-0.01", "internal_forces.cop_margin"),
     ("internal_forces.integral_gain=-1", "internal_forces.integral_gain"),
+    ("internal_forces.soft_limits=-1", "internal_forces.soft_limits"),
 ])
 def test_bad_config_is_refused_by_name(override, field):
     with pytest.raises(ScenarioError, match=f"field '{field}'"):

@@ -125,16 +125,16 @@ def test_f_no_contact_slides_after_its_touch_down(single_support):
 
 
 def test_f_friction_ratio_within_the_target(single_support):
-    """Every contact's friction ratio ≤ 0.7 while in the model (measured: RF 0.697 at 15 N, in
-    the reference's own load dips as a segment toward the right foot begins; LF 0.13)."""
+    """Every contact's friction ratio ≤ 0.7 while in the model (measured: RF 0.511, LF 0.149;
+    0.697 with the regulator's CoP regions 2 cm inside the soles)."""
     _, m, _ = single_support
     assert all(c["friction_ratio_max"] <= 0.7 for c in m["contacts"].values())
 
 
-@pytest.mark.xfail(strict=True, reason="measured: the right foot's final displacement from its initial "
-                   "point is 1.22 mm (1 mm asked): it landed 1.17 mm from where it left (the free-contact "
-                   "task's tracking error at the touch-down) and slid 0.09 mm since")
 def test_f_every_contact_ends_within_1_mm_of_its_initial_point(single_support):
+    """Measured: RF 0.87 mm, LF 0.05 mm. The right foot lands 1.2 mm from where it left (the
+    free-contact task's tracking error at the touch-down) and slides 0.57 mm during its join,
+    in this run back toward its initial point (docs/results/scenario_f.md)."""
     _, m, _ = single_support
     assert all(c["slip_final_m"] < 0.001 for c in m["contacts"].values())
 

@@ -16,7 +16,12 @@ import pytest
 
 from bfc_drake import cli
 from bfc_drake.bfc.friction_split import SPLIT_WEIGHTS, friction_utilization, min_friction_wrenches
-from bfc_drake.bfc.internal_forces import grasp_matrix, internal_projector, least_internal_distribution
+from bfc_drake.bfc.internal_forces import (
+    SPLIT_COP_MARGIN,
+    grasp_matrix,
+    internal_projector,
+    least_internal_distribution,
+)
 from bfc_drake.config.loading import load_scenario
 from bfc_drake.loop.simulate import run
 from bfc_drake.math.constants import GRAVITY
@@ -69,13 +74,15 @@ def test_split_cop_margin_is_refused_by_name(tmp_path, capsys, value):
 
 
 def test_split_cop_margin_shrinks_the_split_only():
-    """`split_cop_margin` moves the min_friction split's CoPs, not the regulator's limits."""
+    """`split_cop_margin` moves the min_friction split's CoPs, not the regulator's limits; by
+    default the split's regions keep SPLIT_COP_MARGIN while the regulator's are the faces."""
     s = load_scenario(TABLE)
     wide = dc.replace(s, split="min_friction")
     narrow = dc.replace(wide, internal_forces=dc.replace(s.internal_forces, split_cop_margin=0.03))
-    assert wide.internal_forces.split_region_margin == s.internal_forces.cop_margin == 0.02
+    assert wide.internal_forces.split_region_margin == SPLIT_COP_MARGIN == 0.02
+    assert s.internal_forces.cop_margin == 0.0
     assert narrow.internal_forces.split_region_margin == 0.03
-    assert narrow.internal_forces.cop_margin == 0.02
+    assert narrow.internal_forces.cop_margin == 0.0
     loads = [static_contact_loads(x) for x in (wide, narrow)]
     assert loads[0] != loads[1]
     for load in loads:
@@ -102,7 +109,7 @@ def test_preload_of_min_friction_is_vertical_only_and_holds_the_weight():
         kinematic_reach().mass, s.initial.com, [t.translation() for t in targets],
         [t.rotation().matrix() for t in targets],
         [c.friction for c in contacts], [CONTACTS[c.name].half_size for c in contacts],
-        cop_margin=s.internal_forces.cop_margin, min_normal_force=s.internal_forces.min_normal_force)
+        cop_margin=s.internal_forces.split_region_margin, min_normal_force=s.internal_forces.min_normal_force)
     assert np.abs(W[:, :2]).max() < 1e-6
     assert friction_utilization(W, 1.0).max() < 2e-9  # stage 2's abs_slack, 1e-9
     np.testing.assert_allclose(W[:, 2], list(static_contact_loads(mf).values()), rtol=1e-9)
@@ -126,9 +133,9 @@ def test_anchored_distribution_keeps_the_anchors_internal_wrench():
 
 
 def test_anchored_regulator_falls_back_with_the_anchors_internal_wrench():
-    """Where no split of the measured net wrench fits the limits, the anchored regulator
-    keeps P F_a on (I − P) F_m, as it does without active limits: a fallback dropping it
-    would step the commanded internal wrench at each such tick."""
+    """Where no split of the measured net wrench fits the (hard) limits, the anchored
+    regulator keeps P F_a on (I − P) F_m, as it does without active limits: a fallback
+    dropping it would step the commanded internal wrench at each such tick."""
     from pydrake.systems.framework import DiagramBuilder
 
     from bfc_drake.bfc.internal_forces import InternalForceConfig
@@ -147,8 +154,8 @@ def test_anchored_regulator_falls_back_with_the_anchors_internal_wrench():
     for anchor, expected in ((None, F_m - P @ F_m), (F_a, F_m - P @ F_m + P @ F_a)):
         builder = DiagramBuilder()
         reg = builder.AddSystem(InternalForceRegulator(
-            HUMANOID.specs(["RF", "LF"]), {"RF": 1.0, "LF": 1.0}, 1e-3, InternalForceConfig(mode="regulated"),
-            anchor=anchor))
+            HUMANOID.specs(["RF", "LF"]), {"RF": 1.0, "LF": 1.0}, 1e-3,
+            InternalForceConfig(mode="regulated", soft_limits=0.0), anchor=anchor))
         ctx = builder.Build().CreateDefaultContext()
         rc = reg.GetMyMutableContextFromRoot(ctx)
         reg.GetInputPort("contact_states").FixValue(rc, states)

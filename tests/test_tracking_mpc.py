@@ -333,10 +333,9 @@ def test_f_mpc_stands(single_support):
     assert stats["mpc_fallbacks"] == 0 and stats["mpc_active"] > 0
 
 
-@pytest.mark.xfail(strict=True, reason="measured: the right foot's friction ratio 0.73 (0.7 asked), at 15 N "
-                   "at 8.66 s, just after its join: a 10 ms transient of the whole body where the "
-                   "regulator's normal bound binds (the tracking BFC alone: 0.697)")
 def test_f_mpc_friction_ratio_within_the_target(single_support):
+    """Every contact's friction ratio ≤ 0.7 while in the model (measured: RF 0.535; 0.73 with the
+    regulator's CoP regions 2 cm inside the soles, a 10 ms transient at 15 N after the join)."""
     _, _, m = single_support
     assert all(c["friction_ratio_max"] <= 0.7 for c in m["contacts"].values())
 
@@ -377,8 +376,8 @@ def test_e_mpc_friction_ratio_within_the_target_outside_the_push(hand_on_table_m
     assert m["verdict"] == "stood"
 
 
-@pytest.mark.xfail(strict=True, reason="measured: friction 0.83 of mu (0.5 asked), the right foot's in the "
-                   "push (the tracking BFC alone: 0.89)")
+@pytest.mark.xfail(strict=True, reason="measured: friction 0.80 of mu (0.5 asked), the right foot's in the "
+                   "push (the tracking BFC alone: 0.84)")
 def test_e_mpc_friction_within_half_mu(hand_on_table_mpc):
     m, _ = hand_on_table_mpc
     assert all(c["friction_ratio_max"] <= 0.5 * c["friction"] for c in m["contacts"].values())

@@ -34,6 +34,8 @@ from bfc_drake.math.wrenches import contact_wrench_cone
 INTERNAL_WRENCH_LENGTH = 0.1  # m, ℓ: torques are weighed as τ/ℓ against forces
 INTERNAL_FORCE_MODES = ("measured", "regulated")
 INFEASIBLE_FALLBACKS = ("least_internal", "nearest_measured")
+SOFT_LIMIT_CURVATURE = 1.0  # ε of the soft limits' ½ ε σ² (1/N): keeps the soft QP strictly convex
+SPLIT_COP_MARGIN = 0.02  # m: the min_friction split's CoP margin unless split_cop_margin says otherwise
 
 
 @dc.dataclass
@@ -51,11 +53,17 @@ class InternalForceConfig:
         friction_margin: the distribution keeps ‖(f_x, f_y)‖ ≤ (1 − margin)·μ·f_z (an
             8-facet pyramid inscribed in that cone, as the constrained BFC's).
         cop_margin: the CoP region is the sole or palm shrunk by this on every side (m).
+            0 (the default): the face itself. A margin binds when a push tips a loaded
+            foot onto its edge, and the distribution then moves with the measured net
+            wrench at a gain the loop cannot hold: with 0.02 m the feet's tangential forces
+            chatter at 20–40 Hz (±60–70 N) after (a)'s oblique-backward pushes and a foot
+            slides at 200–210 N; with 0 the same pushes end in a fall at 310–320 N
+            (docs/results/atlas.md, "The regulator's CoP margin").
         split_cop_margin: with `split: min_friction`, the margin of the split's own CoP
-            regions (x*, the preload, the regulator's anchor); None: `cop_margin`. An
-            anchor on the regulator's own CoP limit keeps the limit active or not by the
-            sensor noise, tick by tick (docs/results/internal_forces.md, "The friction-optimal split in
-            the loop").
+            regions (x*, the preload, the regulator's anchor); None: SPLIT_COP_MARGIN,
+            0.02 m. An anchor on the regulator's own CoP limit keeps the limit active or
+            not by the sensor noise, tick by tick (docs/results/internal_forces.md, "The
+            friction-optimal split in the loop").
         min_normal_force: f_z ≥ this in the distribution (N).
         integral_gain: k_i (1/s) of z ← z + k_i·δt·P (F_d − F_measured), z added to
             the internal part; 0 = none (the internal force is set open loop).
@@ -71,21 +79,35 @@ class InternalForceConfig:
             sole the least internal wrench is such a step, the net wrench's least-norm
             share: 100–117 N on a foot that carries 8–37 N (docs/results/atlas.md, "The sideways
             slide: the regulator's fallback").
+        soft_limits: ρ (N): with ρ > 0 the distribution's friction, CoP and yaw rows are
+            soft, C_r x ≤ σ_r, σ_r ≥ 0, with ρ σ_r + ½ σ_r² added to its cost (an exact
+            penalty: where the limits hold with multipliers below ρ the solution is the
+            hard one); the net wrench and the floors stay hard. The distribution is then
+            a continuous function of the measured net wrench through the ticks where the
+            limits stop fitting, and `infeasible_fallback` applies only where the floors
+            do not fit. A tick whose distribution lies beyond the limits (by over 1e-6 N)
+            is reported as `distribution_infeasible`. 0: hard limits. With the CoP regions
+            at the faces themselves (`cop_margin` 0), hard limits toggle between feasible
+            and not from tick to tick when a push leaves both CoPs on the toe edges, and
+            each toggle steps the commanded internal wrench (177 N fore-aft in one tick,
+            then 473 N of internal force, in (a)'s 250 N push; soft: 4 N;
+            docs/results/atlas.md, "The regulator's CoP margin").
     """
 
     mode: str = "measured"
     friction_margin: float = 0.3
-    cop_margin: float = 0.02
+    cop_margin: float = 0.0
     min_normal_force: float = 15.0
     integral_gain: float = 0.0
     integral_limit: float = 50.0
     split_cop_margin: float | None = None
     infeasible_fallback: str = "least_internal"
+    soft_limits: float = 1000.0
 
     @property
     def split_region_margin(self) -> float:
-        """The CoP margin of the min_friction split: `split_cop_margin`, else `cop_margin`."""
-        return self.cop_margin if self.split_cop_margin is None else self.split_cop_margin
+        """The CoP margin of the min_friction split: `split_cop_margin`, else SPLIT_COP_MARGIN."""
+        return SPLIT_COP_MARGIN if self.split_cop_margin is None else self.split_cop_margin
 
 
 def grasp_matrix(positions, rotations, reference=None) -> np.ndarray:
@@ -277,19 +299,20 @@ class InternalDistribution:
             return F_m - P @ F_m
         return F_m + P @ (np.asarray(anchor, float).reshape(-1) - F_m)
 
-    def satisfies_limits(self, F, min_normal_force) -> bool:
+    def satisfies_limits(self, F, min_normal_force, tolerance: float = 0.0) -> bool:
         """Whether the wrenches F (6n,) meet every inequality of the QP: C_i F_i ≤ 0 and
-        f_z,i ≥ f_min (one for all, or one per contact), exactly."""
-        return bool(np.all(self._limit_rows @ F <= 0.0) and np.all(F[2::6] >= min_normal_force))
+        f_z,i ≥ f_min (one for all, or one per contact), exactly (or within `tolerance`, N)."""
+        return bool(np.all(self._limit_rows @ F <= tolerance)
+                    and np.all(F[2::6] >= np.asarray(min_normal_force) - tolerance))
 
     def solve(self, wrenches, positions, rotations, min_normal_force, anchor=None, G=None, weights=None,
-              floors_only=False):
+              floors_only=False, soft_penalty=0.0):
         """`least_internal_distribution(wrenches, positions, rotations, limits,
         min_normal_force, length, anchor)` of this object's limits and ℓ (DAQP); `G`: the
         poses' `grasp`, if at hand; `weights`: the scaled variables' metric (`projector`).
         `floors_only`: the friction, CoP and yaw rows left out (unbounded), the net wrench
         and the floors f_z ≥ f_min kept: feasible whenever the floors fit the net normal
-        force."""
+        force. `soft_penalty` ρ > 0: the limits soft (`_solve_soft`)."""
         F_m = np.asarray(wrenches, float).reshape(-1)
         s = self.scaling
         if G is None:
@@ -310,10 +333,37 @@ class InternalDistribution:
         H = self._H
         if weights is not None:  # ½ Σ w (x − S F_a)²: H = diag(w), f = −w S F_a
             H, f = np.diag(weights), f * weights
+        if soft_penalty > 0.0:
+            return self._solve_soft(H, f, A, upper, lower, soft_penalty)
         x, _, exitflag, _ = daqp.solve(H, f, A, upper, lower, self._sense.copy())
         if exitflag != 1 or x is None or not np.all(np.isfinite(x)):
             return None
         return np.asarray(x) / s
+
+    def _solve_soft(self, H, f, A, upper, lower, penalty):
+        """`solve` with each friction, CoP and yaw row C_r x ≤ σ_r, σ_r ≥ 0, at the cost
+        ρ σ_r + ½ ε σ_r² (an exact penalty: where the limits hold with multipliers below ρ
+        the solution is the hard one), the net wrench and the floors kept. A strictly convex
+        QP whose constraints always have a solution when the floors do: its solution is a
+        continuous function of the measured net wrench, through the instants the limits stop
+        fitting."""
+        rows = np.flatnonzero(self._cone_rows)
+        n_s = len(rows)
+        A_s = np.zeros((A.shape[0], n_s + A.shape[1]))
+        A_s[:, n_s:] = A
+        A_s[rows, np.arange(n_s)] = -1.0
+        H_s = np.zeros((n_s + H.shape[0],) * 2)
+        H_s[:n_s, :n_s] = np.eye(n_s) * SOFT_LIMIT_CURVATURE
+        H_s[n_s:, n_s:] = H
+        f_s = np.r_[np.full(n_s, penalty), f]
+        # σ ≥ 0 as DAQP's simple bounds (the first variables), then the rows of A.
+        upper_s = np.r_[np.full(n_s, 1e30), upper]
+        lower_s = np.r_[np.zeros(n_s), lower]
+        sense = np.r_[np.zeros(n_s, dtype=np.int32), self._sense]
+        z, _, exitflag, _ = daqp.solve(H_s, f_s, A_s, upper_s, lower_s, sense)
+        if exitflag != 1 or z is None or not np.all(np.isfinite(z)):
+            return None
+        return np.asarray(z[n_s:]) / self.scaling
 
 
 def least_internal_distribution(wrenches, positions, rotations, limits, min_normal_force: float,

@@ -419,7 +419,7 @@ class Scenario:
             paper's: the BFC's weighted least norm, the preload's least-squares normal
             forces, the regulator's least internal wrench) or `min_friction` (the
             least largest friction utilization, `bfc.friction_split`, with the CoP
-            regions shrunk by `internal_forces.cop_margin` and f_z ≥
+            regions shrunk by `internal_forces.split_cop_margin` (0.02 m by default) and f_z ≥
             `internal_forces.min_normal_force`; docs/modelling_notes.md §18).
             Measured: `min_friction` lowers the feet's friction with the measured
             internal forces, but with `internal_forces.mode=regulated` in (b) the

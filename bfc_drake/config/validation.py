@@ -275,7 +275,7 @@ def validate(s: Scenario, label: str = "<scenario>") -> None:
     if fc.split_cop_margin is not None and not 0.0 <= fc.split_cop_margin < 0.05:
         err("internal_forces.split_cop_margin", f"must lie in [0, 0.05) m (the palm's half-length is "
             f"0.0525 m) or be null, got {fc.split_cop_margin}")
-    for field in ("min_normal_force", "integral_gain", "integral_limit"):
+    for field in ("min_normal_force", "integral_gain", "integral_limit", "soft_limits"):
         positive(f"internal_forces.{field}", getattr(fc, field), strict=False)
     positive("monitor.com_height_min", s.monitor.com_height_min, strict=False)
     positive("monitor.com_error_max", s.monitor.com_error_max)
@@ -542,9 +542,10 @@ def _check_split(s: Scenario, err) -> None:
             [robot.contacts[c.name].half_size for c in s.contacts], cop_margin=fc.split_region_margin,
             min_normal_force=fc.min_normal_force)
     except (InfeasibleWrenchError, UnboundedSqueezeError) as e:
-        which = "cop_margin" if fc.split_cop_margin is None else "split_cop_margin"
+        which = " (its default)" if fc.split_cop_margin is None else ""
         err("split", f"min_friction: no split holds the robot at initial.com within the contacts' "
-            f"CoP regions (shrunk by internal_forces.{which} = {fc.split_region_margin:g} m) with f_z ≥ "
+            f"CoP regions (shrunk by internal_forces.split_cop_margin = {fc.split_region_margin:g} m{which}) "
+            f"with f_z ≥ "
             f"internal_forces.min_normal_force = {fc.min_normal_force:g} N ({e})")
 
 

@@ -34,8 +34,11 @@ depend on the frame or the moment point). Output: `regulated_wrenches` (6n), for
 torque layer's `contact_wrenches`. Where no split of the measured net wrench fits
 the limits, F_d = (I − P) F_m (no internal wrench at all) for that tick, or with
 `infeasible_fallback: nearest_measured` the wrenches nearest F_m with f_z ≥ f_min, with an
-event (`events(context)`); unloaded contacts (Σ f_z below n·f_min: before the first plant step, or in
-the air) pass F_m through (the paper's eq. 2), without one.
+event (`events(context)`); with `soft_limits` ρ > 0 the friction, CoP and yaw rows are soft at
+an exact penalty (`InternalDistribution.solve`), so that F_d moves continuously through the
+ticks where the limits stop fitting (the fallbacks then only where the floors do not fit);
+unloaded contacts (Σ f_z below n·f_min: before the first plant step, or in the air) pass F_m
+through (the paper's eq. 2), without one.
 
 With a moving anchor (a moving reference's wrenches), a contact the anchor unloads (a
 contact being removed or added, `bfc.motion.contact_schedule`) keeps f_z ≥ min(f_min, ½ its
@@ -61,6 +64,8 @@ from bfc_drake.bfc.internal_forces import (
 from bfc_drake.robot.record import ContactSpec
 from bfc_drake.systems.event_log import SystemEventLog
 from bfc_drake.systems.sensors import CONTACT_STATE_SIZE
+
+LIMIT_TOLERANCE = 1e-6  # N: a soft distribution beyond its limits by more than this is reported
 
 
 class InternalForceRegulator(LeafSystem):
@@ -110,6 +115,12 @@ class InternalForceRegulator(LeafSystem):
         lim = config.integral_limit
         self._z_max = np.tile(np.r_[np.full(3, lim), np.full(3, lim * length)], n)
         self._log = SystemEventLog(self, "InternalForceRegulator")
+        self._fallback_note = (
+            "the distribution of the soft limits, beyond them as little as their penalty allows"
+            if config.soft_limits > 0.0 else
+            "the wrenches nearest the measured ones with f_z >= f_min"
+            if config.infeasible_fallback == "nearest_measured" else
+            "the least internal wrench (I - P) F_measured")
         self._wrench_in = self.DeclareVectorInputPort("measured_wrenches", 6 * n)
         self._contacts_in = self.DeclareVectorInputPort("contact_states", CONTACT_STATE_SIZE * n)
         self._anchor_in = self.DeclareVectorInputPort("anchor_wrenches", 6 * n) if moving_anchor else None
@@ -180,10 +191,13 @@ class InternalForceRegulator(LeafSystem):
             # first plant step; a robot in the air): no distribution has f_z ≥ f_min.
             return F_m.copy(), np.zeros_like(F_m), P, False
         F_d = distribution.unconstrained(F_m, P, anchor)
+        infeasible = False
         if not distribution.satisfies_limits(F_d, f_min):
-            F_d = distribution.solve(F_m, positions, rotations, f_min, anchor, G, weights)
-        infeasible = F_d is None
-        if infeasible and self._config.infeasible_fallback == "nearest_measured":
+            F_d = distribution.solve(F_m, positions, rotations, f_min, anchor, G, weights,
+                                     soft_penalty=self._config.soft_limits)
+            infeasible = F_d is None or (self._config.soft_limits > 0.0
+                                         and not distribution.satisfies_limits(F_d, f_min, LIMIT_TOLERANCE))
+        if F_d is None and self._config.infeasible_fallback == "nearest_measured":
             # The wrenches nearest the measured ones with f_z ≥ f_min: continuous across
             # the ticks where the limits stop fitting (InternalForceConfig).
             F_d = distribution.solve(F_m, positions, rotations, f_min, F_m, G, weights, floors_only=True)
@@ -233,8 +247,8 @@ class InternalForceRegulator(LeafSystem):
         F, error, P, infeasible = self._target_and_status(self._wrench_in.Eval(context), p, R, anchor)
         if infeasible:
             self._log.record(context, "distribution_infeasible",
-                             "the measured net wrench fits no distribution inside the limits; the least "
-                             "internal wrench (I - P) F_measured")
+                             "the measured net wrench fits no distribution inside the limits; "
+                             + self._fallback_note)
         return F, error, P
 
     def _calc(self, context, output):
