@@ -89,12 +89,18 @@ def test_the_default_is_soft_at_the_documented_penalty():
     assert InternalForceConfig().cop_margin == 0.0
 
 
-def test_soft_limits_off_is_the_hard_distribution_bit_for_bit():
+def test_soft_limits_off_never_solves_the_soft_qp(monkeypatch):
+    """With `soft_limits: 0` the regulator's distribution is the hard QP's (the same call as
+    before the option): through the toe path, feasible and not, the soft QP is never solved."""
     reg, _ = _regulator(soft_limits=0.0)
-    dist = reg._distribution
-    F_m = _toe_push(0.112 * 420.0)
-    np.testing.assert_array_equal(dist.solve(F_m, FEET, FLAT, 15.0), dist.solve(F_m, FEET, FLAT, 15.0,
-                                                                                   soft_penalty=0.0))
+
+    def refuse(*_):
+        raise AssertionError("the soft QP was solved with soft_limits 0")
+
+    monkeypatch.setattr(type(reg._distribution), "_solve_soft", refuse)
+    path = np.linspace(0.110, 0.120, 11) * 420.0
+    flags = [reg._target_and_status(_toe_push(t), FEET, FLAT)[3] for t in path]
+    assert not flags[0] and flags[-1]
 
 
 def test_a_negative_penalty_is_refused_by_name():

@@ -270,6 +270,7 @@ class InternalDistribution:
         self._cone_rows = np.ones(m, bool)  # the rows of the C_i (not the net wrench, not the floors)
         self._cone_rows[:6] = False
         self._cone_rows[self._floor_rows] = False
+        self._soft = None  # `_soft_problem`, built on the first soft solve
 
     def grasp(self, positions, rotations) -> np.ndarray:
         """G (6 × 6n) about the origin of the poses' frame (`grasp_matrix`, reference 0)."""
@@ -340,6 +341,24 @@ class InternalDistribution:
             return None
         return np.asarray(x) / s
 
+    def _soft_problem(self):
+        """The soft QP's parts that depend only on the limits (`_solve_soft`), built on first
+        use: the slack count n_σ, A with a −1 per limit row in the slack columns (its net-wrench
+        rows to fill per tick), the Hessian with H = I, the slacks' bounds and the senses."""
+        if self._soft is None:
+            rows = np.flatnonzero(self._cone_rows)
+            n_s = len(rows)
+            m, n_x = self._A.shape
+            A_s = np.zeros((m, n_s + n_x))
+            A_s[:, n_s:] = self._A
+            A_s[rows, np.arange(n_s)] = -1.0
+            H_s = np.zeros((n_s + n_x,) * 2)
+            H_s[:n_s, :n_s] = np.eye(n_s) * SOFT_LIMIT_CURVATURE
+            H_s[n_s:, n_s:] = self._H
+            sense = np.r_[np.zeros(n_s, dtype=np.int32), self._sense]
+            self._soft = (n_s, A_s, H_s, np.full(n_s, 1e30), np.zeros(n_s), sense)
+        return self._soft
+
     def _solve_soft(self, H, f, A, upper, lower, penalty):
         """`solve` with each friction, CoP and yaw row C_r x ≤ σ_r, σ_r ≥ 0, at the cost
         ρ σ_r + ½ ε σ_r² (an exact penalty: where the limits hold with multipliers below ρ
@@ -347,20 +366,17 @@ class InternalDistribution:
         QP whose constraints always have a solution when the floors do: its solution is a
         continuous function of the measured net wrench, through the instants the limits stop
         fitting."""
-        rows = np.flatnonzero(self._cone_rows)
-        n_s = len(rows)
-        A_s = np.zeros((A.shape[0], n_s + A.shape[1]))
-        A_s[:, n_s:] = A
-        A_s[rows, np.arange(n_s)] = -1.0
-        H_s = np.zeros((n_s + H.shape[0],) * 2)
-        H_s[:n_s, :n_s] = np.eye(n_s) * SOFT_LIMIT_CURVATURE
-        H_s[n_s:, n_s:] = H
+        n_s, A_template, H_template, slack_upper, slack_lower, sense = self._soft_problem()
+        A_s = A_template.copy()
+        A_s[:6, n_s:] = A[:6]  # the net-wrench rows of these poses
+        H_s = H_template
+        if H is not self._H:  # a weighted metric (`projector`'s weights)
+            H_s = H_template.copy()
+            H_s[n_s:, n_s:] = H
         f_s = np.r_[np.full(n_s, penalty), f]
         # σ ≥ 0 as DAQP's simple bounds (the first variables), then the rows of A.
-        upper_s = np.r_[np.full(n_s, 1e30), upper]
-        lower_s = np.r_[np.zeros(n_s), lower]
-        sense = np.r_[np.zeros(n_s, dtype=np.int32), self._sense]
-        z, _, exitflag, _ = daqp.solve(H_s, f_s, A_s, upper_s, lower_s, sense)
+        z, _, exitflag, _ = daqp.solve(H_s, f_s, A_s, np.r_[slack_upper, upper], np.r_[slack_lower, lower],
+                                       sense.copy())
         if exitflag != 1 or z is None or not np.all(np.isfinite(z)):
             return None
         return np.asarray(z[n_s:]) / self.scaling
